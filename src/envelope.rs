@@ -1,0 +1,1 @@
+//! Sphere envelopes (being written).

@@ -1,0 +1,536 @@
+//! URDF -> [`RobotModel`] (urdf-rs), with the checks urdf-rs does not make.
+//!
+//! urdf-rs fills a missing `<limit>` with `[0, 0]` and a missing `<axis>` with `(1, 0, 0)`;
+//! both are errors here, found by a first pass over the XML (roxmltree). Then the joint tree
+//! is checked: one root, every parent and child link defined, no link with two parents, no
+//! cycle, exactly six revolute joints forming one chain, only revolute and fixed joints.
+
+use crate::error::{Error, Result};
+use crate::math::{DOF, Iso3, Vec3, iso_from_xyz_rpy};
+use crate::robot::model::{
+    CollisionShape, Inertial, Joint, Link, LinkJoint, RobotModel, ShapeKind,
+};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Where the default robot (the ROCR6) lives in the repository.
+pub const DEFAULT_URDF: &str = "assets/rocr6.urdf";
+
+/// The ROCR6 URDF, embedded in the binary so that it works from any directory.
+pub const ROCR6_URDF: &str = include_str!("../../assets/rocr6.urdf");
+
+/// Load a URDF file. The default path ([`DEFAULT_URDF`]) resolves to the embedded copy
+/// when the file is not found relative to the working directory.
+pub fn load(path: &Path) -> Result<RobotModel> {
+    match std::fs::read_to_string(path) {
+        Ok(text) => from_str(&text, path),
+        Err(_) if path == Path::new(DEFAULT_URDF) => from_str(ROCR6_URDF, path),
+        Err(e) => Err(Error::file(path, format!("cannot read URDF: {e}"))),
+    }
+}
+
+/// Build a model from URDF text; `path` is used in error messages.
+pub fn from_str(text: &str, path: &Path) -> Result<RobotModel> {
+    precheck_xml(text, path)?;
+    let robot = urdf_rs::read_from_string(text)
+        .map_err(|e| Error::file(path, format!("invalid URDF: {e}")))?;
+    build(&robot, text, path)
+}
+
+fn attr_f64(node: roxmltree::Node, name: &str, path: &Path, key: &str) -> Result<Option<f64>> {
+    match node.attribute(name) {
+        None => Ok(None),
+        Some(s) => match s.trim().parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(Some(v)),
+            _ => Err(Error::input(
+                path,
+                format!("{key}.{name}"),
+                format!("expected a finite number, got {s:?}"),
+            )),
+        },
+    }
+}
+
+/// The checks urdf-rs does not make: every revolute joint has an `<axis>` and a `<limit>`
+/// with `lower`, `upper`, `velocity` and `effort`.
+fn precheck_xml(text: &str, path: &Path) -> Result<()> {
+    let doc = roxmltree::Document::parse(text)
+        .map_err(|e| Error::file(path, format!("invalid XML: {e}")))?;
+    let root = doc.root_element();
+    if root.tag_name().name() != "robot" {
+        return Err(Error::file(
+            path,
+            format!(
+                "root element is <{}>, expected <robot>",
+                root.tag_name().name()
+            ),
+        ));
+    }
+    for joint in root.children().filter(|n| n.has_tag_name("joint")) {
+        let name = joint.attribute("name").unwrap_or("?");
+        let key = format!("joint[{name}]");
+        let ty = joint
+            .attribute("type")
+            .ok_or_else(|| Error::input(path, &key, "missing attribute type"))?;
+        match ty {
+            "revolute" => {}
+            "fixed" => continue,
+            other => {
+                return Err(Error::input(
+                    path,
+                    format!("{key}.type"),
+                    format!("unsupported joint type {other:?} (supported: revolute, fixed)"),
+                ));
+            }
+        }
+        let axis = joint
+            .children()
+            .find(|n| n.has_tag_name("axis"))
+            .ok_or_else(|| {
+                Error::input(
+                    path,
+                    &key,
+                    "revolute joint without <axis> (urdf-rs would silently use x)",
+                )
+            })?;
+        if axis.attribute("xyz").is_none() {
+            return Err(Error::input(
+                path,
+                format!("{key}.axis"),
+                "missing attribute xyz",
+            ));
+        }
+        let limit = joint
+            .children()
+            .find(|n| n.has_tag_name("limit"))
+            .ok_or_else(|| {
+                Error::input(
+                    path,
+                    &key,
+                    "revolute joint without <limit> (urdf-rs would silently use [0, 0])",
+                )
+            })?;
+        let lkey = format!("{key}.limit");
+        for a in ["lower", "upper", "velocity", "effort"] {
+            if attr_f64(limit, a, path, &lkey)?.is_none() {
+                return Err(Error::input(path, &lkey, format!("missing attribute {a}")));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn shape_from_geometry(g: &urdf_rs::Geometry, path: &Path, key: &str) -> Result<ShapeKind> {
+    let positive = |v: f64, what: &str| -> Result<f64> {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(Error::input(
+                path,
+                format!("{key}.{what}"),
+                format!("must be a finite number > 0, got {v}"),
+            ))
+        }
+    };
+    Ok(match g {
+        urdf_rs::Geometry::Cylinder { radius, length } => ShapeKind::Cylinder {
+            radius: positive(*radius, "radius")?,
+            length: positive(*length, "length")?,
+        },
+        urdf_rs::Geometry::Capsule { radius, length } => ShapeKind::Capsule {
+            radius: positive(*radius, "radius")?,
+            length: positive(*length, "length")?,
+        },
+        urdf_rs::Geometry::Sphere { radius } => ShapeKind::Sphere {
+            radius: positive(*radius, "radius")?,
+        },
+        urdf_rs::Geometry::Box { size } => ShapeKind::Box {
+            half_extents: Vec3::new(
+                positive(size[0], "size")? * 0.5,
+                positive(size[1], "size")? * 0.5,
+                positive(size[2], "size")? * 0.5,
+            ),
+        },
+        urdf_rs::Geometry::Mesh { filename, .. } => {
+            return Err(Error::input(
+                path,
+                key,
+                format!(
+                    "mesh collision geometry ({filename}) is not supported for robot links; use cylinder, box, sphere or capsule"
+                ),
+            ));
+        }
+    })
+}
+
+fn pose(p: &urdf_rs::Pose, path: &Path, key: &str) -> Result<Iso3> {
+    let (xyz, rpy) = (p.xyz.0, p.rpy.0);
+    if !xyz.iter().chain(rpy.iter()).all(|v| v.is_finite()) {
+        return Err(Error::input(
+            path,
+            format!("{key}.origin"),
+            "non-finite xyz or rpy",
+        ));
+    }
+    Ok(iso_from_xyz_rpy(xyz, rpy))
+}
+
+fn build(robot: &urdf_rs::Robot, text: &str, path: &Path) -> Result<RobotModel> {
+    // Link table and parent relation.
+    let mut by_name: HashMap<&str, usize> = HashMap::new();
+    for (i, l) in robot.links.iter().enumerate() {
+        if by_name.insert(l.name.as_str(), i).is_some() {
+            return Err(Error::input(
+                path,
+                format!("link[{}]", l.name),
+                "link defined twice",
+            ));
+        }
+    }
+    if robot.links.is_empty() {
+        return Err(Error::file(path, "no <link> in the URDF"));
+    }
+    let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
+    for (ji, j) in robot.joints.iter().enumerate() {
+        let key = format!("joint[{}]", j.name);
+        let p = *by_name.get(j.parent.link.as_str()).ok_or_else(|| {
+            Error::input(
+                path,
+                format!("{key}.parent"),
+                format!("unknown link {:?}", j.parent.link),
+            )
+        })?;
+        let c = *by_name.get(j.child.link.as_str()).ok_or_else(|| {
+            Error::input(
+                path,
+                format!("{key}.child"),
+                format!("unknown link {:?}", j.child.link),
+            )
+        })?;
+        if p == c {
+            return Err(Error::input(
+                path,
+                &key,
+                "parent and child are the same link",
+            ));
+        }
+        if let Some(other) = parent_joint[c] {
+            return Err(Error::input(
+                path,
+                &key,
+                format!(
+                    "link {:?} already has parent joint {:?}",
+                    j.child.link, robot.joints[other].name
+                ),
+            ));
+        }
+        parent_joint[c] = Some(ji);
+    }
+    let roots: Vec<usize> = (0..robot.links.len())
+        .filter(|&i| parent_joint[i].is_none())
+        .collect();
+    if roots.len() != 1 {
+        let names: Vec<&str> = roots
+            .iter()
+            .map(|&i| robot.links[i].name.as_str())
+            .collect();
+        return Err(Error::file(
+            path,
+            format!(
+                "broken kinematic tree: expected exactly one root link, found {} ({})",
+                roots.len(),
+                names.join(", ")
+            ),
+        ));
+    }
+    // Topological order by walking from the root.
+    let mut children: Vec<Vec<usize>> = vec![Vec::new(); robot.links.len()];
+    for (ji, j) in robot.joints.iter().enumerate() {
+        children[by_name[j.parent.link.as_str()]].push(ji);
+    }
+    let mut order = vec![roots[0]];
+    let mut k = 0;
+    while k < order.len() {
+        for &ji in &children[order[k]] {
+            order.push(by_name[robot.joints[ji].child.link.as_str()]);
+        }
+        k += 1;
+    }
+    if order.len() != robot.links.len() {
+        return Err(Error::file(
+            path,
+            "broken kinematic tree: a cycle of joints, or links not connected to the root",
+        ));
+    }
+    let new_index: HashMap<usize, usize> = order.iter().enumerate().map(|(n, &o)| (o, n)).collect();
+
+    let mut links = Vec::with_capacity(order.len());
+    let mut joints: Vec<Joint> = Vec::new();
+    for &li in &order {
+        let ul = &robot.links[li];
+        let lkey = format!("link[{}]", ul.name);
+        let mut collision = Vec::new();
+        for (ci, c) in ul.collision.iter().enumerate() {
+            let ckey = format!("{lkey}.collision[{ci}]");
+            collision.push(CollisionShape {
+                name: c
+                    .name
+                    .clone()
+                    .unwrap_or_else(|| format!("{}#{ci}", ul.name)),
+                kind: shape_from_geometry(&c.geometry, path, &ckey)?,
+                x_ls: pose(&c.origin, path, &ckey)?,
+            });
+        }
+        let inertial = (ul.inertial.mass.value > 0.0).then(|| {
+            let i = &ul.inertial.inertia;
+            let x_li = iso_from_xyz_rpy(ul.inertial.origin.xyz.0, ul.inertial.origin.rpy.0);
+            Inertial {
+                mass: ul.inertial.mass.value,
+                com: x_li.translation.vector,
+                x_li,
+                inertia: [i.ixx, i.iyy, i.izz, i.ixy, i.ixz, i.iyz],
+            }
+        });
+        let (parent, joint, joint_name, x_pj, num_ancestor_joints) = match parent_joint[li] {
+            None => (None, LinkJoint::Root, String::new(), Iso3::identity(), 0),
+            Some(ji) => {
+                let uj = &robot.joints[ji];
+                let jkey = format!("joint[{}]", uj.name);
+                let parent = new_index[&by_name[uj.parent.link.as_str()]];
+                let parent_link: &Link = &links[parent];
+                let x_pj = pose(&uj.origin, path, &jkey)?;
+                match uj.joint_type {
+                    urdf_rs::JointType::Revolute => {
+                        if parent_link.num_ancestor_joints != joints.len() {
+                            return Err(Error::input(
+                                path,
+                                &jkey,
+                                "revolute joints must form one serial chain (this one branches off it)",
+                            ));
+                        }
+                        let a = Vec3::from(uj.axis.xyz.0);
+                        if !(a.iter().all(|v| v.is_finite()) && a.norm() > 1e-9) {
+                            return Err(Error::input(
+                                path,
+                                format!("{jkey}.axis.xyz"),
+                                "axis must be a non-zero finite vector",
+                            ));
+                        }
+                        let lim = &uj.limit;
+                        if lim.lower >= lim.upper {
+                            return Err(Error::input(
+                                path,
+                                format!("{jkey}.limit"),
+                                format!(
+                                    "lower ({}) must be below upper ({})",
+                                    lim.lower, lim.upper
+                                ),
+                            ));
+                        }
+                        if lim.velocity <= 0.0 {
+                            return Err(Error::input(
+                                path,
+                                format!("{jkey}.limit.velocity"),
+                                format!("must be > 0, got {}", lim.velocity),
+                            ));
+                        }
+                        if lim.effort < 0.0 {
+                            return Err(Error::input(
+                                path,
+                                format!("{jkey}.limit.effort"),
+                                format!("must be >= 0, got {}", lim.effort),
+                            ));
+                        }
+                        let j = joints.len();
+                        if j == DOF {
+                            return Err(Error::input(
+                                path,
+                                &jkey,
+                                format!(
+                                    "more than {DOF} revolute joints (the crate models {DOF}-DOF arms)"
+                                ),
+                            ));
+                        }
+                        joints.push(Joint {
+                            name: uj.name.clone(),
+                            child_link: links.len(),
+                            axis: a.normalize(),
+                            lower: lim.lower,
+                            upper: lim.upper,
+                            velocity: lim.velocity,
+                            effort: lim.effort,
+                        });
+                        (
+                            Some(parent),
+                            LinkJoint::Revolute(j),
+                            uj.name.clone(),
+                            x_pj,
+                            j + 1,
+                        )
+                    }
+                    urdf_rs::JointType::Fixed => (
+                        Some(parent),
+                        LinkJoint::Fixed,
+                        uj.name.clone(),
+                        x_pj,
+                        parent_link.num_ancestor_joints,
+                    ),
+                    ref other => {
+                        return Err(Error::input(
+                            path,
+                            format!("{jkey}.type"),
+                            format!("unsupported joint type {other:?}"),
+                        ));
+                    }
+                }
+            }
+        };
+        links.push(Link {
+            name: ul.name.clone(),
+            parent,
+            joint,
+            joint_name,
+            x_pj,
+            num_ancestor_joints,
+            collision,
+            inertial,
+        });
+    }
+    let n = joints.len();
+    let joints: [Joint; DOF] = joints
+        .try_into()
+        .map_err(|_| Error::file(path, format!("expected {DOF} revolute joints, found {n}")))?;
+    let last = joints[DOF - 1].child_link;
+    let tool_link = match links.iter().position(|l| l.name == "tool0") {
+        Some(t) => {
+            if links[t].num_ancestor_joints != DOF {
+                return Err(Error::input(
+                    path,
+                    "link[tool0]",
+                    "tool0 must hang (through fixed joints) from the last revolute joint's link",
+                ));
+            }
+            t
+        }
+        None => last,
+    };
+    Ok(RobotModel {
+        name: robot.name.clone(),
+        links,
+        joints,
+        tool_link,
+        urdf_xml: text.to_string(),
+        urdf_path: PathBuf::from(path),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn p() -> &'static Path {
+        Path::new("test.urdf")
+    }
+
+    #[test]
+    fn rocr6_loads() {
+        let m = from_str(ROCR6_URDF, Path::new(DEFAULT_URDF)).unwrap();
+        assert_eq!(m.name, "rocr6");
+        assert_eq!(m.links.len(), 8);
+        assert_eq!(m.links[0].name, "base_link");
+        assert_eq!(m.links[m.tool_link].name, "tool0");
+        for (i, j) in m.joints.iter().enumerate() {
+            assert_eq!(j.name, format!("joint{}", i + 1));
+            assert!(j.lower < 0.0 && j.upper > 0.0 && j.velocity > 0.0);
+        }
+        for l in &m.links[..7] {
+            assert!(
+                !l.collision.is_empty(),
+                "{} has no collision geometry",
+                l.name
+            );
+            assert!(l.inertial.is_some());
+        }
+    }
+
+    fn with_joint2(limit: &str, axis: &str) -> String {
+        ROCR6_URDF.replace(
+            r#"<joint name="joint2" type="revolute">
+    <parent link="link1"/>
+    <child link="link2"/>
+    <!-- RotX(pi/2) RotZ(-pi/2) -->
+    <origin xyz="0 0 0" rpy="1.5707963267948966 1.5707963267948966 0"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="-3.0543261909900767" upper="3.0543261909900767" effort="150" velocity="3.141592653589793"/>"#,
+            &format!(
+                r#"<joint name="joint2" type="revolute">
+    <parent link="link1"/>
+    <child link="link2"/>
+    <origin xyz="0 0 0" rpy="1.5707963267948966 1.5707963267948966 0"/>
+    {axis}
+    {limit}"#
+            ),
+        )
+    }
+
+    #[test]
+    fn missing_limit_and_axis_are_errors() {
+        let ok = with_joint2(
+            r#"<limit lower="-3" upper="3" effort="150" velocity="3"/>"#,
+            r#"<axis xyz="0 0 1"/>"#,
+        );
+        assert!(ok != ROCR6_URDF);
+        from_str(&ok, p()).unwrap();
+        let e = from_str(&with_joint2("", r#"<axis xyz="0 0 1"/>"#), p())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("joint[joint2]") && e.contains("<limit>"), "{e}");
+        let e = from_str(
+            &with_joint2(
+                r#"<limit lower="-3" upper="3" effort="1" velocity="3"/>"#,
+                "",
+            ),
+            p(),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("joint[joint2]") && e.contains("<axis>"), "{e}");
+        let e = from_str(
+            &with_joint2(
+                r#"<limit lower="-3" upper="3" effort="1"/>"#,
+                r#"<axis xyz="0 0 1"/>"#,
+            ),
+            p(),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("velocity"), "{e}");
+    }
+
+    #[test]
+    fn tree_errors() {
+        let e = from_str(
+            &ROCR6_URDF.replace(r#"<parent link="link3"/>"#, r#"<parent link="link9"/>"#),
+            p(),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("joint[joint4].parent") && e.contains("link9"),
+            "{e}"
+        );
+        let e = from_str(
+            &ROCR6_URDF.replace(r#"type="fixed""#, r#"type="prismatic""#),
+            p(),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("unsupported joint type"), "{e}");
+        let e = from_str("<robot name='x'><link name='a'/></robot>", p())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("expected 6 revolute joints, found 0"), "{e}");
+        let e = from_str("not xml", p()).unwrap_err().to_string();
+        assert!(e.starts_with("test.urdf: invalid XML"), "{e}");
+    }
+}
