@@ -8,10 +8,17 @@
 //! Units inside the crate: metres, radians, seconds. Millimetres appear only at the edges
 //! (scenario files with `units = "mm"`).
 
+pub mod cli;
 pub mod envelope;
 pub mod error;
 pub mod math;
 pub mod mesh;
+pub mod metrics;
+pub mod planner;
+pub mod planning_model;
 pub mod robot;
+pub mod scenario;
+pub mod scene;
+pub mod stats;
 
 pub use error::{Error, Result};

@@ -1,0 +1,157 @@
+//! `apf-arm inspect SCENARIO`: the scenario as resolved.
+
+use super::{Outcome, fmt_vec, print_json};
+use crate::error::Result;
+use crate::math::{Joints, quat_xyzw, rpy_from_rot};
+use crate::robot::kinematics::tool_pose;
+use crate::scenario::{Endpoint, EndpointSource, Scenario};
+use crate::scene::ObstacleShape;
+use clap::Args;
+use serde_json::{Value, json};
+use std::path::PathBuf;
+
+/// `inspect`.
+#[derive(Debug, Args)]
+pub struct InspectArgs {
+    /// The scenario file (TOML).
+    pub scenario: PathBuf,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn endpoint_json(s: &Scenario, e: &Endpoint) -> Value {
+    let x = tool_pose(&s.robot, &e.q);
+    let p = x.translation.vector;
+    let (source, sols) = match &e.source {
+        EndpointSource::Joints => ("joints", Vec::new()),
+        EndpointSource::Pose { solutions, .. } => (
+            "ik",
+            solutions.iter().map(|q| q.as_slice().to_vec()).collect(),
+        ),
+    };
+    json!({
+        "joints": e.q.as_slice(),
+        "tool_position": [p.x, p.y, p.z],
+        "tool_quaternion": quat_xyzw(&x.rotation),
+        "source": source,
+        "ik_solutions": sols,
+    })
+}
+
+/// The obstacles of a scenario as JSON (metres).
+pub fn obstacles_json(s: &Scenario) -> Vec<Value> {
+    s.obstacles
+        .iter()
+        .map(|o| {
+            let geom = match &o.shape {
+                ObstacleShape::Ball { center, radius } => {
+                    json!({"center": center.as_slice(), "radius": radius})
+                }
+                ObstacleShape::Cuboid { pose, half_extents } => json!({
+                    "center": pose.translation.vector.as_slice(),
+                    "size": (half_extents * 2.0).as_slice(),
+                    "rpy": rpy_from_rot(&pose.rotation),
+                }),
+                ObstacleShape::Mesh { mesh, file, pose } => json!({
+                    "file": file.display().to_string(),
+                    "position": pose.translation.vector.as_slice(),
+                    "rpy": rpy_from_rot(&pose.rotation),
+                    "vertices": mesh.vertices.len(),
+                    "triangles": mesh.triangles.len(),
+                    "aabb": {"min": mesh.aabb().0.as_slice(), "max": mesh.aabb().1.as_slice()},
+                }),
+            };
+            let env: Vec<Value> = o
+                .envelope
+                .iter()
+                .map(|sp| json!({"center": sp.center.as_slice(), "radius": sp.radius}))
+                .collect();
+            json!({"name": o.name, "shape": o.shape.kind(), "geometry": geom, "envelope": env})
+        })
+        .collect()
+}
+
+/// Run `inspect`.
+pub fn run(a: InspectArgs) -> Result<Outcome> {
+    let s = Scenario::load(&a.scenario)?;
+    if a.json {
+        print_json(&json!({
+            "name": s.name,
+            "description": s.description,
+            "file": s.file.display().to_string(),
+            "hash": s.hash,
+            "units_in_file": format!("{:?}", s.units).to_lowercase(),
+            "units": "m, rad",
+            "robot": {"name": s.robot.name, "urdf": s.robot.urdf_path.display().to_string()},
+            "start": endpoint_json(&s, &s.start),
+            "goal": endpoint_json(&s, &s.goal),
+            "obstacles": obstacles_json(&s),
+            "planners": s.planners.keys().collect::<Vec<_>>(),
+        }))?;
+        return Ok(Outcome::Ok);
+    }
+    println!(
+        "scenario {} ({}), sha256 {}",
+        s.name,
+        s.file.display(),
+        &s.hash[..12]
+    );
+    if !s.description.is_empty() {
+        println!("  {}", s.description);
+    }
+    println!(
+        "robot {} from {}",
+        s.robot.name,
+        s.robot.urdf_path.display()
+    );
+    println!(
+        "all lengths in metres, angles in radians (the file is in {:?})",
+        s.units
+    );
+    for (label, e) in [("start", &s.start), ("goal", &s.goal)] {
+        let p = tool_pose(&s.robot, &e.q).translation.vector;
+        let how = match &e.source {
+            EndpointSource::Joints => "given as joints".to_string(),
+            EndpointSource::Pose { solutions, .. } => format!(
+                "IK: nearest of {} solutions within the limits",
+                solutions.len()
+            ),
+        };
+        println!(
+            "{label:<6} q = {}  tool at {}  ({how})",
+            fmt_vec(Joints::as_slice(&e.q), 4),
+            fmt_vec(p.as_slice(), 4)
+        );
+    }
+    println!("{} obstacle(s):", s.obstacles.len());
+    for o in &s.obstacles {
+        let desc = match &o.shape {
+            ObstacleShape::Ball { center, radius } => {
+                format!("ball at {} r {radius:.4}", fmt_vec(center.as_slice(), 4))
+            }
+            ObstacleShape::Cuboid { pose, half_extents } => format!(
+                "cuboid at {} size {}",
+                fmt_vec(pose.translation.vector.as_slice(), 4),
+                fmt_vec((half_extents * 2.0).as_slice(), 4)
+            ),
+            ObstacleShape::Mesh { mesh, file, .. } => {
+                format!(
+                    "mesh {} ({} triangles)",
+                    file.display(),
+                    mesh.triangles.len()
+                )
+            }
+        };
+        println!("  {:<12} {desc}", o.name);
+        for sp in &o.envelope {
+            println!(
+                "  {:<12}   envelope sphere at {} r {:.4}",
+                "",
+                fmt_vec(sp.center.as_slice(), 4),
+                sp.radius
+            );
+        }
+    }
+    Ok(Outcome::Ok)
+}

@@ -1,0 +1,104 @@
+//! The command line: one file per subcommand, each returning an [`Outcome`] that `main`
+//! maps to the exit code (0 ok, 1 runtime failure, 2 bad input or usage).
+
+pub mod inspect;
+pub mod plan;
+pub mod robot;
+
+use crate::error::{Error, Result};
+use crate::math::{DOF, Joints};
+use clap::{Parser, Subcommand};
+
+/// apf-arm: evaluate real-time obstacle avoidance of a 6-DOF arm (the improved joint-space
+/// APF of Chen et al. 2023, its baselines, RRT-Connect) in a headless physics world.
+///
+/// Units: metres and radians on the command line and in JSON output.
+#[derive(Debug, Parser)]
+#[command(name = "apf-arm", version, about, long_about = None, propagate_version = true)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Robot kinematics: forward (fk) and inverse (ik).
+    #[command(subcommand)]
+    Robot(robot::RobotCommand),
+    /// Show a scenario as resolved: configurations after IK, obstacles, sphere envelopes.
+    Inspect(inspect::InspectArgs),
+    /// Plan a scenario with one planner and report status, counts, time and path metrics.
+    Plan(plan::PlanArgs),
+}
+
+/// How a command ended, when it did not fail with an [`Error`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// Done (exit 0).
+    Ok,
+    /// Ran, but the result is a failure the user should see in the exit code (exit 1):
+    /// an unreachable pose, a plan that did not reach its goal.
+    Failed,
+}
+
+impl Outcome {
+    /// The process exit code.
+    pub fn exit_code(self) -> i32 {
+        match self {
+            Outcome::Ok => 0,
+            Outcome::Failed => 1,
+        }
+    }
+}
+
+/// Run a parsed command line.
+pub fn run(cli: Cli) -> Result<Outcome> {
+    match cli.command {
+        Command::Robot(c) => robot::run(c),
+        Command::Inspect(a) => inspect::run(a),
+        Command::Plan(a) => plan::run(a),
+    }
+}
+
+/// Check a comma-separated list of numbers given to `flag` and turn it into a joint vector.
+pub fn joints_arg(flag: &str, v: &[f64]) -> Result<Joints> {
+    let a: [f64; DOF] = fixed_arg(flag, v, "one angle per joint, rad")?;
+    Ok(Joints::from(a))
+}
+
+/// Check a comma-separated list of `N` finite numbers given to `flag`.
+pub fn fixed_arg<const N: usize>(flag: &str, v: &[f64], what: &str) -> Result<[f64; N]> {
+    if v.len() != N {
+        return Err(Error::usage(format!(
+            "{flag}: expected {N} comma-separated numbers ({what}), got {}",
+            v.len()
+        )));
+    }
+    let mut out = [0.0; N];
+    for (i, x) in v.iter().enumerate() {
+        if !x.is_finite() {
+            return Err(Error::usage(format!(
+                "{flag}: value {} is not a finite number",
+                i + 1
+            )));
+        }
+        out[i] = *x;
+    }
+    Ok(out)
+}
+
+/// Print `value` as pretty JSON on stdout.
+pub fn print_json(value: &serde_json::Value) -> Result<()> {
+    let s =
+        serde_json::to_string_pretty(value).map_err(|e| Error::runtime(format!("JSON: {e}")))?;
+    println!("{s}");
+    Ok(())
+}
+
+/// Format a vector for people: `[0.1234, -0.5000, ...]` with `prec` decimals.
+pub fn fmt_vec(v: &[f64], prec: usize) -> String {
+    let parts: Vec<String> = v.iter().map(|x| format!("{x:.prec$}")).collect();
+    format!("[{}]", parts.join(", "))
+}

@@ -1,0 +1,153 @@
+//! `apf-arm plan SCENARIO`: plan once (or N times for timing) and report the metrics.
+
+use super::{Outcome, fmt_vec, print_json};
+use crate::error::{Error, Result};
+use crate::metrics::path_metrics;
+use crate::planner::{self, PlanOutcome, Problem};
+use crate::planning_model::PlanningModel;
+use crate::scenario::Scenario;
+use crate::stats::percentile;
+use clap::Args;
+use serde_json::json;
+use std::path::PathBuf;
+
+/// `plan`.
+#[derive(Debug, Args)]
+pub struct PlanArgs {
+    /// The scenario file (TOML).
+    pub scenario: PathBuf,
+    /// The planner.
+    #[arg(long, default_value = "improved-apf", value_parser = clap::builder::PossibleValuesParser::new(planner::AVAILABLE))]
+    pub planner: String,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Plan N times and report the median and 95th percentile of the plan time.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    pub repeat: u32,
+    /// Include per-iteration diagnostics in the JSON (U_att, U_rep, forces, lambda, ...).
+    #[arg(long)]
+    pub diagnostics: bool,
+    /// Seed of the planner's random stream (randomized planners only).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+/// Run `plan`.
+pub fn run(a: PlanArgs) -> Result<Outcome> {
+    let scenario = Scenario::load(&a.scenario)?;
+    let model = PlanningModel::from_scenario(&scenario);
+    let planner = planner::from_scenario(&a.planner, &scenario)?;
+    let problem = Problem {
+        model: &model,
+        start: scenario.start.q,
+        goal: scenario.goal.q,
+        seed: a.seed,
+        diagnostics: a.diagnostics,
+    };
+    let mut times = Vec::with_capacity(a.repeat as usize);
+    let mut outcome: Option<PlanOutcome> = None;
+    for _ in 0..a.repeat {
+        let o = planner.plan(&problem);
+        times.push(o.stats.wall_time.as_secs_f64());
+        if outcome.is_none() {
+            outcome = Some(o);
+        }
+    }
+    let o = outcome.ok_or_else(|| Error::runtime("no plan was run"))?;
+    let med = percentile(&times, 50.0).unwrap_or(0.0);
+    let p95 = percentile(&times, 95.0).unwrap_or(0.0);
+    let m = path_metrics(&model, &o.path);
+    if a.json {
+        let path: Vec<&[f64]> = o.path.iter().map(|q| q.as_slice()).collect();
+        let mut v = json!({
+            "scenario": scenario.name,
+            "planner": planner.name(),
+            "status": o.status.as_str(),
+            "message": o.message,
+            "iterations": o.stats.iterations,
+            "field_evaluations": o.stats.field_evaluations,
+            "virtual_activations": o.stats.virtual_activations,
+            "plan_time_s": med,
+            "plan_time_p95_s": p95,
+            "repeats": a.repeat,
+            "joint_increment_rad": m.joint_increment_rad,
+            "ee_path_length_m": m.ee_path_length_m,
+            "min_clearance_m": finite_or_null(m.min_clearance_m),
+            "max_joint_step_rad": m.max_joint_step_rad,
+            "waypoints": m.waypoints,
+            "start": scenario.start.q.as_slice(),
+            "goal": scenario.goal.q.as_slice(),
+            "params": planner.params_json(),
+            "path": path,
+        });
+        if let Some(d) = &o.diagnostics {
+            v["diagnostics"] =
+                serde_json::to_value(d).map_err(|e| Error::runtime(format!("JSON: {e}")))?;
+        }
+        print_json(&v)?;
+    } else {
+        println!("scenario {}  planner {}", scenario.name, planner.name());
+        println!(
+            "status            {}{}",
+            o.status,
+            o.message
+                .as_ref()
+                .map(|m| format!(" ({m})"))
+                .unwrap_or_default()
+        );
+        println!("iterations        {}", o.stats.iterations);
+        println!("field evaluations {}", o.stats.field_evaluations);
+        if o.stats.virtual_activations > 0 {
+            println!(
+                "virtual obstacle  {} activation(s)",
+                o.stats.virtual_activations
+            );
+        }
+        if a.repeat > 1 {
+            println!(
+                "plan time         {:.1} us median, {:.1} us p95 over {} runs",
+                med * 1e6,
+                p95 * 1e6,
+                a.repeat
+            );
+        } else {
+            println!(
+                "plan time         {:.1} us (one run; --repeat N for a median)",
+                med * 1e6
+            );
+        }
+        println!(
+            "joint increment   {:.4} rad (total joint travel)",
+            m.joint_increment_rad
+        );
+        println!("tool path length  {:.1} mm", m.ee_path_length_m * 1e3);
+        println!(
+            "min clearance     {:.1} mm (planning model: arm points to envelope spheres)",
+            m.min_clearance_m * 1e3
+        );
+        println!("largest step      {:.4} rad", m.max_joint_step_rad);
+        println!(
+            "start             {}",
+            fmt_vec(scenario.start.q.as_slice(), 4)
+        );
+        println!(
+            "goal              {}",
+            fmt_vec(scenario.goal.q.as_slice(), 4)
+        );
+    }
+    Ok(if o.status == planner::PlanStatus::Reached {
+        Outcome::Ok
+    } else {
+        Outcome::Failed
+    })
+}
+
+/// JSON has no infinity: `null` for a non-finite value.
+pub fn finite_or_null(v: f64) -> serde_json::Value {
+    if v.is_finite() {
+        json!(v)
+    } else {
+        serde_json::Value::Null
+    }
+}

@@ -1,0 +1,290 @@
+//! The potential field of the paper (Eq. 4-17), shared by every APF planner so that their
+//! field-evaluation counts and times compare like for like.
+//!
+//! - attraction in joint space (Eq. 4, 7, 8): `U_att = 1/2 mu |q - q_goal|^2`,
+//!   `F_att = -mu (q - q_goal)`;
+//! - repulsion (Eq. 5, 10, 13, 14) from each obstacle's nearest envelope sphere and the
+//!   sphere adjacent to it, on every arm point: `d = |p - c| - r1 - r2`,
+//!   `U_rep = 1/2 k (1/d - 1/d0)^2` for `d <= d0`,
+//!   `F_rep = k (1/d - 1/d0) (1/d^2) J^T (p - c) / |p - c|` (the analytic gradient);
+//! - the virtual obstacle (Eq. 16, 17) at the centre of the sphere enveloping an obstacle,
+//!   with `d = |p - c|` (no radius subtracted), gain `k_v` and influence `d0_v`.
+//!
+//! Distances `d` are floored at [`FieldParams::d_min`] so that an arm point that has entered
+//! an envelope is pushed out hard instead of seeing the sign of `1/d` flip; a point exactly at
+//! a sphere centre is pushed along world +z. Nothing here can produce NaN from finite input.
+//!
+//! Units: metres for distances, radians for joints; `mu` in 1/rad^2-scaled potential units,
+//! `k` in m^2 (so that `U_rep` and `U_att` are both dimensionless).
+
+use crate::math::{Jacobian3, Joints, Vec3};
+use crate::planning_model::PlanningModel;
+use crate::robot::KinematicsData;
+use crate::robot::kinematics::{forward_kinematics, point_jacobian};
+
+/// Parameters of the potential itself (the clamps and step rules live with each planner).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FieldParams {
+    /// Attractive gain `mu` (Eq. 4).
+    pub mu: f64,
+    /// Repulsive gain `k` (Eq. 5), m^2.
+    pub k: f64,
+    /// Influence distance `d0` (Eq. 5), m.
+    pub d0: f64,
+    /// Floor on the distance used in the repulsive terms, m.
+    pub d_min: f64,
+}
+
+/// The nearest (point, sphere) pair of an evaluation.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct Nearest {
+    /// Signed distance `|p - c| - r1 - r2` (m); negative inside the envelope.
+    pub distance: f64,
+    /// Index of the arm point.
+    pub point: usize,
+    /// Index of the sphere in [`PlanningModel::spheres`].
+    pub sphere: usize,
+    /// Index of the obstacle.
+    pub obstacle: usize,
+}
+
+/// Scratch buffers for field evaluations (no allocation per call).
+#[derive(Debug, Clone)]
+pub struct FieldScratch {
+    /// Kinematics of the last evaluated configuration.
+    pub kin: KinematicsData,
+    /// World positions of the arm points at the last evaluated configuration.
+    pub points_w: Vec<Vec3>,
+    /// Cartesian repulsive force on each point (before `J^T`), last evaluation.
+    pub point_force: Vec<Vec3>,
+    jac: Jacobian3,
+}
+
+impl FieldScratch {
+    /// Buffers for a model.
+    pub fn new(model: &PlanningModel) -> Self {
+        FieldScratch {
+            kin: KinematicsData::new(&model.robot),
+            points_w: vec![Vec3::zeros(); model.points.len()],
+            point_force: vec![Vec3::zeros(); model.points.len()],
+            jac: Jacobian3::zeros(),
+        }
+    }
+}
+
+/// The result of one field evaluation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FieldEval {
+    /// Attractive potential.
+    pub u_att: f64,
+    /// Repulsive potential.
+    pub u_rep: f64,
+    /// Attractive force in joint space (unclamped).
+    pub f_att: Joints,
+    /// Repulsive force in joint space, each point's contribution clamped to `f_rep_max`
+    /// (zero when forces were not asked for).
+    pub f_rep: Joints,
+    /// The nearest point-sphere pair (None without obstacles).
+    pub nearest: Option<Nearest>,
+    /// Number of (point, sphere) terms inside the influence distance.
+    pub active_terms: usize,
+}
+
+impl FieldEval {
+    /// Total potential `U = U_att + U_rep`.
+    pub fn u(&self) -> f64 {
+        self.u_att + self.u_rep
+    }
+}
+
+/// Clamp the Euclidean norm of `v` to `max` (no-op for `max` = infinity).
+#[inline]
+pub fn clamp_norm(v: &mut Joints, max: f64) {
+    let n = v.norm();
+    if n > max && n > 0.0 {
+        *v *= max / n;
+    }
+}
+
+/// A (sphere index, signed distance, distance to the centre) triple.
+type Term = (usize, f64, f64);
+
+/// The nearest sphere of obstacle `o` to point `p` and its nearer neighbour in the series.
+#[inline]
+fn nearest_pair(model: &PlanningModel, o: usize, p: &Vec3, r2: f64) -> (Term, Option<Term>) {
+    let range = model.obstacles[o].spheres.clone();
+    let mut best = (range.start, f64::INFINITY, 0.0);
+    for j in range.clone() {
+        let s = &model.spheres[j];
+        let dist_c = (p - s.center).norm();
+        let d = dist_c - s.radius - r2;
+        if d < best.1 {
+            best = (j, d, dist_c);
+        }
+    }
+    let mut adj: Option<Term> = None;
+    for j in [best.0.wrapping_sub(1), best.0 + 1] {
+        if j >= range.start && j < range.end {
+            let s = &model.spheres[j];
+            let dist_c = (p - s.center).norm();
+            let d = dist_c - s.radius - r2;
+            if adj.is_none_or(|a| d < a.1) {
+                adj = Some((j, d, dist_c));
+            }
+        }
+    }
+    (best, adj)
+}
+
+/// Evaluate the field at `q`: potentials, the attractive force, and (when `forces`) the
+/// repulsive force through the analytic gradient (Eq. 14), each point's Cartesian force
+/// clamped to `f_rep_max` in joint space. Counts as one field evaluation.
+pub fn evaluate(
+    model: &PlanningModel,
+    params: &FieldParams,
+    q: &Joints,
+    goal: &Joints,
+    scratch: &mut FieldScratch,
+    forces: bool,
+    f_rep_max: f64,
+) -> FieldEval {
+    let diff = q - goal;
+    let u_att = 0.5 * params.mu * diff.norm_squared();
+    let f_att = -params.mu * diff;
+    forward_kinematics(&model.robot, &mut scratch.kin, q);
+    let mut u_rep = 0.0;
+    let mut f_rep = Joints::zeros();
+    let mut nearest: Option<Nearest> = None;
+    let mut active_terms = 0;
+    let inv_d0 = 1.0 / params.d0;
+    for (i, pt) in model.points.iter().enumerate() {
+        let p = scratch.kin.x_wl[pt.link] * nalgebra::Point3::from(pt.p_l);
+        let p = p.coords;
+        scratch.points_w[i] = p;
+        scratch.point_force[i] = Vec3::zeros();
+        let mut cart = Vec3::zeros();
+        let mut point_f = Joints::zeros();
+        let mut have_jac = false;
+        for o in 0..model.obstacles.len() {
+            if model.obstacles[o].spheres.is_empty() {
+                continue;
+            }
+            let (best, adj) = nearest_pair(model, o, &p, pt.radius);
+            if nearest.is_none_or(|n| best.1 < n.distance) {
+                nearest = Some(Nearest {
+                    distance: best.1,
+                    point: i,
+                    sphere: best.0,
+                    obstacle: o,
+                });
+            }
+            for (j, d, dist_c) in std::iter::once(best).chain(adj) {
+                if d > params.d0 {
+                    continue;
+                }
+                active_terms += 1;
+                let d = d.max(params.d_min);
+                let t = 1.0 / d - inv_d0;
+                u_rep += 0.5 * params.k * t * t;
+                if forces {
+                    let dir = if dist_c > 1e-12 {
+                        (p - model.spheres[j].center) / dist_c
+                    } else {
+                        Vec3::z()
+                    };
+                    let mag = params.k * t / (d * d);
+                    cart += mag * dir;
+                    if !have_jac {
+                        point_jacobian(&model.robot, &scratch.kin, pt.link, &p, &mut scratch.jac);
+                        have_jac = true;
+                    }
+                    point_f += scratch.jac.transpose() * (mag * dir);
+                }
+            }
+        }
+        if forces && have_jac {
+            let n = point_f.norm();
+            if n > f_rep_max && n > 0.0 {
+                let s = f_rep_max / n;
+                point_f *= s;
+                cart *= s;
+            }
+            scratch.point_force[i] = cart;
+            f_rep += point_f;
+        }
+    }
+    FieldEval {
+        u_att,
+        u_rep,
+        f_att,
+        f_rep,
+        nearest,
+        active_terms,
+    }
+}
+
+/// The virtual obstacle's force (Eq. 16-17) at the configuration of the last [`evaluate`]
+/// call (no new kinematics): every point within `d0_v` of an obstacle's enveloping-sphere
+/// centre is pushed away from it with gain `k_v`; each point's share clamped to `f_max`.
+pub fn virtual_force(
+    model: &PlanningModel,
+    scratch: &mut FieldScratch,
+    k_v: f64,
+    d0_v: f64,
+    d_min: f64,
+    f_max: f64,
+) -> Joints {
+    let mut total = Joints::zeros();
+    for (i, pt) in model.points.iter().enumerate() {
+        let p = scratch.points_w[i];
+        let mut point_f = Joints::zeros();
+        let mut have_jac = false;
+        for o in &model.obstacles {
+            let c = o.enclosing.center;
+            let dist = (p - c).norm();
+            if dist > d0_v {
+                continue;
+            }
+            let d = dist.max(d_min);
+            let dir = if dist > 1e-12 {
+                (p - c) / dist
+            } else {
+                Vec3::z()
+            };
+            let mag = k_v * (1.0 / d - 1.0 / d0_v) / (d * d);
+            if !have_jac {
+                point_jacobian(&model.robot, &scratch.kin, pt.link, &p, &mut scratch.jac);
+                have_jac = true;
+            }
+            point_f += scratch.jac.transpose() * (mag * dir);
+        }
+        clamp_norm(&mut point_f, f_max);
+        total += point_f;
+    }
+    total
+}
+
+/// The total potential at `q` (attraction + repulsion), for the value-based baselines.
+pub fn potential(
+    model: &PlanningModel,
+    params: &FieldParams,
+    q: &Joints,
+    goal: &Joints,
+    scratch: &mut FieldScratch,
+) -> f64 {
+    evaluate(model, params, q, goal, scratch, false, f64::INFINITY).u()
+}
+
+/// Minimum signed distance between the arm points and the envelope spheres at `q` (m;
+/// negative inside), without the influence cut-off. Infinity without obstacles.
+pub fn clearance(model: &PlanningModel, q: &Joints, scratch: &mut FieldScratch) -> f64 {
+    forward_kinematics(&model.robot, &mut scratch.kin, q);
+    let mut best = f64::INFINITY;
+    for pt in &model.points {
+        let p = (scratch.kin.x_wl[pt.link] * nalgebra::Point3::from(pt.p_l)).coords;
+        for s in &model.spheres {
+            best = best.min((p - s.center).norm() - s.radius - pt.radius);
+        }
+    }
+    best
+}

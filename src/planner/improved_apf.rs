@@ -1,0 +1,366 @@
+//! The improved artificial potential field in joint space: Chen et al. 2023, Algorithm 1.
+//!
+//! Each cycle evaluates the field once ([`field::evaluate`]): the attraction in joint space,
+//! and the repulsion of every arm point by each obstacle's nearest envelope sphere and the
+//! sphere adjacent to it, through the analytic gradient `J^T (p - c) / |p - c|` (Eq. 14).
+//! Then:
+//!
+//! 1. clamps (Solution 2 and Alg. 1 line 7): `|F_att| <= f_att_max`; each point's repulsion
+//!    and the total `|F_rep| <= f_rep_max`;
+//! 2. local minimum (Eq. 15): not at the goal, a repulsive force acting and
+//!    `|F_att + F_rep| < local_min_force`, or no progress toward the goal by
+//!    `stall_progress` within `stall_window` cycles. Then the virtual obstacle (Eq. 16-17) at
+//!    the centre of the sphere enveloping each obstacle switches on for `virtual_hold`
+//!    cycles, with `k_v = virtual_k_factor * k` and `d0_v = virtual_d0_factor * d0`; after
+//!    `max_virtual` activations the plan ends as a local minimum;
+//! 3. step (Eq. 11-12): `q += lambda * F` with
+//!    `lambda = step_base + step_goal * |q - q_goal| + step_obstacle * d(q, q_obs)`,
+//!    `d(q, q_obs)` the nearest point-sphere distance capped at `d0`;
+//! 4. joint limits (Solution 3): where a step would take a joint past its limit, the
+//!    repulsive part of that joint's step is scaled down (a per-joint `k`); the result is
+//!    clamped to the limits, so the path never leaves them;
+//! 5. stop when `|q - q_goal| <= goal_tolerance` (Alg. 1 line 3) or after `max_iterations`.
+//!
+//! The paper overloads e1, e2, e3 (step-size gains, goal tolerance, local-minimum threshold
+//! and force clamp); here each has its own name. Units: rad for joint-space quantities,
+//! metres for distances, `k` in m^2.
+
+use super::field::{self, FieldParams, FieldScratch, clamp_norm};
+use super::params::{CheckParams, non_negative, positive, positive_or_inf};
+use super::{IterationDiag, PlanOutcome, PlanStats, PlanStatus, Planner, Problem};
+use crate::math::{DOF, Joints};
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Parameters of [`ImprovedApf`]: `[planner.improved-apf]`. All optional; SI units.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ImprovedApfParams {
+    /// Attractive gain `mu` (Eq. 4).
+    pub mu: f64,
+    /// Repulsive gain `k` (Eq. 5), m^2.
+    pub k: f64,
+    /// Influence distance `d0` of the envelope spheres (Eq. 5), m.
+    pub d0: f64,
+    /// Floor on distances in the repulsive terms, m (keeps the push finite inside an envelope).
+    pub d_min: f64,
+    /// Clamp on |F_att| (Solution 2), rad.
+    pub f_att_max: f64,
+    /// Clamp on each point's |F_rep| and on the total (Alg. 1 line 7 and Solution 2), rad.
+    pub f_rep_max: f64,
+    /// `e1` of Eq. 12: the base step size.
+    pub step_base: f64,
+    /// `e2` of Eq. 12: step growth per radian of distance to the goal, 1/rad.
+    pub step_goal: f64,
+    /// `e3` of Eq. 12: step growth per metre of clearance (capped at d0), 1/m.
+    pub step_obstacle: f64,
+    /// Goal tolerance on |q - q_goal| (Alg. 1's first e1), rad.
+    pub goal_tolerance: f64,
+    /// Local-minimum threshold on |F_att + F_rep| (Alg. 1's e2, Eq. 15), rad.
+    pub local_min_force: f64,
+    /// Cycles without `stall_progress` toward the goal that also count as a local minimum.
+    pub stall_window: usize,
+    /// Progress toward the goal that resets the stall window, rad.
+    pub stall_progress: f64,
+    /// Use the virtual obstacle of Section 3.3.
+    pub virtual_obstacle: bool,
+    /// `k_v / k` (the paper: 1 to 1000).
+    pub virtual_k_factor: f64,
+    /// `d0_v / d0` (the paper: 1.5 to 3).
+    pub virtual_d0_factor: f64,
+    /// Cycles the virtual obstacle stays on once switched on.
+    pub virtual_hold: usize,
+    /// Activations of the virtual obstacle before giving up.
+    pub max_virtual: usize,
+    /// Scale down the repulsive step of a joint that it would push past its limit (Solution 3).
+    pub joint_limit_scaling: bool,
+    /// Cycle cap.
+    pub max_iterations: usize,
+}
+
+impl Default for ImprovedApfParams {
+    fn default() -> Self {
+        ImprovedApfParams {
+            mu: 1.0,
+            k: 2e-5,
+            d0: 0.1,
+            d_min: 1e-3,
+            f_att_max: 0.1,
+            f_rep_max: 0.1,
+            step_base: 0.5,
+            step_goal: 0.5,
+            step_obstacle: 0.5,
+            goal_tolerance: 1e-3,
+            local_min_force: 2e-3,
+            stall_window: 50,
+            stall_progress: 1e-3,
+            virtual_obstacle: true,
+            virtual_k_factor: 10.0,
+            virtual_d0_factor: 2.0,
+            virtual_hold: 30,
+            max_virtual: 10,
+            joint_limit_scaling: true,
+            max_iterations: 2000,
+        }
+    }
+}
+
+impl CheckParams for ImprovedApfParams {
+    fn check(&self) -> Result<(), (String, String)> {
+        positive("mu", self.mu)?;
+        non_negative("k", self.k)?;
+        positive("d0", self.d0)?;
+        positive("d_min", self.d_min)?;
+        positive_or_inf("f_att_max", self.f_att_max)?;
+        positive_or_inf("f_rep_max", self.f_rep_max)?;
+        positive("step_base", self.step_base)?;
+        non_negative("step_goal", self.step_goal)?;
+        non_negative("step_obstacle", self.step_obstacle)?;
+        positive("goal_tolerance", self.goal_tolerance)?;
+        non_negative("local_min_force", self.local_min_force)?;
+        non_negative("stall_progress", self.stall_progress)?;
+        positive("virtual_k_factor", self.virtual_k_factor)?;
+        positive("virtual_d0_factor", self.virtual_d0_factor)?;
+        if self.d_min >= self.d0 {
+            return Err((
+                "d_min".into(),
+                format!("must be below d0 ({}), got {}", self.d0, self.d_min),
+            ));
+        }
+        if self.stall_window == 0 {
+            return Err(("stall_window".into(), "must be >= 1".into()));
+        }
+        if self.max_iterations == 0 {
+            return Err(("max_iterations".into(), "must be >= 1".into()));
+        }
+        Ok(())
+    }
+}
+
+impl ImprovedApfParams {
+    /// The potential's own parameters.
+    pub fn field(&self) -> FieldParams {
+        FieldParams {
+            mu: self.mu,
+            k: self.k,
+            d0: self.d0,
+            d_min: self.d_min,
+        }
+    }
+}
+
+/// The improved APF planner.
+#[derive(Debug, Clone, Default)]
+pub struct ImprovedApf {
+    /// Its parameters.
+    pub params: ImprovedApfParams,
+}
+
+/// Validity of the endpoints in the planning model, shared by the planners.
+pub fn check_endpoints(
+    problem: &Problem,
+    scratch: &mut FieldScratch,
+) -> Option<(PlanStatus, String)> {
+    let m = problem.model;
+    if !crate::math::all_finite(problem.start.as_slice()) || !m.within_limits(&problem.start) {
+        return Some((
+            PlanStatus::InvalidStart,
+            "start outside the joint limits".into(),
+        ));
+    }
+    if !crate::math::all_finite(problem.goal.as_slice()) || !m.within_limits(&problem.goal) {
+        return Some((
+            PlanStatus::InvalidGoal,
+            "goal outside the joint limits".into(),
+        ));
+    }
+    let c = field::clearance(m, &problem.start, scratch);
+    if c < 0.0 {
+        return Some((
+            PlanStatus::InvalidStart,
+            format!("start inside an envelope sphere ({:.1} mm)", c * 1e3),
+        ));
+    }
+    let c = field::clearance(m, &problem.goal, scratch);
+    if c < 0.0 {
+        return Some((
+            PlanStatus::InvalidGoal,
+            format!("goal inside an envelope sphere ({:.1} mm)", c * 1e3),
+        ));
+    }
+    None
+}
+
+/// The joint (if any) sitting at a limit.
+pub fn joint_at_limit(problem: &Problem, q: &Joints) -> Option<usize> {
+    let m = problem.model;
+    (0..DOF).find(|&i| (q[i] - m.lower[i]).abs() < 1e-9 || (q[i] - m.upper[i]).abs() < 1e-9)
+}
+
+/// Turn a stall into `LocalMinimum` or, when a joint sits at its limit, `JointLimit`.
+pub fn stall_status(
+    problem: &Problem,
+    q: &Joints,
+    what: PlanStatus,
+) -> (PlanStatus, Option<String>) {
+    match joint_at_limit(problem, q) {
+        Some(j) => (
+            PlanStatus::JointLimit,
+            Some(format!(
+                "stalled with {} at its limit",
+                problem.model.robot.joints[j].name
+            )),
+        ),
+        None => (what, None),
+    }
+}
+
+impl Planner for ImprovedApf {
+    fn name(&self) -> &'static str {
+        "improved-apf"
+    }
+
+    fn params_json(&self) -> serde_json::Value {
+        serde_json::to_value(self.params).unwrap_or_default()
+    }
+
+    fn plan(&self, problem: &Problem) -> PlanOutcome {
+        let t0 = Instant::now();
+        let p = &self.params;
+        let m = problem.model;
+        let fp = p.field();
+        let mut scratch = FieldScratch::new(m);
+        let mut stats = PlanStats::default();
+        let mut path = Vec::with_capacity((p.max_iterations + 2).min(4096));
+        path.push(problem.start);
+        let mut diags = problem.diagnostics.then(Vec::new);
+        let finish = |status, path, mut stats: PlanStats, diags, message| {
+            stats.wall_time = t0.elapsed();
+            PlanOutcome {
+                status,
+                path,
+                stats,
+                diagnostics: diags,
+                message,
+            }
+        };
+        if let Some((status, msg)) = check_endpoints(problem, &mut scratch) {
+            return finish(status, path, stats, diags, Some(msg));
+        }
+        let goal = problem.goal;
+        let mut q = problem.start;
+        let mut best_goal = f64::INFINITY;
+        let mut last_progress = 0usize;
+        let mut virtual_left = 0usize;
+        let (k_v, d0_v) = (p.k * p.virtual_k_factor, p.d0 * p.virtual_d0_factor);
+        let mut status = PlanStatus::IterationLimit;
+        let mut message = None;
+        for it in 0..p.max_iterations {
+            let goal_dist = (q - goal).norm();
+            if goal_dist <= p.goal_tolerance {
+                status = PlanStatus::Reached;
+                break;
+            }
+            let eval = field::evaluate(m, &fp, &q, &goal, &mut scratch, true, p.f_rep_max);
+            stats.field_evaluations += 1;
+            stats.iterations += 1;
+            let mut f_att = eval.f_att;
+            clamp_norm(&mut f_att, p.f_att_max);
+            let mut f_rep = eval.f_rep;
+            clamp_norm(&mut f_rep, p.f_rep_max);
+            let f = f_att + f_rep;
+            if goal_dist < best_goal - p.stall_progress {
+                best_goal = goal_dist;
+                last_progress = it;
+            }
+            let stalled = (eval.active_terms > 0 && f.norm() < p.local_min_force)
+                || it - last_progress >= p.stall_window;
+            if virtual_left == 0 && stalled {
+                if p.virtual_obstacle
+                    && stats.virtual_activations < p.max_virtual
+                    && !m.obstacles.is_empty()
+                {
+                    virtual_left = p.virtual_hold.max(1);
+                    stats.virtual_activations += 1;
+                    last_progress = it;
+                    best_goal = goal_dist;
+                } else {
+                    (status, message) = stall_status(problem, &q, PlanStatus::LocalMinimum);
+                    break;
+                }
+            }
+            let mut f_vir = Joints::zeros();
+            let virtual_on = virtual_left > 0;
+            if virtual_on {
+                f_vir = field::virtual_force(m, &mut scratch, k_v, d0_v, p.d_min, p.f_rep_max);
+                clamp_norm(&mut f_vir, p.f_rep_max);
+                virtual_left -= 1;
+            }
+            let d_obs = eval.nearest.map_or(p.d0, |n| n.distance.clamp(0.0, p.d0));
+            let lambda = p.step_base + p.step_goal * goal_dist + p.step_obstacle * d_obs;
+            let push = f_rep + f_vir;
+            let mut step = lambda * (f_att + push);
+            if p.joint_limit_scaling {
+                for i in 0..DOF {
+                    let next = q[i] + step[i];
+                    let bound = if next > m.upper[i] {
+                        m.upper[i]
+                    } else if next < m.lower[i] {
+                        m.lower[i]
+                    } else {
+                        continue;
+                    };
+                    let rep = lambda * push[i];
+                    let att = lambda * f_att[i];
+                    // Reduce this joint's repulsive gain so that the step stops at the limit.
+                    if rep != 0.0 && (bound - q[i]) * rep > 0.0 {
+                        let s = ((bound - q[i] - att) / rep).clamp(0.0, 1.0);
+                        step[i] = att + s * rep;
+                    }
+                }
+            }
+            let next = Joints::from_fn(|i, _| (q[i] + step[i]).clamp(m.lower[i], m.upper[i]));
+            if !crate::math::all_finite(next.as_slice()) {
+                status = PlanStatus::NumericalError;
+                message = Some(format!("non-finite configuration at iteration {it}"));
+                break;
+            }
+            if let Some(d) = diags.as_mut() {
+                d.push(IterationDiag {
+                    iteration: it,
+                    u_att: eval.u_att,
+                    u_rep: eval.u_rep,
+                    f_att: f_att.norm(),
+                    f_rep: f_rep.norm(),
+                    f_vir: f_vir.norm(),
+                    f_total: (f_att + push).norm(),
+                    lambda,
+                    goal_distance: goal_dist,
+                    nearest_distance: eval.nearest.map(|n| n.distance),
+                    nearest_point: eval.nearest.map(|n| n.point),
+                    nearest_sphere: eval.nearest.map(|n| n.sphere),
+                    nearest_obstacle: eval.nearest.map(|n| n.obstacle),
+                    virtual_on,
+                    q: q.as_slice().to_vec(),
+                    point_forces: scratch
+                        .point_force
+                        .iter()
+                        .map(|v| [v.x, v.y, v.z])
+                        .collect(),
+                });
+            }
+            q = next;
+            path.push(q);
+        }
+        if status == PlanStatus::IterationLimit && (q - goal).norm() <= p.goal_tolerance {
+            status = PlanStatus::Reached;
+        }
+        if status == PlanStatus::IterationLimit {
+            (status, message) = stall_status(problem, &q, PlanStatus::IterationLimit);
+        }
+        if status == PlanStatus::Reached && q != goal {
+            path.push(goal);
+        }
+        finish(status, path, stats, diags, message)
+    }
+}

@@ -1,0 +1,180 @@
+//! Planners: one trait, one problem type, one outcome type (OMPL's `PlannerStatus` shape).
+//!
+//! A planning failure is an outcome ([`PlanStatus`]), not an error. Every planner reports the
+//! same [`PlanStats`]; the field-evaluation count is what the paper's speed claim is about.
+
+pub mod field;
+pub mod improved_apf;
+pub mod params;
+
+use crate::math::Joints;
+use crate::planning_model::PlanningModel;
+use serde::Serialize;
+use std::time::Duration;
+
+/// How a plan ended.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, serde::Deserialize, PartialOrd, Ord,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum PlanStatus {
+    /// The goal was reached within tolerance.
+    Reached,
+    /// Stalled where attraction and repulsion cancel (and the virtual obstacle did not help).
+    LocalMinimum,
+    /// The iteration cap was hit.
+    IterationLimit,
+    /// Stalled against a joint limit.
+    JointLimit,
+    /// The Jacobian became singular (Cartesian APF).
+    Singular,
+    /// The start lies outside the joint limits or inside an envelope.
+    InvalidStart,
+    /// The goal lies outside the joint limits or inside an envelope.
+    InvalidGoal,
+    /// A time budget ran out.
+    Timeout,
+    /// A non-finite number appeared.
+    NumericalError,
+}
+
+impl PlanStatus {
+    /// Lower-case name, as in JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PlanStatus::Reached => "reached",
+            PlanStatus::LocalMinimum => "local_minimum",
+            PlanStatus::IterationLimit => "iteration_limit",
+            PlanStatus::JointLimit => "joint_limit",
+            PlanStatus::Singular => "singular",
+            PlanStatus::InvalidStart => "invalid_start",
+            PlanStatus::InvalidGoal => "invalid_goal",
+            PlanStatus::Timeout => "timeout",
+            PlanStatus::NumericalError => "numerical_error",
+        }
+    }
+}
+
+impl std::fmt::Display for PlanStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// A planning problem: the planning model, start and goal, a seed for randomized planners.
+#[derive(Debug, Clone, Copy)]
+pub struct Problem<'a> {
+    /// What the planner sees.
+    pub model: &'a PlanningModel,
+    /// Start configuration (rad).
+    pub start: Joints,
+    /// Goal configuration (rad).
+    pub goal: Joints,
+    /// Seed of the planner's random stream (ignored by deterministic planners).
+    pub seed: u64,
+    /// Collect per-iteration diagnostics (costs nothing when false).
+    pub diagnostics: bool,
+}
+
+/// Counters every planner reports.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct PlanStats {
+    /// Iterations (cycles, generations, tree extensions).
+    pub iterations: usize,
+    /// Field evaluations (APF) or validity checks (GA, RRT).
+    pub field_evaluations: usize,
+    /// Wall time of the plan call.
+    #[serde(serialize_with = "ser_secs")]
+    pub wall_time: Duration,
+    /// Worst Jacobian condition number met (Cartesian APF only).
+    pub worst_condition: Option<f64>,
+    /// How many times the virtual obstacle was switched on (improved APF only).
+    pub virtual_activations: usize,
+}
+
+fn ser_secs<S: serde::Serializer>(d: &Duration, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_f64(d.as_secs_f64())
+}
+
+/// Diagnostics of one iteration (collected only when [`Problem::diagnostics`] is set).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct IterationDiag {
+    /// Iteration number (0-based).
+    pub iteration: usize,
+    /// Attractive potential.
+    pub u_att: f64,
+    /// Repulsive potential.
+    pub u_rep: f64,
+    /// |F_att| after its clamp.
+    pub f_att: f64,
+    /// |F_rep| after its clamp.
+    pub f_rep: f64,
+    /// |F_rep_vir| (0 when the virtual obstacle is off).
+    pub f_vir: f64,
+    /// |F_total|.
+    pub f_total: f64,
+    /// Step size lambda (Eq. 12).
+    pub lambda: f64,
+    /// Joint-space distance to the goal (rad).
+    pub goal_distance: f64,
+    /// Nearest point-sphere distance (m), if there are obstacles.
+    pub nearest_distance: Option<f64>,
+    /// Which arm point is nearest.
+    pub nearest_point: Option<usize>,
+    /// Which sphere is nearest.
+    pub nearest_sphere: Option<usize>,
+    /// Which obstacle that sphere belongs to.
+    pub nearest_obstacle: Option<usize>,
+    /// The virtual obstacle is on this iteration.
+    pub virtual_on: bool,
+    /// Configuration at the start of the iteration (rad).
+    pub q: Vec<f64>,
+    /// Cartesian repulsive force on each arm point (for force arrows).
+    pub point_forces: Vec<[f64; 3]>,
+}
+
+/// What a planner returns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanOutcome {
+    /// How it ended.
+    pub status: PlanStatus,
+    /// The joint path from the start (first) to the last state reached (last); within the
+    /// joint limits.
+    pub path: Vec<Joints>,
+    /// Counters and time.
+    pub stats: PlanStats,
+    /// Per-iteration diagnostics, when asked for.
+    pub diagnostics: Option<Vec<IterationDiag>>,
+    /// Human-readable note on the ending (e.g. which joint hit its limit).
+    pub message: Option<String>,
+}
+
+/// A motion planner over the planning model.
+pub trait Planner: Send + Sync {
+    /// Its name (as in `[planner.<name>]` and `--planner`).
+    fn name(&self) -> &'static str;
+    /// Plan from `problem.start` to `problem.goal`.
+    fn plan(&self, problem: &Problem) -> PlanOutcome;
+    /// Its parameters, as JSON (for reports and logs).
+    fn params_json(&self) -> serde_json::Value;
+}
+
+/// The planners this build provides, by name.
+pub const AVAILABLE: [&str; 1] = ["improved-apf"];
+
+/// Build the planner `name` with the parameters of the scenario's `[planner.<name>]` table.
+pub fn from_scenario(
+    name: &str,
+    scenario: &crate::scenario::Scenario,
+) -> crate::Result<Box<dyn Planner>> {
+    let table = scenario.planners.get(name);
+    match name {
+        "improved-apf" => Ok(Box::new(improved_apf::ImprovedApf {
+            params: params::parse_params(&scenario.file, name, table)?,
+        })),
+        other => Err(crate::Error::usage(format!(
+            "unknown planner {other:?} (available: {})",
+            AVAILABLE.join(", ")
+        ))),
+    }
+}

@@ -1,0 +1,129 @@
+//! True obstacles: the world as the physics engine and the exact checker see it.
+//!
+//! Planners never see these shapes, only their sphere envelopes
+//! ([`crate::envelope`]). Everything here is in metres, in the world frame (the URDF root).
+
+use crate::envelope::Sphere;
+use crate::math::{Iso3, Vec3, to_glam, to_pose};
+use crate::mesh::TriMeshData;
+use crate::robot::model::ShapeKind;
+use parry3d_f64::shape::{Ball, Cuboid, Cylinder, SharedShape, TriMeshFlags};
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// The geometry of a true obstacle.
+#[derive(Debug, Clone)]
+pub enum ObstacleShape {
+    /// A ball.
+    Ball {
+        /// Centre in the world (m).
+        center: Vec3,
+        /// Radius (m).
+        radius: f64,
+    },
+    /// A box.
+    Cuboid {
+        /// Pose of the box centre in the world.
+        pose: Iso3,
+        /// Half extents along the box's own axes (m).
+        half_extents: Vec3,
+    },
+    /// A closed triangle mesh, already scaled and placed in the world frame.
+    Mesh {
+        /// Vertices in the world frame (m) and triangles.
+        mesh: Arc<TriMeshData>,
+        /// The file it came from.
+        file: PathBuf,
+        /// The pose the scenario gave it (for viewers that draw the mesh in its own frame).
+        pose: Iso3,
+    },
+}
+
+/// A true obstacle with its planning envelope.
+#[derive(Debug, Clone)]
+pub struct Obstacle {
+    /// Name (from the scenario, or `obstacle<i>`).
+    pub name: String,
+    /// True geometry.
+    pub shape: ObstacleShape,
+    /// Sphere envelope the planners see, ordered so that neighbours are adjacent.
+    pub envelope: Vec<Sphere>,
+}
+
+impl ObstacleShape {
+    /// A parry shape and its pose in the world. Meshes are built with
+    /// [`TriMeshFlags::ORIENTED`] so that inside tests work (a parry `TriMesh` is hollow).
+    pub fn to_parry(&self) -> Result<(SharedShape, Iso3), String> {
+        Ok(match self {
+            ObstacleShape::Ball { center, radius } => (
+                SharedShape::new(Ball::new(*radius)),
+                Iso3::from_parts(nalgebra::Translation3::from(*center), Default::default()),
+            ),
+            ObstacleShape::Cuboid { pose, half_extents } => {
+                (SharedShape::new(Cuboid::new(to_glam(half_extents))), *pose)
+            }
+            ObstacleShape::Mesh { mesh, .. } => {
+                let verts = mesh.vertices.iter().map(to_glam).collect();
+                let tri = parry3d_f64::shape::TriMesh::with_flags(
+                    verts,
+                    mesh.triangles.clone(),
+                    TriMeshFlags::ORIENTED,
+                )
+                .map_err(|e| format!("cannot build the triangle mesh: {e:?}"))?;
+                (SharedShape::new(tri), Iso3::identity())
+            }
+        })
+    }
+
+    /// Axis-aligned bounds in the world (m).
+    pub fn aabb(&self) -> (Vec3, Vec3) {
+        match self {
+            ObstacleShape::Ball { center, radius } => {
+                (center.add_scalar(-radius), center.add_scalar(*radius))
+            }
+            ObstacleShape::Cuboid { pose, half_extents } => {
+                let r = pose.rotation.matrix().abs() * half_extents;
+                (pose.translation.vector - r, pose.translation.vector + r)
+            }
+            ObstacleShape::Mesh { mesh, .. } => mesh.aabb(),
+        }
+    }
+
+    /// A short name of the kind of shape.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            ObstacleShape::Ball { .. } => "ball",
+            ObstacleShape::Cuboid { .. } => "cuboid",
+            ObstacleShape::Mesh { .. } => "mesh",
+        }
+    }
+}
+
+/// A parry shape for a link collision primitive and the pose of the parry shape in the link
+/// frame (parry's cylinders and capsules run along y, URDF's along z).
+pub fn link_shape_to_parry(kind: &ShapeKind, x_ls: &Iso3) -> (SharedShape, Iso3) {
+    let z_to_y = Iso3::from_parts(
+        Default::default(),
+        crate::math::Rot3::from_axis_angle(&Vec3::x_axis(), std::f64::consts::FRAC_PI_2),
+    );
+    match *kind {
+        ShapeKind::Cylinder { radius, length } => (
+            SharedShape::new(Cylinder::new(0.5 * length, radius)),
+            x_ls * z_to_y,
+        ),
+        ShapeKind::Capsule { radius, length } => {
+            (SharedShape::capsule_y(0.5 * length, radius), x_ls * z_to_y)
+        }
+        ShapeKind::Box { half_extents } => {
+            (SharedShape::new(Cuboid::new(to_glam(&half_extents))), *x_ls)
+        }
+        ShapeKind::Sphere { radius } => (SharedShape::new(Ball::new(radius)), *x_ls),
+    }
+}
+
+/// Exact distance between two placed parry shapes (m; 0 when they touch or overlap).
+pub fn shape_distance(a: &SharedShape, x_a: &Iso3, b: &SharedShape, x_b: &Iso3) -> f64 {
+    parry3d_f64::query::distance(&to_pose(x_a), a.as_ref(), &to_pose(x_b), b.as_ref())
+        .map(|d| d.distance)
+        .unwrap_or(0.0)
+}
