@@ -33,6 +33,8 @@ pub struct FieldParams {
     pub d0: f64,
     /// Floor on the distance used in the repulsive terms, m.
     pub d_min: f64,
+    /// Joint-space radius about the goal inside which the repulsion fades out, rad (0: off).
+    pub goal_fade: f64,
 }
 
 /// The nearest (point, sphere) pair of an evaluation.
@@ -211,6 +213,16 @@ pub fn evaluate(
             }
             scratch.point_force[i] = cart;
             f_rep += point_f;
+        }
+    }
+    if params.goal_fade > 0.0 {
+        let rho = diff.norm();
+        if rho < params.goal_fade {
+            let g2 = params.goal_fade * params.goal_fade;
+            let s = rho * rho / g2;
+            // F = -grad(s U_rep) = s F_rep - U_rep grad s, grad s = 2 (q - q_goal) / g^2.
+            f_rep = f_rep * s - diff * (2.0 * u_rep / g2);
+            u_rep *= s;
         }
     }
     FieldEval {

@@ -7,8 +7,9 @@
 //!
 //! 1. clamps (Solution 2 and Alg. 1 line 7): `|F_att| <= f_att_max`; each point's repulsion
 //!    and the total `|F_rep| <= f_rep_max`;
-//! 2. local minimum (Eq. 15): not at the goal, a repulsive force acting and
-//!    `|F_att + F_rep| < local_min_force`, or no progress toward the goal by
+//! 2. local minimum (Eq. 15): not at the goal, a repulsive force acting and the forces
+//!    cancelling, `|F_att + F_rep| < local_min_ratio * |F_att|` (relative, so that the
+//!    shrinking attraction near the goal is not taken for a stall), or no progress toward the goal by
 //!    `stall_progress` within `stall_window` cycles. Then the virtual obstacle (Eq. 16-17) at
 //!    the centre of the sphere enveloping each obstacle switches on for `virtual_hold`
 //!    cycles, with `k_v = virtual_k_factor * k` and `d0_v = virtual_d0_factor * d0`; after
@@ -44,6 +45,9 @@ pub struct ImprovedApfParams {
     pub d0: f64,
     /// Floor on distances in the repulsive terms, m (keeps the push finite inside an envelope).
     pub d_min: f64,
+    /// Fade the repulsion out within this joint-space distance of the goal, rad (0: off, the
+    /// paper's field). For goals inside an obstacle's influence; see [`field`].
+    pub goal_fade: f64,
     /// Clamp on |F_att| (Solution 2), rad.
     pub f_att_max: f64,
     /// Clamp on each point's |F_rep| and on the total (Alg. 1 line 7 and Solution 2), rad.
@@ -56,8 +60,9 @@ pub struct ImprovedApfParams {
     pub step_obstacle: f64,
     /// Goal tolerance on |q - q_goal| (Alg. 1's first e1), rad.
     pub goal_tolerance: f64,
-    /// Local-minimum threshold on |F_att + F_rep| (Alg. 1's e2, Eq. 15), rad.
-    pub local_min_force: f64,
+    /// Local-minimum threshold (Alg. 1's e2, Eq. 15), relative: the forces cancel when
+    /// `|F_att + F_rep| < local_min_ratio * |F_att|`.
+    pub local_min_ratio: f64,
     /// Cycles without `stall_progress` toward the goal that also count as a local minimum.
     pub stall_window: usize,
     /// Progress toward the goal that resets the stall window, rad.
@@ -85,18 +90,19 @@ impl Default for ImprovedApfParams {
             k: 2e-5,
             d0: 0.1,
             d_min: 1e-3,
+            goal_fade: 0.0,
             f_att_max: 0.1,
             f_rep_max: 0.1,
             step_base: 0.5,
             step_goal: 0.5,
             step_obstacle: 0.5,
             goal_tolerance: 1e-3,
-            local_min_force: 2e-3,
+            local_min_ratio: 0.05,
             stall_window: 50,
             stall_progress: 1e-3,
             virtual_obstacle: true,
-            virtual_k_factor: 10.0,
-            virtual_d0_factor: 2.0,
+            virtual_k_factor: 100.0,
+            virtual_d0_factor: 3.0,
             virtual_hold: 30,
             max_virtual: 10,
             joint_limit_scaling: true,
@@ -111,13 +117,14 @@ impl CheckParams for ImprovedApfParams {
         non_negative("k", self.k)?;
         positive("d0", self.d0)?;
         positive("d_min", self.d_min)?;
+        non_negative("goal_fade", self.goal_fade)?;
         positive_or_inf("f_att_max", self.f_att_max)?;
         positive_or_inf("f_rep_max", self.f_rep_max)?;
         positive("step_base", self.step_base)?;
         non_negative("step_goal", self.step_goal)?;
         non_negative("step_obstacle", self.step_obstacle)?;
         positive("goal_tolerance", self.goal_tolerance)?;
-        non_negative("local_min_force", self.local_min_force)?;
+        non_negative("local_min_ratio", self.local_min_ratio)?;
         non_negative("stall_progress", self.stall_progress)?;
         positive("virtual_k_factor", self.virtual_k_factor)?;
         positive("virtual_d0_factor", self.virtual_d0_factor)?;
@@ -145,6 +152,7 @@ impl ImprovedApfParams {
             k: self.k,
             d0: self.d0,
             d_min: self.d_min,
+            goal_fade: self.goal_fade,
         }
     }
 }
@@ -215,6 +223,44 @@ pub fn stall_status(
     }
 }
 
+/// One iteration's diagnostics record.
+#[allow(clippy::too_many_arguments)]
+fn diag(
+    it: usize,
+    eval: &field::FieldEval,
+    f_att: &Joints,
+    f_rep: &Joints,
+    f_vir: &Joints,
+    lambda: f64,
+    goal_dist: f64,
+    virtual_on: bool,
+    q: &Joints,
+    scratch: &FieldScratch,
+) -> IterationDiag {
+    IterationDiag {
+        iteration: it,
+        u_att: eval.u_att,
+        u_rep: eval.u_rep,
+        f_att: f_att.norm(),
+        f_rep: f_rep.norm(),
+        f_vir: f_vir.norm(),
+        f_total: (f_att + f_rep + f_vir).norm(),
+        lambda,
+        goal_distance: goal_dist,
+        nearest_distance: eval.nearest.map(|n| n.distance),
+        nearest_point: eval.nearest.map(|n| n.point),
+        nearest_sphere: eval.nearest.map(|n| n.sphere),
+        nearest_obstacle: eval.nearest.map(|n| n.obstacle),
+        virtual_on,
+        q: q.as_slice().to_vec(),
+        point_forces: scratch
+            .point_force
+            .iter()
+            .map(|v| [v.x, v.y, v.z])
+            .collect(),
+    }
+}
+
 impl Planner for ImprovedApf {
     fn name(&self) -> &'static str {
         "improved-apf"
@@ -273,7 +319,7 @@ impl Planner for ImprovedApf {
                 best_goal = goal_dist;
                 last_progress = it;
             }
-            let stalled = (eval.active_terms > 0 && f.norm() < p.local_min_force)
+            let stalled = (eval.active_terms > 0 && f.norm() < p.local_min_ratio * f_att.norm())
                 || it - last_progress >= p.stall_window;
             if virtual_left == 0 && stalled {
                 if p.virtual_obstacle
@@ -285,6 +331,12 @@ impl Planner for ImprovedApf {
                     last_progress = it;
                     best_goal = goal_dist;
                 } else {
+                    if let Some(d) = diags.as_mut() {
+                        let zero = Joints::zeros();
+                        d.push(diag(
+                            it, &eval, &f_att, &f_rep, &zero, 0.0, goal_dist, false, &q, &scratch,
+                        ));
+                    }
                     (status, message) = stall_status(problem, &q, PlanStatus::LocalMinimum);
                     break;
                 }
@@ -326,28 +378,9 @@ impl Planner for ImprovedApf {
                 break;
             }
             if let Some(d) = diags.as_mut() {
-                d.push(IterationDiag {
-                    iteration: it,
-                    u_att: eval.u_att,
-                    u_rep: eval.u_rep,
-                    f_att: f_att.norm(),
-                    f_rep: f_rep.norm(),
-                    f_vir: f_vir.norm(),
-                    f_total: (f_att + push).norm(),
-                    lambda,
-                    goal_distance: goal_dist,
-                    nearest_distance: eval.nearest.map(|n| n.distance),
-                    nearest_point: eval.nearest.map(|n| n.point),
-                    nearest_sphere: eval.nearest.map(|n| n.sphere),
-                    nearest_obstacle: eval.nearest.map(|n| n.obstacle),
-                    virtual_on,
-                    q: q.as_slice().to_vec(),
-                    point_forces: scratch
-                        .point_force
-                        .iter()
-                        .map(|v| [v.x, v.y, v.z])
-                        .collect(),
-                });
+                d.push(diag(
+                    it, &eval, &f_att, &f_rep, &f_vir, lambda, goal_dist, virtual_on, &q, &scratch,
+                ));
             }
             q = next;
             path.push(q);

@@ -4,7 +4,7 @@
 //! allocation per call. Jacobians read the joint origins and axes it leaves behind, so call
 //! it first for the configuration of interest.
 
-use crate::math::{DOF, Iso3, Jacobian3, Jacobian6, Joints, Rot3, Vec3};
+use crate::math::{DOF, Iso3, Jacobian3, Jacobian6, Joints, Mat3, Rot3, Vec3};
 use crate::robot::model::{LinkJoint, RobotModel};
 
 /// Scratch state of forward kinematics for one model.
@@ -35,39 +35,42 @@ impl KinematicsData {
     }
 }
 
-/// `R * RotZ(q)` without building `RotZ`.
-#[inline(always)]
-fn mul_rot_z(r: &Rot3, (s, c): (f64, f64)) -> Rot3 {
-    let m = r.matrix();
-    let c0 = m.column(0) * c + m.column(1) * s;
-    let c1 = m.column(1) * c - m.column(0) * s;
-    Rot3::from_matrix_unchecked(crate::math::Mat3::from_columns(&[
-        c0,
-        c1,
-        m.column(2).into(),
-    ]))
-}
-
 /// Forward kinematics of every link frame at `q` into `data`.
 pub fn forward_kinematics(model: &RobotModel, data: &mut KinematicsData, q: &Joints) {
     data.x_wl[0] = Iso3::identity();
     for (i, link) in model.links.iter().enumerate().skip(1) {
         let parent = link.parent.unwrap_or(0);
-        let x_wj = data.x_wl[parent] * link.x_pj;
-        data.x_wl[i] = match link.joint {
-            LinkJoint::Revolute(j) => {
-                let axis = &model.joints[j].axis;
-                data.joint_origin[j] = x_wj.translation.vector;
-                data.joint_axis[j] = x_wj.rotation * axis;
-                let rot = if axis.x == 0.0 && axis.y == 0.0 && axis.z == 1.0 {
-                    mul_rot_z(&x_wj.rotation, q[j].sin_cos())
-                } else {
-                    x_wj.rotation * crate::math::rot_about(axis, q[j])
-                };
-                Iso3::from_parts(x_wj.translation, rot)
-            }
-            LinkJoint::Fixed | LinkJoint::Root => x_wj,
+        let x_wp = &data.x_wl[parent];
+        let r_wp = x_wp.rotation.matrix();
+        let r_wj = match &link.x_pj_axes {
+            // A signed permutation (the D-H twists of 0 and +-pi/2): reorder columns.
+            Some(p) => Mat3::from_columns(&[
+                r_wp.column(p[0].0) * p[0].1,
+                r_wp.column(p[1].0) * p[1].1,
+                r_wp.column(p[2].0) * p[2].1,
+            ]),
+            None => r_wp * link.x_pj.rotation.matrix(),
         };
+        let t_wj = x_wp.translation.vector + r_wp * link.x_pj.translation.vector;
+        let r_wl = match link.joint {
+            LinkJoint::Revolute(j) => {
+                let joint = &model.joints[j];
+                let axis = &joint.axis;
+                data.joint_origin[j] = t_wj;
+                if joint.axis_is_z {
+                    // R * RotZ(q) without building RotZ.
+                    let (s, c) = q[j].sin_cos();
+                    let (c0, c1, c2) = (r_wj.column(0), r_wj.column(1), r_wj.column(2));
+                    data.joint_axis[j] = c2.into_owned();
+                    Mat3::from_columns(&[c0 * c + c1 * s, c1 * c - c0 * s, c2.into_owned()])
+                } else {
+                    data.joint_axis[j] = r_wj * axis;
+                    r_wj * crate::math::rot_about(axis, q[j]).matrix()
+                }
+            }
+            LinkJoint::Fixed | LinkJoint::Root => r_wj,
+        };
+        data.x_wl[i] = Iso3::from_parts(t_wj.into(), Rot3::from_matrix_unchecked(r_wl));
     }
 }
 

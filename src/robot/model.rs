@@ -35,6 +35,29 @@ pub enum ShapeKind {
     },
 }
 
+/// The signed-permutation structure of a rotation, if it has one (entries within 1e-12 of
+/// 0 or +-1).
+pub fn signed_permutation(r: &crate::math::Rot3) -> Option<[(usize, f64); 3]> {
+    let m = r.matrix();
+    let mut out = [(0usize, 0.0f64); 3];
+    for (j, slot) in out.iter_mut().enumerate() {
+        let mut found = None;
+        for i in 0..3 {
+            let v = m[(i, j)];
+            if (v.abs() - 1.0).abs() < 1e-12 {
+                if found.is_some() {
+                    return None;
+                }
+                found = Some((i, v.signum()));
+            } else if v.abs() > 1e-12 {
+                return None;
+            }
+        }
+        *slot = found?;
+    }
+    Some(out)
+}
+
 impl ShapeKind {
     /// The radius of the smallest sphere about the shape origin that holds the shape (m).
     pub fn bounding_radius(&self) -> f64 {
@@ -110,6 +133,10 @@ pub struct Link {
     pub joint_name: String,
     /// Pose of the joint frame (= this link's frame at q = 0) in the parent link frame.
     pub x_pj: Iso3,
+    /// When the rotation of `x_pj` is a signed permutation (as every D-H twist of 0 or
+    /// +-pi/2 is): for each column, the row of its one non-zero entry and that entry's sign.
+    /// Lets forward kinematics reorder columns instead of multiplying matrices.
+    pub x_pj_axes: Option<[(usize, f64); 3]>,
     /// Number of revolute joints between the root and this link (they are joints `0..n`).
     pub num_ancestor_joints: usize,
     /// Collision geometry.
@@ -127,6 +154,8 @@ pub struct Joint {
     pub child_link: usize,
     /// Unit axis in the joint frame.
     pub axis: Vec3,
+    /// The axis is exactly +z (the D-H convention; forward kinematics takes a short cut).
+    pub axis_is_z: bool,
     /// Lower position limit (rad).
     pub lower: f64,
     /// Upper position limit (rad).
