@@ -19,6 +19,7 @@ pub mod planning_model;
 pub mod robot;
 pub mod scenario;
 pub mod scene;
+pub mod sim;
 pub mod stats;
 
 pub use error::{Error, Result};

@@ -1,0 +1,5 @@
+//! Execution of a plan: in a rapier multibody world ([`physics`]) or kinematically, and the
+//! exact collision check of the executed motion ([`check`]).
+
+pub mod check;
+pub mod physics;

@@ -1,0 +1,224 @@
+//! The exact checker against analytic cases, thin obstacles, tunnelling and closed meshes.
+
+use apf_arm::math::{Iso3, Joints, Vec3};
+use apf_arm::mesh::TriMeshData;
+use apf_arm::planner::field::{FieldScratch, clearance};
+use apf_arm::planning_model::PlanningModel;
+use apf_arm::robot::kinematics::forward_kinematics;
+use apf_arm::robot::{KinematicsData, RobotModel};
+use apf_arm::scenario::Scenario;
+use apf_arm::scene::{Obstacle, ObstacleShape};
+use apf_arm::sim::check::{CheckOptions, ExactChecker, RobotCollisionModel};
+use std::path::Path;
+use std::sync::Arc;
+
+/// The sphere scenario's start: tool0 at (0.590, -0.131, 0.112), pointing down.
+fn start() -> (Arc<RobotModel>, Joints) {
+    let s = Scenario::load(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/sphere.toml"
+    )))
+    .unwrap();
+    (s.robot.clone(), s.start.q)
+}
+
+fn checker(robot: &Arc<RobotModel>, obstacles: &[Obstacle]) -> ExactChecker {
+    let rm = Arc::new(RobotCollisionModel::new(robot.clone()));
+    ExactChecker::new(
+        rm,
+        obstacles,
+        CheckOptions {
+            floor: false,
+            self_collision: false,
+            ..Default::default()
+        },
+    )
+    .unwrap()
+}
+
+fn ball(name: &str, c: Vec3, r: f64) -> Obstacle {
+    Obstacle {
+        name: name.into(),
+        shape: ObstacleShape::Ball {
+            center: c,
+            radius: r,
+        },
+        envelope: vec![],
+    }
+}
+
+fn cuboid(name: &str, c: Vec3, half: Vec3) -> Obstacle {
+    Obstacle {
+        name: name.into(),
+        shape: ObstacleShape::Cuboid {
+            pose: Iso3::from_parts(c.into(), Default::default()),
+            half_extents: half,
+        },
+        envelope: vec![],
+    }
+}
+
+#[test]
+fn distances_match_analytic_ball_and_cuboid_cases() {
+    let (robot, q) = start();
+    // The flange disk (r 35 mm) spans z in [0.112, 0.132] around x = 0.590, y = -0.131.
+    let b = ball("ball", Vec3::new(0.590, -0.131, 0.112 - 0.05), 0.02);
+    let v = checker(&robot, &[b]).check(&[(0.0, q)]);
+    assert!(!v.collision);
+    assert!(
+        (v.min_clearance_m - 0.03).abs() < 1e-9,
+        "{}",
+        v.min_clearance_m
+    );
+    let at = v.min_clearance_at.unwrap();
+    assert!(
+        at.link == "link6/flange" || at.link == "link5/wrist3_link",
+        "{}",
+        at.link
+    );
+    assert_eq!(at.obstacle, "ball");
+    // A wide slab whose top face is 40 mm below the flange.
+    let c = cuboid(
+        "slab",
+        Vec3::new(0.590, -0.131, 0.112 - 0.04 - 0.01),
+        Vec3::new(0.1, 0.1, 0.01),
+    );
+    let v = checker(&robot, &[c]).check(&[(0.0, q)]);
+    assert!(
+        (v.min_clearance_m - 0.04).abs() < 1e-7,
+        "{}",
+        v.min_clearance_m
+    );
+    // Sideways: a ball level with the flange, 10 mm beyond its rim.
+    let b = ball(
+        "side",
+        Vec3::new(0.590 + 0.035 + 0.01 + 0.005, -0.131, 0.122),
+        0.005,
+    );
+    let v = checker(&robot, &[b]).check(&[(0.0, q)]);
+    assert!(
+        (v.min_clearance_m - 0.01).abs() < 1e-7,
+        "{}",
+        v.min_clearance_m
+    );
+    // Overlap: a collision with the right depth.
+    let b = ball("hit", Vec3::new(0.590, -0.131, 0.112 - 0.015), 0.02);
+    let v = checker(&robot, &[b]).check(&[(0.5, q)]);
+    assert!(v.collision);
+    let c = v.first_contact.unwrap();
+    // The flange disk and the wrist-3 tube both end at the flange face.
+    assert_eq!((c.t, c.obstacle.as_str()), (0.5, "hit"));
+    assert!(
+        c.link == "link6/flange" || c.link == "link5/wrist3_link",
+        "{}",
+        c.link
+    );
+    assert!((c.depth_m - 0.005).abs() < 1e-6, "{}", c.depth_m);
+}
+
+/// A thin vertical rod through the forearm between its planning points: the sphere model (the
+/// points with their thickness against the rod's envelope spheres) says clear; the true forearm
+/// cylinder passes through the rod.
+#[test]
+fn a_thin_obstacle_between_planning_points_is_caught() {
+    let (robot, q) = start();
+    let mut kin = KinematicsData::new(&robot);
+    forward_kinematics(&robot, &mut kin, &q);
+    let link3 = robot.link_index("link3").unwrap();
+    // 35 % along the forearm axis from the elbow.
+    let p = (kin.x_wl[link3] * nalgebra::Point3::new(-0.253 * 0.35, 0.0, 0.0)).coords;
+    let text = format!(
+        "name = \"rod\"\nunits = \"m\"\n[start]\njoints = {q:?}\n[goal]\njoints = {g:?}\n[[obstacles]]\nname = \"rod\"\nshape = \"cuboid\"\ncenter = [{}, {}, {}]\nsize = [0.008, 0.008, 0.2]\n",
+        p.x,
+        p.y,
+        p.z,
+        q = q.as_slice(),
+        g = (q + Joints::repeat(0.1)).as_slice(),
+    );
+    let s = Scenario::from_str(&text, Path::new("rod.toml")).unwrap();
+    let model = PlanningModel::from_scenario(&s);
+    let mut scratch = FieldScratch::new(&model);
+    let c = clearance(&model, &q, &mut scratch);
+    assert!(c > 0.0, "the sphere model must say clear, got {c}");
+    let v = checker(&robot, &s.obstacles).check(&[(0.0, q)]);
+    assert!(v.collision, "the forearm passes through the rod");
+    assert!(v.first_contact.unwrap().link.starts_with("link3/"));
+}
+
+/// The tool swings through a 2 mm plate between two samples 0.4 rad of joint 1 apart; at
+/// both samples it is well clear. Only the continuous check can see the contact.
+#[test]
+fn tunnelling_through_a_thin_plate_between_samples_is_caught() {
+    let (robot, q) = start();
+    let mut q_b = q;
+    q_b[0] -= 0.4;
+    let mut kin = KinematicsData::new(&robot);
+    let mut mid = q;
+    mid[0] -= 0.2;
+    forward_kinematics(&robot, &mut kin, &mid);
+    let p = kin.tool_pose(&robot).translation.vector;
+    // A plate through the tool's position at the middle of the swing, facing the swing.
+    let radial = Vec3::new(p.x, p.y, 0.0).normalize();
+    // A plate through the tool's position at the middle of the swing, its thin axis along the
+    // swing (tangential).
+    let tangential = Vec3::z().cross(&radial);
+    let pose = Iso3::from_parts(
+        p.into(),
+        nalgebra::Rotation3::rotation_between(&Vec3::x(), &tangential).unwrap(),
+    );
+    let plate = Obstacle {
+        name: "plate".into(),
+        shape: ObstacleShape::Cuboid {
+            pose,
+            half_extents: Vec3::new(0.001, 0.03, 0.03),
+        },
+        envelope: vec![],
+    };
+    let ck = checker(&robot, std::slice::from_ref(&plate));
+    let ends_a = ck.check(&[(0.0, q)]);
+    let ends_b = ck.check(&[(1.0, q_b)]);
+    assert!(
+        !ends_a.collision && !ends_b.collision,
+        "both samples are clear"
+    );
+    assert!(ends_a.min_clearance_m > 0.02 && ends_b.min_clearance_m > 0.02);
+    let v = ck.check(&[(0.0, q), (1.0, q_b)]);
+    assert!(v.collision, "the swing crosses the plate");
+    let c = v.first_contact.unwrap();
+    assert!(c.t > 0.0 && c.t < 1.0, "{c:?}");
+    assert!(v.subdivisions > 0);
+}
+
+/// A link entirely inside a closed mesh is a collision, although parry's hollow mesh reports
+/// a positive distance to its surface.
+#[test]
+fn a_link_inside_a_closed_mesh_is_a_collision() {
+    let (robot, q) = start();
+    let obj = "v -1 -1 -1\nv 1 -1 -1\nv 1 1 -1\nv -1 1 -1\nv -1 -1 1\nv 1 -1 1\nv 1 1 1\nv -1 1 1\n\
+               f 1 3 2\nf 1 4 3\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\nf 2 3 7\nf 2 7 6\nf 3 4 8\nf 3 8 7\nf 4 1 5\nf 4 5 8\n";
+    let path = std::env::temp_dir().join(format!("apf-arm-cube-{}.obj", std::process::id()));
+    std::fs::write(&path, obj).unwrap();
+    let cube = TriMeshData::load(&path).unwrap();
+    std::fs::remove_file(&path).ok();
+    assert!(cube.is_closed());
+    // A 90 mm cube around the flange disk (r 35 mm, 20 mm thick) at (0.590, -0.131, 0.122).
+    let pose = Iso3::from_parts(Vec3::new(0.590, -0.131, 0.122).into(), Default::default());
+    let world = cube.transformed(&Vec3::repeat(0.045), &pose);
+    let o = Obstacle {
+        name: "box-mesh".into(),
+        shape: ObstacleShape::Mesh {
+            mesh: Arc::new(world),
+            file: "cube.obj".into(),
+            pose,
+        },
+        envelope: vec![],
+    };
+    let v = checker(&robot, &[o]).check(&[(0.0, q)]);
+    assert!(v.collision);
+    let flange = v
+        .contacts
+        .iter()
+        .find(|c| c.link == "link6/flange")
+        .expect("the flange, inside the mesh, is in collision");
+    assert!(flange.depth_m >= 0.0);
+}
