@@ -31,6 +31,8 @@
 //! Every error names the file, the key path (`obstacles[1].radius`) and what is wrong; TOML
 //! syntax and type errors carry the line and column.
 
+pub mod sample;
+
 use crate::envelope::{self, SeriesOptions, Sphere};
 use crate::error::{Error, Result};
 use crate::math::{DOF, Iso3, Joints, Vec3, rot_from_rpy};
@@ -225,6 +227,96 @@ pub struct ScenarioFile {
     /// Planner parameter tables, `[planner.<name>]`.
     #[serde(default)]
     pub planner: BTreeMap<String, toml::Table>,
+    /// Randomization of Monte-Carlo studies (`[randomize]`).
+    pub randomize: Option<RandomizeSpec>,
+    /// Execution settings (`[execution]`).
+    pub execution: Option<toml::Table>,
+}
+
+/// The conveyor: a segment (`from`, `to`) or, with `width`, a rectangle around it.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConveyorSpec {
+    /// One end of the conveyor's centre line (file units).
+    pub from: Vec<f64>,
+    /// The other end (file units).
+    pub to: Vec<f64>,
+    /// Full width across the line, horizontal (file units, default 0: a segment).
+    pub width: Option<f64>,
+}
+
+/// Distribution of the pick along the conveyor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum AlongName {
+    /// Uniform over the length.
+    #[default]
+    Uniform,
+    /// Normal about the middle, truncated to the ends.
+    Normal,
+}
+
+/// One place goal of `[randomize]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GoalSpec {
+    /// Tool position (file units); the tool points down.
+    pub position: Vec<f64>,
+    /// Tool yaw about world z (rad, default the scenario goal's yaw or 0).
+    pub yaw: Option<f64>,
+    /// IK reference (rad, default the scenario goal's).
+    pub ik_reference: Option<Vec<f64>>,
+}
+
+/// `[randomize]` as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomizeSpec {
+    /// Where picks are drawn.
+    pub conveyor: ConveyorSpec,
+    /// `"uniform"` (default) or `"normal"` along the conveyor.
+    pub along: Option<AlongName>,
+    /// With `"normal"`: standard deviation as a fraction of the length (default 0.25).
+    pub along_sigma: Option<f64>,
+    /// Range of the pick height above the conveyor line, `[min, max]` (file units, default [0, 0]).
+    pub height: Option<Vec<f64>>,
+    /// Range of the tool yaw about world z, `[min, max]` (rad, default the start's yaw).
+    pub yaw: Option<Vec<f64>>,
+    /// IK reference for the pick (rad, default the start's `ik_reference`).
+    pub ik_reference: Option<Vec<f64>>,
+    /// Uniform jitter of every obstacle's position, `+-[dx, dy, dz]` (file units, default none).
+    pub obstacle_jitter: Option<Vec<f64>>,
+    /// Uniform jitter of every obstacle's yaw about world z, `+-` (rad, default 0).
+    pub obstacle_yaw_jitter: Option<f64>,
+    /// Place goals, one drawn uniformly per trial (default: the scenario's goal).
+    pub goals: Option<Vec<GoalSpec>>,
+}
+
+/// `[randomize]` resolved, in SI.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Randomization {
+    /// Conveyor line start (m).
+    pub from: Vec3,
+    /// Conveyor line end (m).
+    pub to: Vec3,
+    /// Full width (m).
+    pub width: f64,
+    /// Distribution along the line.
+    pub along: AlongName,
+    /// Normal: sigma as a fraction of the length.
+    pub along_sigma: f64,
+    /// Height range above the line (m).
+    pub height: [f64; 2],
+    /// Yaw range (rad).
+    pub yaw: [f64; 2],
+    /// IK reference for picks.
+    pub ik_reference: Option<Joints>,
+    /// Obstacle position jitter half-ranges (m).
+    pub obstacle_jitter: Vec3,
+    /// Obstacle yaw jitter half-range (rad).
+    pub obstacle_yaw_jitter: f64,
+    /// Place goals: tool poses and IK references.
+    pub goals: Vec<(Iso3, Option<Joints>)>,
 }
 
 /// How an endpoint was given.
@@ -299,6 +391,12 @@ pub struct Scenario {
     pub arm: ArmSettings,
     /// Raw planner tables (checked by each planner's parameter parser).
     pub planners: BTreeMap<String, toml::Table>,
+    /// Randomization for studies, if the file has `[randomize]`.
+    pub randomize: Option<Randomization>,
+    /// The start's IK reference and yaw, if it was given as a pose (defaults for `[randomize]`).
+    pub start_ik_reference: Option<Joints>,
+    /// Raw `[execution]` table (checked by the execution settings' parser).
+    pub execution: Option<toml::Table>,
 }
 
 /// Line and column (1-based) of a byte offset.
@@ -464,6 +562,20 @@ impl Scenario {
             obstacles.push(o);
         }
         let arm = resolve_arm(&ck, raw.arm.as_ref(), &robot)?;
+        let start_ik_reference = match &raw.start.ik_reference {
+            Some(r) => Some(ck.joints("start.ik_reference", r)?),
+            None => None,
+        };
+        let randomize = match &raw.randomize {
+            None => None,
+            Some(r) => Some(resolve_randomize(
+                &ck,
+                r,
+                &raw,
+                start_ik_reference,
+                ik.as_ref(),
+            )?),
+        };
         for name in raw.planner.keys() {
             if !PLANNER_NAMES.contains(&name.as_str()) {
                 return Err(ck.err(
@@ -490,6 +602,9 @@ impl Scenario {
             obstacles,
             arm,
             planners: raw.planner,
+            randomize,
+            start_ik_reference,
+            execution: raw.execution,
         })
     }
 
@@ -829,6 +944,126 @@ fn check_clear_of_base(ck: &Check, key: &str, o: &Obstacle, robot: &RobotModel) 
         }
     }
     Ok(())
+}
+
+fn resolve_randomize(
+    ck: &Check,
+    r: &RandomizeSpec,
+    raw: &ScenarioFile,
+    start_ref: Option<Joints>,
+    ik: Option<&IkSolver>,
+) -> Result<Randomization> {
+    let k = |f: &str| format!("randomize.{f}");
+    if ik.is_none() {
+        return Err(ck.err(
+            "randomize",
+            "this robot has no closed-form IK: picks cannot be solved",
+        ));
+    }
+    let from = ck.point(&k("conveyor.from"), &r.conveyor.from)?;
+    let to = ck.point(&k("conveyor.to"), &r.conveyor.to)?;
+    let width = match r.conveyor.width {
+        Some(w) => {
+            let w = ck.finite(&k("conveyor.width"), w)?;
+            if w < 0.0 {
+                return Err(ck.err(&k("conveyor.width"), format!("must be >= 0, got {w}")));
+            }
+            w * ck.scale
+        }
+        None => 0.0,
+    };
+    if width > 0.0 && Vec3::new(to.x - from.x, to.y - from.y, 0.0).norm() < 1e-9 {
+        return Err(ck.err(
+            &k("conveyor"),
+            "a conveyor with a width needs a horizontal direction (from and to differ in x or y)",
+        ));
+    }
+    let range =
+        |key: &str, v: &Option<Vec<f64>>, scale: f64, default: [f64; 2]| -> Result<[f64; 2]> {
+            match v {
+                None => Ok(default),
+                Some(v) => {
+                    let a = ck.array::<2>(&k(key), v, "min, max")?;
+                    if a[0] > a[1] {
+                        return Err(ck.err(&k(key), format!("min ({}) above max ({})", a[0], a[1])));
+                    }
+                    Ok([a[0] * scale, a[1] * scale])
+                }
+            }
+        };
+    let start_yaw = raw.start.yaw.unwrap_or(0.0);
+    let height = range("height", &r.height, ck.scale, [0.0, 0.0])?;
+    let yaw = range("yaw", &r.yaw, 1.0, [start_yaw, start_yaw])?;
+    let along_sigma = match r.along_sigma {
+        Some(s) => ck.positive(&k("along_sigma"), s)?,
+        None => 0.25,
+    };
+    let ik_reference = match &r.ik_reference {
+        Some(v) => Some(ck.joints(&k("ik_reference"), v)?),
+        None => start_ref,
+    };
+    let obstacle_jitter = match &r.obstacle_jitter {
+        Some(v) => {
+            let a = ck.array::<3>(&k("obstacle_jitter"), v, "dx, dy, dz")?;
+            for (i, x) in a.iter().enumerate() {
+                if *x < 0.0 {
+                    return Err(ck.err(
+                        &format!("{}[{i}]", k("obstacle_jitter")),
+                        format!("must be >= 0, got {x}"),
+                    ));
+                }
+            }
+            Vec3::from(a) * ck.scale
+        }
+        None => Vec3::zeros(),
+    };
+    let obstacle_yaw_jitter = match r.obstacle_yaw_jitter {
+        Some(y) => {
+            let y = ck.finite(&k("obstacle_yaw_jitter"), y)?;
+            if y < 0.0 {
+                return Err(ck.err(&k("obstacle_yaw_jitter"), format!("must be >= 0, got {y}")));
+            }
+            y
+        }
+        None => 0.0,
+    };
+    let goal_ref = match &raw.goal.ik_reference {
+        Some(v) => Some(ck.joints("goal.ik_reference", v)?),
+        None => None,
+    };
+    let mut goals = Vec::new();
+    for (i, g) in r.goals.iter().flatten().enumerate() {
+        let gk = format!("randomize.goals[{i}]");
+        let p = ck.point(&format!("{gk}.position"), &g.position)?;
+        let yaw = ck.finite(&format!("{gk}.yaw"), g.yaw.or(raw.goal.yaw).unwrap_or(0.0))?;
+        let reference = match &g.ik_reference {
+            Some(v) => Some(ck.joints(&format!("{gk}.ik_reference"), v)?),
+            None => goal_ref,
+        };
+        let x = Iso3::from_parts(nalgebra::Translation3::from(p), down_rotation(yaw));
+        if let Some(ik) = ik
+            && ik.solve(&x, reference.as_ref()).picked.is_none()
+        {
+            return Err(ck.err(
+                &format!("{gk}.position"),
+                "unreachable with the tool pointing down",
+            ));
+        }
+        goals.push((x, reference));
+    }
+    Ok(Randomization {
+        from,
+        to,
+        width,
+        along: r.along.unwrap_or_default(),
+        along_sigma,
+        height,
+        yaw,
+        ik_reference,
+        obstacle_jitter,
+        obstacle_yaw_jitter,
+        goals,
+    })
 }
 
 fn resolve_arm(ck: &Check, spec: Option<&ArmSpec>, robot: &RobotModel) -> Result<ArmSettings> {

@@ -1,0 +1,203 @@
+//! Seeded randomization of Monte-Carlo trials (`[randomize]`).
+//!
+//! Trial `i` of a study with seed `S` draws only from its own stream: ChaCha8 seeded with `S`
+//! on stream `i` ([`trial_rng`]). Results therefore do not depend on thread count, order or
+//! sharding.
+//!
+//! A trial draws, in this order: the pick position along the conveyor (uniform, or a normal
+//! about the middle truncated to the ends), across its width (uniform), its height (uniform),
+//! the tool yaw (uniform; the tool points down), the place goal (uniform among
+//! `goals`, else the scenario's goal), and each obstacle's position and yaw jitter (uniform).
+
+use crate::envelope::Sphere;
+use crate::math::{Iso3, Joints, Rot3, Vec3};
+use crate::robot::ik::{IkSolver, down_rotation};
+use crate::scenario::{AlongName, Randomization, Scenario};
+use crate::scene::{Obstacle, ObstacleShape};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::sync::Arc;
+
+/// The random stream of trial `index` in a study seeded with `seed`.
+pub fn trial_rng(seed: u64, index: u64) -> ChaCha8Rng {
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    r.set_stream(index);
+    r
+}
+
+/// A sampled trial.
+#[derive(Debug, Clone)]
+pub struct Trial {
+    /// Trial index.
+    pub index: u64,
+    /// The pick pose (tool), in the world.
+    pub start_pose: Iso3,
+    /// Start configuration (IK of the pick), if reachable.
+    pub start: Option<Joints>,
+    /// Goal configuration.
+    pub goal: Joints,
+    /// The obstacles of this trial (jittered).
+    pub obstacles: Vec<Obstacle>,
+    /// Why the trial is invalid (unreachable pick, ...); `None` when valid so far.
+    pub invalid: Option<String>,
+}
+
+/// Uniform in `[a, b]` (a when the range is empty).
+fn uniform(rng: &mut ChaCha8Rng, r: [f64; 2]) -> f64 {
+    if r[1] > r[0] {
+        rng.random_range(r[0]..=r[1])
+    } else {
+        r[0]
+    }
+}
+
+/// Sample trial `index`. `ik` solves the pick; the goal defaults to the scenario's.
+pub fn sample_trial(
+    s: &Scenario,
+    r: &Randomization,
+    ik: &IkSolver,
+    seed: u64,
+    index: u64,
+) -> Trial {
+    let mut rng = trial_rng(seed, index);
+    let u = match r.along {
+        AlongName::Uniform => rng.random_range(0.0..=1.0),
+        AlongName::Normal => {
+            let n = rand_distr::Normal::new(0.5, r.along_sigma)
+                .unwrap_or_else(|_| rand_distr::Normal::new(0.5, 0.25).expect("constant normal"));
+            // Truncate by resampling (bounded: then clamp).
+            let mut x = rng.sample(n);
+            for _ in 0..64 {
+                if (0.0..=1.0).contains(&x) {
+                    break;
+                }
+                x = rng.sample(n);
+            }
+            x.clamp(0.0, 1.0)
+        }
+    };
+    let line = r.to - r.from;
+    let horiz = Vec3::new(line.x, line.y, 0.0);
+    let across = if horiz.norm() > 1e-12 {
+        Vec3::z().cross(&horiz).normalize()
+    } else {
+        Vec3::x()
+    };
+    let v = if r.width > 0.0 {
+        rng.random_range(-0.5 * r.width..=0.5 * r.width)
+    } else {
+        0.0
+    };
+    let h = uniform(&mut rng, r.height);
+    let yaw = uniform(&mut rng, r.yaw);
+    let p = r.from + line * u + across * v + Vec3::z() * h;
+    let start_pose = Iso3::from_parts(nalgebra::Translation3::from(p), down_rotation(yaw));
+    let (goal, goal_invalid) = if r.goals.is_empty() {
+        (s.goal.q, None)
+    } else {
+        let (x, reference) = &r.goals[rng.random_range(0..r.goals.len())];
+        match ik.solve(x, reference.as_ref()).picked {
+            Some(q) => (q, None),
+            None => (s.goal.q, Some("place goal unreachable".to_string())),
+        }
+    };
+    let obstacles = s.obstacles.iter().map(|o| jitter(o, r, &mut rng)).collect();
+    let res = ik.solve(&start_pose, r.ik_reference.as_ref());
+    let (start, invalid) = match (res.picked, res.failure) {
+        (Some(q), _) => (Some(q), goal_invalid),
+        (None, f) => (
+            None,
+            Some(format!(
+                "pick unreachable: {}",
+                f.map_or_else(|| "no solution".into(), |f| f.to_string())
+            )),
+        ),
+    };
+    Trial {
+        index,
+        start_pose,
+        start,
+        goal,
+        obstacles,
+        invalid,
+    }
+}
+
+/// Move and turn an obstacle (and its envelope) by a random jitter.
+fn jitter(o: &Obstacle, r: &Randomization, rng: &mut ChaCha8Rng) -> Obstacle {
+    let j = r.obstacle_jitter;
+    let d = Vec3::new(
+        if j.x > 0.0 {
+            rng.random_range(-j.x..=j.x)
+        } else {
+            0.0
+        },
+        if j.y > 0.0 {
+            rng.random_range(-j.y..=j.y)
+        } else {
+            0.0
+        },
+        if j.z > 0.0 {
+            rng.random_range(-j.z..=j.z)
+        } else {
+            0.0
+        },
+    );
+    let a = if r.obstacle_yaw_jitter > 0.0 {
+        rng.random_range(-r.obstacle_yaw_jitter..=r.obstacle_yaw_jitter)
+    } else {
+        0.0
+    };
+    if d == Vec3::zeros() && a == 0.0 {
+        return o.clone();
+    }
+    // Turn about the vertical through the obstacle's reference point, then move.
+    let pivot = match &o.shape {
+        ObstacleShape::Ball { center, .. } => *center,
+        ObstacleShape::Cuboid { pose, .. } | ObstacleShape::Mesh { pose, .. } => {
+            pose.translation.vector
+        }
+    };
+    let rot = Rot3::from_axis_angle(&Vec3::z_axis(), a);
+    let moved = |p: &Vec3| pivot + rot * (p - pivot) + d;
+    let shape = match &o.shape {
+        ObstacleShape::Ball { center, radius } => ObstacleShape::Ball {
+            center: moved(center),
+            radius: *radius,
+        },
+        ObstacleShape::Cuboid { pose, half_extents } => ObstacleShape::Cuboid {
+            pose: Iso3::from_parts(
+                nalgebra::Translation3::from(moved(&pose.translation.vector)),
+                rot * pose.rotation,
+            ),
+            half_extents: *half_extents,
+        },
+        ObstacleShape::Mesh { mesh, file, pose } => {
+            let mut m = (**mesh).clone();
+            for v in &mut m.vertices {
+                *v = moved(v);
+            }
+            ObstacleShape::Mesh {
+                mesh: Arc::new(m),
+                file: file.clone(),
+                pose: Iso3::from_parts(
+                    nalgebra::Translation3::from(moved(&pose.translation.vector)),
+                    rot * pose.rotation,
+                ),
+            }
+        }
+    };
+    let envelope = o
+        .envelope
+        .iter()
+        .map(|s| Sphere {
+            center: moved(&s.center),
+            radius: s.radius,
+        })
+        .collect();
+    Obstacle {
+        name: o.name.clone(),
+        shape,
+        envelope,
+    }
+}
