@@ -21,5 +21,6 @@ pub mod scenario;
 pub mod scene;
 pub mod sim;
 pub mod stats;
+pub mod trajectory;
 
 pub use error::{Error, Result};
