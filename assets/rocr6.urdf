@@ -68,10 +68,10 @@
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <geometry><cylinder radius="0.06" length="0.13"/></geometry>
     </collision>
-    <!-- upper arm: shoulder to elbow, a2 = -0.270 along x2 -->
+    <!-- upper arm: from the shoulder housing to the elbow, a2 = -0.270 along x2 -->
     <collision name="upper_arm">
-      <origin xyz="-0.135 0 0" rpy="0 1.5707963267948966 0"/>
-      <geometry><cylinder radius="0.045" length="0.27"/></geometry>
+      <origin xyz="-0.165 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.045" length="0.21"/></geometry>
     </collision>
   </link>
 

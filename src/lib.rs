@@ -14,6 +14,7 @@ pub mod error;
 pub mod math;
 pub mod mesh;
 pub mod metrics;
+pub mod output;
 pub mod planner;
 pub mod planning_model;
 pub mod robot;
@@ -21,6 +22,7 @@ pub mod scenario;
 pub mod scene;
 pub mod sim;
 pub mod stats;
+pub mod study;
 pub mod trajectory;
 
 pub use error::{Error, Result};

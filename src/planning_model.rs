@@ -179,9 +179,15 @@ fn origin_in(robot: &RobotModel, a: usize, b: usize) -> Vec3 {
 impl PlanningModel {
     /// The planning model of a scenario.
     pub fn from_scenario(s: &Scenario) -> PlanningModel {
+        Self::with_obstacles(s, &s.obstacles)
+    }
+
+    /// The planning model of a scenario's robot and arm settings among `list` (a trial's
+    /// jittered obstacles).
+    pub fn with_obstacles(s: &Scenario, list: &[crate::scene::Obstacle]) -> PlanningModel {
         let mut spheres = Vec::new();
         let mut obstacles = Vec::new();
-        for o in &s.obstacles {
+        for o in list {
             let start = spheres.len();
             spheres.extend_from_slice(&o.envelope);
             obstacles.push(ObstacleEnvelope {

@@ -2,8 +2,11 @@
 //! maps to the exit code (0 ok, 1 runtime failure, 2 bad input or usage).
 
 pub mod inspect;
+pub mod merge;
 pub mod plan;
 pub mod robot;
+pub mod study;
+pub mod study_mcap;
 
 use crate::error::{Error, Result};
 use crate::math::{DOF, Joints};
@@ -31,6 +34,10 @@ pub enum Command {
     Inspect(inspect::InspectArgs),
     /// Plan a scenario with one planner and report status, counts, time and path metrics.
     Plan(plan::PlanArgs),
+    /// Monte-Carlo study: randomized conveyor picks, paired planners, success rates.
+    Study(study::StudyArgs),
+    /// Combine the shards of a study into what an unsharded run writes.
+    Merge(merge::MergeArgs),
 }
 
 /// How a command ended, when it did not fail with an [`Error`].
@@ -41,6 +48,8 @@ pub enum Outcome {
     /// Ran, but the result is a failure the user should see in the exit code (exit 1):
     /// an unreachable pose, a plan that did not reach its goal.
     Failed,
+    /// Stopped by Ctrl-C; finished work was kept (exit 130).
+    Interrupted,
 }
 
 impl Outcome {
@@ -49,6 +58,7 @@ impl Outcome {
         match self {
             Outcome::Ok => 0,
             Outcome::Failed => 1,
+            Outcome::Interrupted => 130,
         }
     }
 }
@@ -59,6 +69,8 @@ pub fn run(cli: Cli) -> Result<Outcome> {
         Command::Robot(c) => robot::run(c),
         Command::Inspect(a) => inspect::run(a),
         Command::Plan(a) => plan::run(a),
+        Command::Study(a) => study::run(a),
+        Command::Merge(a) => merge::run(a),
     }
 }
 

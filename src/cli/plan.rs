@@ -6,6 +6,8 @@ use crate::metrics::path_metrics;
 use crate::planner::{self, PlanOutcome, Problem};
 use crate::planning_model::PlanningModel;
 use crate::scenario::Scenario;
+use crate::sim::check::{CheckOptions, ExactChecker, RobotCollisionModel, Verdict};
+use crate::sim::execute::{Execution, ExecutionSettings, Mode, execute};
 use crate::stats::percentile;
 use clap::Args;
 use serde_json::json;
@@ -31,6 +33,15 @@ pub struct PlanArgs {
     /// Seed of the planner's random stream (randomized planners only).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Execute the plan (physics by default) and check it exactly against the true geometry.
+    #[arg(long)]
+    pub execute: bool,
+    /// With --execute: kinematic execution (the trajectory itself, no dynamics).
+    #[arg(long, requires = "execute")]
+    pub kinematic: bool,
+    /// With --execute --json: include every executed state [t, q1..q6].
+    #[arg(long, requires = "execute")]
+    pub states: bool,
 }
 
 /// Run `plan`.
@@ -58,6 +69,17 @@ pub fn run(a: PlanArgs) -> Result<Outcome> {
     let med = percentile(&times, 50.0).unwrap_or(0.0);
     let p95 = percentile(&times, 95.0).unwrap_or(0.0);
     let m = path_metrics(&model, &o.path);
+    let executed = if a.execute && o.status == planner::PlanStatus::Reached {
+        Some(execute_and_check(&scenario, &o.path, a.kinematic)?)
+    } else {
+        if a.execute {
+            eprintln!(
+                "not executed: the plan did not reach its goal ({})",
+                o.status
+            );
+        }
+        None
+    };
     if a.json {
         let path: Vec<&[f64]> = o.path.iter().map(|q| q.as_slice()).collect();
         let mut v = json!({
@@ -84,6 +106,9 @@ pub fn run(a: PlanArgs) -> Result<Outcome> {
         if let Some(d) = &o.diagnostics {
             v["diagnostics"] =
                 serde_json::to_value(d).map_err(|e| Error::runtime(format!("JSON: {e}")))?;
+        }
+        if let Some(x) = &executed {
+            v["executed"] = executed_json(x, a.states);
         }
         print_json(&v)?;
     } else {
@@ -135,6 +160,44 @@ pub fn run(a: PlanArgs) -> Result<Outcome> {
             "goal              {}",
             fmt_vec(scenario.goal.q.as_slice(), 4)
         );
+        if let Some((x, v)) = &executed {
+            println!(
+                "executed          {} ({} states, {:.2} s, tracking error {:.4} rad)",
+                x.mode.as_str(),
+                x.states.len(),
+                x.duration_s,
+                x.max_tracking_error_rad
+            );
+            match &v.first_contact {
+                Some(c) => println!(
+                    "collision         YES: {} touched {} at t = {:.3} s, {:.1} mm deep",
+                    c.link,
+                    c.obstacle,
+                    c.t,
+                    c.depth_m * 1e3
+                ),
+                None => println!(
+                    "collision         none (exact check of the real link geometry, continuous)"
+                ),
+            }
+            if let Some(at) = &v.min_clearance_at {
+                println!(
+                    "clearance         {:.1} mm to obstacles ({} to {} at t = {:.3} s)",
+                    v.min_clearance_m * 1e3,
+                    at.link,
+                    at.obstacle,
+                    at.t
+                );
+            }
+            println!(
+                "floor / self      {:.1} mm / {:.1} mm",
+                v.min_floor_clearance_m * 1e3,
+                v.min_self_clearance_m * 1e3
+            );
+        }
+    }
+    if executed.as_ref().is_some_and(|(_, v)| v.collision) {
+        return Ok(Outcome::Failed);
     }
     Ok(if o.status == planner::PlanStatus::Reached {
         Outcome::Ok
@@ -150,4 +213,52 @@ pub fn finite_or_null(v: f64) -> serde_json::Value {
     } else {
         serde_json::Value::Null
     }
+}
+
+/// Execute a path of `scenario` and check it exactly.
+pub fn execute_and_check(
+    scenario: &Scenario,
+    path: &[crate::math::Joints],
+    kinematic: bool,
+) -> Result<(Execution, Verdict)> {
+    let mut settings = ExecutionSettings::from_table(&scenario.file, scenario.execution.as_ref())?;
+    if kinematic {
+        settings.mode = Mode::Kinematic;
+    }
+    let x = execute(&scenario.robot, &scenario.obstacles, path, &settings)
+        .map_err(|e| Error::runtime(e.to_string()))?;
+    let rm = std::sync::Arc::new(RobotCollisionModel::new(scenario.robot.clone()));
+    let checker = ExactChecker::new(rm, &scenario.obstacles, CheckOptions::default())
+        .map_err(Error::runtime)?;
+    let samples: Vec<(f64, crate::math::Joints)> = x.states.iter().map(|s| (s.t, s.q)).collect();
+    let v = checker.check(&samples);
+    Ok((x, v))
+}
+
+/// The `"executed"` object of the JSON output.
+pub fn executed_json((x, v): &(Execution, Verdict), states: bool) -> serde_json::Value {
+    let mut e = json!({
+        "mode": x.mode.as_str(),
+        "collision": v.collision,
+        "first_contact": v.first_contact.as_ref().map(|c| json!({"t": c.t, "link": c.link, "obstacle": c.obstacle, "depth_m": c.depth_m, "point": c.point, "normal": c.normal})),
+        "min_clearance_m": finite_or_null(v.min_clearance_m),
+        "min_clearance_at": v.min_clearance_at.as_ref().map(|a| json!({"t": a.t, "link": a.link, "obstacle": a.obstacle})),
+        "min_floor_clearance_m": finite_or_null(v.min_floor_clearance_m),
+        "min_self_clearance_m": finite_or_null(v.min_self_clearance_m),
+        "max_tracking_error_rad": x.max_tracking_error_rad,
+        "duration_s": x.duration_s,
+        "trajectory_duration_s": x.trajectory_duration_s,
+        "states_checked": v.states,
+        "exact_queries": v.exact_queries,
+        "subdivisions": v.subdivisions,
+    });
+    if states {
+        let st: Vec<Vec<f64>> = x
+            .states
+            .iter()
+            .map(|s| std::iter::once(s.t).chain(s.q.iter().copied()).collect())
+            .collect();
+        e["states"] = json!(st);
+    }
+    e
 }

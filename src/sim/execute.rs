@@ -65,13 +65,18 @@ impl crate::planner::params::CheckParams for ExecutionSettings {
     fn check(&self) -> Result<(), (String, String)> {
         crate::planner::params::positive("acceleration", self.acceleration)?;
         if !(self.velocity_scale > 0.0 && self.velocity_scale <= 1.0) {
-            return Err(("velocity_scale".into(), format!("must lie in (0, 1], got {}", self.velocity_scale)));
+            return Err((
+                "velocity_scale".into(),
+                format!("must lie in (0, 1], got {}", self.velocity_scale),
+            ));
         }
         crate::planner::params::non_negative("settle_s", self.settle_s)?;
         if let Some(dt) = self.kinematic_dt {
             crate::planner::params::positive("kinematic_dt", dt)?;
         }
-        self.physics.check().map_err(|(k, m)| (format!("physics.{k}"), m))
+        self.physics
+            .check()
+            .map_err(|(k, m)| (format!("physics.{k}"), m))
     }
 }
 
@@ -80,11 +85,18 @@ impl ExecutionSettings {
     pub fn from_table(file: &std::path::Path, table: Option<&toml::Table>) -> crate::Result<Self> {
         let s: ExecutionSettings = match table {
             None => ExecutionSettings::default(),
-            Some(t) => serde_path_to_error::deserialize(toml::Value::Table(t.clone())).map_err(|e| {
-                crate::Error::input(file, format!("execution.{}", e.path()), e.inner().message().trim().replace('\n', " "))
-            })?,
+            Some(t) => {
+                serde_path_to_error::deserialize(toml::Value::Table(t.clone())).map_err(|e| {
+                    crate::Error::input(
+                        file,
+                        format!("execution.{}", e.path()),
+                        e.inner().message().trim().replace('\n', " "),
+                    )
+                })?
+            }
         };
-        crate::planner::params::CheckParams::check(&s).map_err(|(k, m)| crate::Error::input(file, format!("execution.{k}"), m))?;
+        crate::planner::params::CheckParams::check(&s)
+            .map_err(|(k, m)| crate::Error::input(file, format!("execution.{k}"), m))?;
         Ok(s)
     }
 
@@ -145,20 +157,30 @@ impl std::fmt::Display for ExecError {
 }
 
 /// Execute `path` (from a planner) among `obstacles`.
-pub fn execute(robot: &RobotModel, obstacles: &[Obstacle], path: &[Joints], settings: &ExecutionSettings) -> Result<Execution, ExecError> {
+pub fn execute(
+    robot: &RobotModel,
+    obstacles: &[Obstacle],
+    path: &[Joints],
+    settings: &ExecutionSettings,
+) -> Result<Execution, ExecError> {
     let limits = Limits {
-        velocity: robot.velocity_limits(),
         acceleration: Joints::repeat(settings.acceleration),
         velocity_scale: settings.velocity_scale,
+        ..Limits::new(robot.velocity_limits())
     };
-    let traj = Trajectory::new(path, &limits).map_err(|e| ExecError::Trajectory(format!("{e:?}")))?;
+    let traj =
+        Trajectory::new(path, &limits).map_err(|e| ExecError::Trajectory(format!("{e:?}")))?;
     let dt = settings.dt();
     let t_traj = traj.duration();
     let t_end = t_traj + settings.settle_s;
     let n = (t_end / dt).ceil() as usize;
     let mut states = Vec::with_capacity(n + 1);
     let (q0, _, _) = traj.sample(0.0);
-    states.push(State { t: 0.0, q: q0, qd: Joints::zeros() });
+    states.push(State {
+        t: 0.0,
+        q: q0,
+        qd: Joints::zeros(),
+    });
     match settings.mode {
         Mode::Kinematic => {
             for i in 1..=n {
@@ -166,10 +188,17 @@ pub fn execute(robot: &RobotModel, obstacles: &[Obstacle], path: &[Joints], sett
                 let (q, qd, _) = traj.sample(t);
                 states.push(State { t, q, qd });
             }
-            Ok(Execution { mode: Mode::Kinematic, states, max_tracking_error_rad: 0.0, trajectory_duration_s: t_traj, duration_s: t_end })
+            Ok(Execution {
+                mode: Mode::Kinematic,
+                states,
+                max_tracking_error_rad: 0.0,
+                trajectory_duration_s: t_traj,
+                duration_s: t_end,
+            })
         }
         Mode::Physics => {
-            let mut world = PhysicsWorld::new(robot, obstacles, &q0, settings.physics).map_err(ExecError::World)?;
+            let mut world = PhysicsWorld::new(robot, obstacles, &q0, settings.physics)
+                .map_err(ExecError::World)?;
             let mut worst: f64 = 0.0;
             for i in 1..=n {
                 let t = i as f64 * dt;
@@ -177,13 +206,20 @@ pub fn execute(robot: &RobotModel, obstacles: &[Obstacle], path: &[Joints], sett
                 world.set_targets(&qr, &qdr);
                 world.step();
                 let (q, qd) = world.joints_state();
-                if !crate::math::all_finite(q.as_slice()) || !crate::math::all_finite(qd.as_slice()) {
+                if !crate::math::all_finite(q.as_slice()) || !crate::math::all_finite(qd.as_slice())
+                {
                     return Err(ExecError::NonFinite(t));
                 }
                 worst = worst.max((q - qr).amax());
                 states.push(State { t, q, qd });
             }
-            Ok(Execution { mode: Mode::Physics, states, max_tracking_error_rad: worst, trajectory_duration_s: t_traj, duration_s: n as f64 * dt })
+            Ok(Execution {
+                mode: Mode::Physics,
+                states,
+                max_tracking_error_rad: worst,
+                trajectory_duration_s: t_traj,
+                duration_s: n as f64 * dt,
+            })
         }
     }
 }

@@ -2,4 +2,5 @@
 //! exact collision check of the executed motion ([`check`]).
 
 pub mod check;
+pub mod execute;
 pub mod physics;

@@ -1,0 +1,407 @@
+//! One trial of a study: sample it, then for every planner plan, execute and check.
+//!
+//! Success = the planner reached the goal and the executed motion touched nothing (no contact
+//! with an obstacle, the floor or itself, by the exact checker). Trials whose pick is
+//! unreachable by IK or whose start or goal is in collision are `invalid`: counted and
+//! reported, never mixed with planner failures.
+
+use crate::math::Joints;
+use crate::metrics::path_metrics;
+use crate::planner::{PlanStatus, Planner, Problem};
+use crate::planning_model::PlanningModel;
+use crate::robot::ik::IkSolver;
+use crate::scenario::Scenario;
+use crate::scenario::sample::{Trial, sample_trial};
+use crate::sim::check::{CheckOptions, ExactChecker, RobotCollisionModel, Verdict};
+use crate::sim::execute::{ExecutionSettings, execute};
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// How a (trial, planner) pair ended. Lower-case in JSON.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// Reached, and the executed motion touched nothing.
+    Success,
+    /// The planner stalled in a local minimum.
+    LocalMinimum,
+    /// The planner hit its iteration cap.
+    IterationLimit,
+    /// The planner stalled against a joint limit.
+    JointLimit,
+    /// The Jacobian became singular (Cartesian APF).
+    Singular,
+    /// The planner found the start invalid in its planning model.
+    InvalidStart,
+    /// The planner found the goal invalid in its planning model.
+    InvalidGoal,
+    /// The planner ran out of time.
+    Timeout,
+    /// Reached, but the executed motion touched something although the plan was clear in the
+    /// planning model (the gap between the sphere model and the true geometry, or tracking).
+    Collision,
+    /// Reached, the executed motion touched something, and the plan itself was not clear in
+    /// the planning model.
+    CollisionPlanned,
+    /// A non-finite number in planning or execution.
+    NumericalError,
+    /// The path could not be executed (time parameterization or world building failed).
+    ExecutionError,
+    /// A panic inside the trial (a bug), caught and recorded.
+    InternalError,
+    /// The trial itself is invalid (pick unreachable, start or goal in collision).
+    Invalid,
+}
+
+impl Outcome {
+    /// Lower-case name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Outcome::Success => "success",
+            Outcome::LocalMinimum => "local_minimum",
+            Outcome::IterationLimit => "iteration_limit",
+            Outcome::JointLimit => "joint_limit",
+            Outcome::Singular => "singular",
+            Outcome::InvalidStart => "invalid_start",
+            Outcome::InvalidGoal => "invalid_goal",
+            Outcome::Timeout => "timeout",
+            Outcome::Collision => "collision",
+            Outcome::CollisionPlanned => "collision_planned",
+            Outcome::NumericalError => "numerical_error",
+            Outcome::ExecutionError => "execution_error",
+            Outcome::InternalError => "internal_error",
+            Outcome::Invalid => "invalid",
+        }
+    }
+
+    /// Every failure category, in report order.
+    pub const FAILURES: [Outcome; 12] = [
+        Outcome::LocalMinimum,
+        Outcome::IterationLimit,
+        Outcome::JointLimit,
+        Outcome::Singular,
+        Outcome::InvalidStart,
+        Outcome::InvalidGoal,
+        Outcome::Timeout,
+        Outcome::Collision,
+        Outcome::CollisionPlanned,
+        Outcome::NumericalError,
+        Outcome::ExecutionError,
+        Outcome::InternalError,
+    ];
+
+    fn from_plan(s: PlanStatus) -> Outcome {
+        match s {
+            PlanStatus::Reached => Outcome::Success,
+            PlanStatus::LocalMinimum => Outcome::LocalMinimum,
+            PlanStatus::IterationLimit => Outcome::IterationLimit,
+            PlanStatus::JointLimit => Outcome::JointLimit,
+            PlanStatus::Singular => Outcome::Singular,
+            PlanStatus::InvalidStart => Outcome::InvalidStart,
+            PlanStatus::InvalidGoal => Outcome::InvalidGoal,
+            PlanStatus::Timeout => Outcome::Timeout,
+            PlanStatus::NumericalError => Outcome::NumericalError,
+        }
+    }
+}
+
+/// One (trial, planner) record: a line of `trials.jsonl` and a row of `trials.csv`.
+/// Lengths in metres, angles in radians, times in seconds. `None` where not applicable.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrialRecord {
+    /// Trial index.
+    pub trial: u64,
+    /// Planner name.
+    pub planner: String,
+    /// How it ended.
+    pub outcome: Outcome,
+    /// The planner's status (`reached`, `local_minimum`, ...), or `invalid`.
+    pub status: String,
+    /// Details (invalid reason, planner message, contact, panic message).
+    pub message: Option<String>,
+    /// Pick position (tool, world).
+    pub pick: [f64; 3],
+    /// Start configuration.
+    pub start: Option<[f64; 6]>,
+    /// Goal configuration.
+    pub goal: [f64; 6],
+    /// Plan wall time.
+    pub plan_time_s: Option<f64>,
+    /// Planner iterations.
+    pub iterations: Option<u64>,
+    /// Field evaluations (APF) or validity checks (GA, RRT).
+    pub field_evaluations: Option<u64>,
+    /// Total joint travel of the plan.
+    pub joint_increment_rad: Option<f64>,
+    /// Tool path length of the plan.
+    pub ee_path_length_m: Option<f64>,
+    /// Minimum clearance of the plan in the planning model.
+    pub planned_min_clearance_m: Option<f64>,
+    /// The executed motion touched something.
+    pub collision: Option<bool>,
+    /// Time of the first contact.
+    pub first_contact_t: Option<f64>,
+    /// Robot shape of the first contact.
+    pub first_contact_link: Option<String>,
+    /// What it touched.
+    pub first_contact_obstacle: Option<String>,
+    /// Penetration depth of the first contact.
+    pub first_contact_depth_m: Option<f64>,
+    /// Minimum clearance to the obstacles as executed (true geometry).
+    pub min_clearance_m: Option<f64>,
+    /// Minimum clearance to the floor as executed.
+    pub min_floor_clearance_m: Option<f64>,
+    /// Minimum self-clearance as executed.
+    pub min_self_clearance_m: Option<f64>,
+    /// Largest tracking error of the execution.
+    pub max_tracking_error_rad: Option<f64>,
+    /// Duration of the executed motion.
+    pub exec_duration_s: Option<f64>,
+}
+
+fn finite(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
+}
+
+/// Everything a study needs that does not change between trials.
+pub struct StudyContext {
+    /// The scenario.
+    pub scenario: Scenario,
+    /// Planners, in report order.
+    pub planners: Vec<Box<dyn Planner>>,
+    /// IK for the picks.
+    pub ik: IkSolver,
+    /// The robot's collision model (shared).
+    pub collision: Arc<RobotCollisionModel>,
+    /// Execution settings.
+    pub execution: ExecutionSettings,
+    /// The study seed.
+    pub seed: u64,
+}
+
+/// A planner's seed for one trial, derived from the study seed, the trial and the planner
+/// (SplitMix64 finalizer).
+pub fn planner_seed(seed: u64, trial: u64, planner: usize) -> u64 {
+    let mut z = seed
+        ^ trial.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (planner as u64).wrapping_mul(0xD1B5_4A32_D192_ED03);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// What a trial produced, with what the logs need.
+pub struct TrialRun {
+    /// One record per planner.
+    pub records: Vec<TrialRecord>,
+    /// The sampled trial.
+    pub trial: Trial,
+}
+
+impl StudyContext {
+    /// Sample trial `index`.
+    pub fn sample(&self, index: u64) -> Trial {
+        match &self.scenario.randomize {
+            Some(r) => sample_trial(&self.scenario, r, &self.ik, self.seed, index),
+            None => Trial {
+                index,
+                start_pose: crate::robot::kinematics::tool_pose(
+                    &self.scenario.robot,
+                    &self.scenario.start.q,
+                ),
+                start: Some(self.scenario.start.q),
+                goal: self.scenario.goal.q,
+                obstacles: self.scenario.obstacles.clone(),
+                invalid: None,
+            },
+        }
+    }
+
+    /// Run trial `index` with every planner. Panics inside are caught per planner.
+    pub fn run_trial(&self, index: u64) -> TrialRun {
+        let trial = self.sample(index);
+        let checker = ExactChecker::new(
+            self.collision.clone(),
+            &trial.obstacles,
+            CheckOptions::default(),
+        );
+        let mut invalid = trial.invalid.clone();
+        if invalid.is_none()
+            && let (Some(start), Ok(ck)) = (trial.start, &checker)
+        {
+            if ck.check(&[(0.0, start)]).collision {
+                invalid = Some("start in collision".into());
+            } else if ck.check(&[(0.0, trial.goal)]).collision {
+                invalid = Some("goal in collision".into());
+            }
+        }
+        let base = |planner: &str| TrialRecord {
+            trial: index,
+            planner: planner.to_string(),
+            outcome: Outcome::Invalid,
+            status: "invalid".into(),
+            message: None,
+            pick: trial.start_pose.translation.vector.into(),
+            start: trial.start.map(|q| q.into()),
+            goal: trial.goal.into(),
+            plan_time_s: None,
+            iterations: None,
+            field_evaluations: None,
+            joint_increment_rad: None,
+            ee_path_length_m: None,
+            planned_min_clearance_m: None,
+            collision: None,
+            first_contact_t: None,
+            first_contact_link: None,
+            first_contact_obstacle: None,
+            first_contact_depth_m: None,
+            min_clearance_m: None,
+            min_floor_clearance_m: None,
+            min_self_clearance_m: None,
+            max_tracking_error_rad: None,
+            exec_duration_s: None,
+        };
+        let mut records = Vec::with_capacity(self.planners.len());
+        if let Some(why) = invalid {
+            for p in &self.planners {
+                records.push(TrialRecord {
+                    message: Some(why.clone()),
+                    ..base(p.name())
+                });
+            }
+            return TrialRun { records, trial };
+        }
+        let checker = match checker {
+            Ok(c) => c,
+            Err(e) => {
+                for p in &self.planners {
+                    records.push(TrialRecord {
+                        outcome: Outcome::ExecutionError,
+                        status: "execution_error".into(),
+                        message: Some(e.clone()),
+                        ..base(p.name())
+                    });
+                }
+                return TrialRun { records, trial };
+            }
+        };
+        let model = PlanningModel::with_obstacles(&self.scenario, &trial.obstacles);
+        let start = trial.start.unwrap_or(self.scenario.start.q);
+        for (pi, p) in self.planners.iter().enumerate() {
+            let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                self.plan_execute_check(
+                    p.as_ref(),
+                    &model,
+                    &checker,
+                    &trial,
+                    start,
+                    planner_seed(self.seed, index, pi),
+                    base(p.name()),
+                )
+            }));
+            records.push(match run {
+                Ok(r) => r,
+                Err(e) => {
+                    let msg = e
+                        .downcast_ref::<&str>()
+                        .map(|s| s.to_string())
+                        .or_else(|| e.downcast_ref::<String>().cloned())
+                        .unwrap_or_else(|| "panic".into());
+                    TrialRecord {
+                        outcome: Outcome::InternalError,
+                        status: "internal_error".into(),
+                        message: Some(msg),
+                        ..base(p.name())
+                    }
+                }
+            });
+        }
+        TrialRun { records, trial }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn plan_execute_check(
+        &self,
+        planner: &dyn Planner,
+        model: &PlanningModel,
+        checker: &ExactChecker,
+        trial: &Trial,
+        start: Joints,
+        seed: u64,
+        base: TrialRecord,
+    ) -> TrialRecord {
+        let o = planner.plan(&Problem {
+            model,
+            start,
+            goal: trial.goal,
+            seed,
+            diagnostics: false,
+        });
+        let m = path_metrics(model, &o.path);
+        let mut r = TrialRecord {
+            outcome: Outcome::from_plan(o.status),
+            status: o.status.as_str().into(),
+            message: o.message.clone(),
+            plan_time_s: Some(o.stats.wall_time.as_secs_f64()),
+            iterations: Some(o.stats.iterations as u64),
+            field_evaluations: Some(o.stats.field_evaluations as u64),
+            joint_increment_rad: finite(m.joint_increment_rad),
+            ee_path_length_m: finite(m.ee_path_length_m),
+            planned_min_clearance_m: finite(m.min_clearance_m),
+            ..base
+        };
+        if o.status != PlanStatus::Reached {
+            return r;
+        }
+        if !o.path.iter().all(|q| crate::math::all_finite(q.as_slice())) {
+            r.outcome = Outcome::NumericalError;
+            return r;
+        }
+        let exec = match execute(
+            &self.scenario.robot,
+            &trial.obstacles,
+            &o.path,
+            &self.execution,
+        ) {
+            Ok(e) => e,
+            Err(crate::sim::execute::ExecError::NonFinite(t)) => {
+                r.outcome = Outcome::NumericalError;
+                r.message = Some(format!("non-finite state at t = {t:.4} s"));
+                return r;
+            }
+            Err(e) => {
+                r.outcome = Outcome::ExecutionError;
+                r.message = Some(e.to_string());
+                return r;
+            }
+        };
+        let samples: Vec<(f64, Joints)> = exec.states.iter().map(|s| (s.t, s.q)).collect();
+        let v: Verdict = checker.check(&samples);
+        r.collision = Some(v.collision);
+        r.min_clearance_m = finite(v.min_clearance_m);
+        r.min_floor_clearance_m = finite(v.min_floor_clearance_m);
+        r.min_self_clearance_m = finite(v.min_self_clearance_m);
+        r.max_tracking_error_rad = Some(exec.max_tracking_error_rad);
+        r.exec_duration_s = Some(exec.duration_s);
+        if let Some(c) = &v.first_contact {
+            r.first_contact_t = Some(c.t);
+            r.first_contact_link = Some(c.link.clone());
+            r.first_contact_obstacle = Some(c.obstacle.clone());
+            r.first_contact_depth_m = Some(c.depth_m);
+            let planned_clear = m.min_clearance_m > 0.0;
+            r.outcome = if planned_clear {
+                Outcome::Collision
+            } else {
+                Outcome::CollisionPlanned
+            };
+            r.message = Some(format!(
+                "{} touched {} at t = {:.3} s ({:.1} mm deep)",
+                c.link,
+                c.obstacle,
+                c.t,
+                c.depth_m * 1e3
+            ));
+        }
+        r
+    }
+}
