@@ -45,14 +45,15 @@
 //! the header (OMPL declares `status`). The optional per-run progress data OMPL may write
 //! before the `.` is not produced.
 //!
-//! The script's views and Planner Arena compare planners by the run properties `time`
-//! (`REAL`, s) and `solved` (`BOOLEAN`), which OMPL always writes: give every planner those
-//! two.
+//! After reading the logs the script always builds its views (`computeViews`), which select
+//! the run columns `solved` and `time` and fail ("no such column") without them; Planner
+//! Arena ranks planners by them too. OMPL writes `time REAL` (s) and `solved BOOLEAN` for
+//! every run, and so must every planner here ([`REQUIRED_RUN_PROPERTIES`]).
 //!
-//! [`OmplLog::validate`] refuses what the script would misread (a name with spaces where it
-//! reads one token, a `;` in a value, a line starting `|>>>` inside a text block, a run with
-//! the wrong number of values, ...); [`OmplLog::write`] validates first and writes nothing
-//! when validation fails.
+//! [`OmplLog::validate`] refuses what the script would misread or reject (a name with spaces
+//! where it reads one token, a column name SQLite would not take, a line starting `|>>>`
+//! inside a text block, a run with the wrong number of values, a missing `time` or `solved`,
+//! ...); [`OmplLog::write`] validates first and writes nothing when validation fails.
 
 use std::fmt;
 use std::io::{self, Write};
@@ -227,6 +228,16 @@ pub enum OmplLogError {
         /// Its value.
         value: f64,
     },
+    /// A planner lacks one of the [`REQUIRED_RUN_PROPERTIES`] (or has it with another type).
+    #[error("planner {planner:?} needs the run property \"{name} {ty}\"")]
+    MissingProperty {
+        /// The planner's name.
+        planner: String,
+        /// The property's name.
+        name: &'static str,
+        /// Its type.
+        ty: PropType,
+    },
     /// A run has a different number of values than its planner has properties.
     #[error("planner {planner:?} run {run} has {got} values for {expected} properties")]
     RunLength {
@@ -254,6 +265,10 @@ impl From<OmplLogError> for io::Error {
         io::Error::new(io::ErrorKind::InvalidInput, e)
     }
 }
+
+/// The run properties every planner must have: the script's views select them.
+pub const REQUIRED_RUN_PROPERTIES: [(&str, PropType); 2] =
+    [("time", PropType::Real), ("solved", PropType::Boolean)];
 
 /// Columns the script's `experiments` table already has.
 const EXPERIMENT_COLUMNS: [&str; 12] = [
@@ -335,6 +350,14 @@ fn column_name(
         return Err(bad("the script's table already has this column"));
     }
     Ok(())
+}
+
+/// "a BOOLEAN", "an INTEGER", ...
+fn article(ty: PropType) -> String {
+    match ty {
+        PropType::Integer | PropType::Enum => format!("an {ty}"),
+        PropType::Boolean | PropType::Real => format!("a {ty}"),
+    }
 }
 
 fn text_block(field: &'static str, value: &str) -> Result<(), OmplLogError> {
@@ -477,6 +500,19 @@ impl OmplLog {
                 }
                 columns.push(column);
             }
+            for (name, ty) in REQUIRED_RUN_PROPERTIES {
+                if !planner
+                    .properties
+                    .iter()
+                    .any(|(n, t)| run_column_name(n) == name && *t == ty)
+                {
+                    return Err(OmplLogError::MissingProperty {
+                        planner: pname.clone(),
+                        name,
+                        ty,
+                    });
+                }
+            }
             for (r, run) in planner.runs.iter().enumerate() {
                 if run.len() != planner.properties.len() {
                     return Err(OmplLogError::RunLength {
@@ -507,7 +543,11 @@ impl OmplLog {
         if value.prop_type() != ty {
             return Err(OmplLogError::BadValue {
                 field: field.to_string(),
-                why: format!("a {} value for a {ty} property", value.prop_type()),
+                why: format!(
+                    "{} value for {} property",
+                    article(value.prop_type()),
+                    article(ty)
+                ),
             });
         }
         if let PropValue::Enum(i) = *value {
@@ -600,24 +640,19 @@ impl OmplLog {
         Ok(())
     }
 
-    /// The log as a string (see [`OmplLog::write`]).
-    pub fn to_log_string(&self) -> Result<String, OmplLogError> {
-        self.validate()?;
+    /// The log as a string (see [`OmplLog::write`]; the error is a validation error).
+    pub fn to_log_string(&self) -> io::Result<String> {
         let mut buf = Vec::new();
-        // writing to a Vec cannot fail, and validation passed
-        if self.write(&mut buf).is_err() {
-            return Err(OmplLogError::BadValue {
-                field: "log".into(),
-                why: "could not be written".into(),
-            });
-        }
-        Ok(String::from_utf8_lossy(&buf).into_owned())
+        self.write(&mut buf)?;
+        // every piece written is a `str`
+        String::from_utf8(buf).map_err(|e| io::Error::new(io::ErrorKind::InvalidData, e))
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
 
     // -----------------------------------------------------------------------------------
     // A reader following `readBenchmarkLog` of OMPL's scripts/ompl_benchmark_statistics.py
@@ -1082,37 +1117,61 @@ mod tests {
 
     #[test]
     fn unreadable_logs_are_refused_before_writing() {
+        // `what` describes the change; the error message must contain `why`
         let check = |f: &dyn Fn(&mut OmplLog), what: &str| {
+            let (what, why) = what.split_once(" => ").unwrap();
             let mut log = sample_log();
             f(&mut log);
             let mut out = Vec::new();
             let err = log.write(&mut out).unwrap_err();
             assert_eq!(err.kind(), io::ErrorKind::InvalidInput, "{what}");
             assert!(out.is_empty(), "{what}: nothing written");
-            assert!(log.validate().is_err());
+            let msg = log.validate().unwrap_err().to_string();
+            assert!(msg.contains(why), "{what}: {msg}");
         };
         check(
             &|l| l.experiment = "two words".into(),
-            "experiment name with a space",
+            "experiment name with a space => experiment name must be one word",
         );
-        check(&|l| l.host = "a\tb".into(), "host with a tab");
-        check(&|l| l.library = String::new(), "empty library");
-        check(&|l| l.version = "1.0 beta".into(), "version with a space");
-        check(&|l| l.date = "2025\n01".into(), "date with a newline");
+        check(
+            &|l| l.host = "a\tb".into(),
+            "host with a tab => host name must be one word",
+        );
+        check(
+            &|l| l.library = String::new(),
+            "empty library => library must be one word",
+        );
+        check(
+            &|l| l.version = "1.0 beta".into(),
+            "version with a space => version must be one word",
+        );
+        check(
+            &|l| l.date = "2025\n01".into(),
+            "date with a newline => date must not contain a newline",
+        );
         check(
             &|l| l.setup = "a\n|>>> b\n".into(),
-            "terminator in the setup",
+            "terminator in the setup => setup must not contain a line starting with",
         );
-        check(&|l| l.cpu = "|>>>".into(), "terminator in the cpu text");
-        check(&|l| l.time_limit_s = f64::NAN, "NaN time limit");
-        check(&|l| l.total_time_s = -1.0, "negative total time");
+        check(
+            &|l| l.cpu = "|>>>".into(),
+            "terminator in the cpu text => cpu must not contain a line starting with",
+        );
+        check(
+            &|l| l.time_limit_s = f64::NAN,
+            "NaN time limit => time limit must be finite",
+        );
+        check(
+            &|l| l.total_time_s = -1.0,
+            "negative total time => total time must be finite",
+        );
         check(
             &|l| l.memory_limit_mb = f64::INFINITY,
-            "infinite memory limit",
+            "infinite memory limit => memory limit must be finite",
         );
         check(
             &|l| l.experiment_properties[0].0 = "seed".into(),
-            "experiment property clashing with a column",
+            "experiment property clashing with a column => table already has this column",
         );
         check(
             &|l| {
@@ -1122,65 +1181,79 @@ mod tests {
                     PropValue::Real(1.0),
                 ))
             },
-            "experiment property clashing with another after - becomes _",
+            "experiment property clashing with another after - becomes _ => another experiment property has this column name",
         );
         check(
             &|l| l.experiment_properties[0].2 = PropValue::Real(f64::NAN),
-            "NaN experiment property",
+            "NaN experiment property => must be finite, got NaN",
         );
         check(
             &|l| l.experiment_properties[1].2 = PropValue::Real(3.0),
-            "type mismatch",
+            "type mismatch => REAL value for an INTEGER property",
         );
         check(
             &|l| l.enums[0].values[1] = "a|b".into(),
-            "'|' in an enum value",
+            "'|' in an enum value => must not contain '|'",
         );
         check(
             &|l| l.enums[0].name = "my status".into(),
-            "enum name with a space",
+            "enum name with a space => enum 0 name must be one word",
         );
         check(
             &|l| l.planners[0].name = "a\nb".into(),
-            "planner name with a newline",
+            "planner name with a newline => planner 0 name must not contain a newline",
         );
-        check(&|l| l.planners[0].name = " ".into(), "blank planner name");
+        check(
+            &|l| l.planners[0].name = " ".into(),
+            "blank planner name => only whitespace",
+        );
         check(
             &|l| l.planners[0].common[0].1 = "x\ny".into(),
-            "newline in a setting",
+            "newline in a setting => common property \"d0\" must not contain a newline",
         );
         check(
             &|l| l.planners[0].properties[0].0 = "2fast".into(),
-            "column starting with a digit",
+            "column starting with a digit => must start with an ASCII letter",
         );
         check(
             &|l| l.planners[0].properties[0].0 = "time;".into(),
-            "';' in a column",
+            "';' in a column => only ASCII letters, digits and '_'",
         );
         check(
             &|l| l.planners[0].properties[0].0 = "plannerid".into(),
-            "reserved run column",
+            "reserved run column => table already has this column",
         );
         check(
             &|l| l.planners[0].properties[0].0 = "graph_states".into(),
-            "duplicate column",
+            "duplicate column => another run property has this column name",
         );
         check(
             &|l| l.planners[0].properties[0].0 = "time\nREAL".into(),
-            "newline in a name",
+            "newline in a name => run property must not contain a newline",
         );
         check(
-            &|l| l.planners[0].properties[1].1 = PropType::Enum,
-            "ENUM without an enum type",
+            &|l| l.planners[0].properties[2].1 = PropType::Enum,
+            "ENUM without an enum type => needs an enum type of the same name",
         );
-        check(&|l| l.planners[0].runs[0].truncate(4), "short run");
+        check(
+            &|l| l.planners[1].properties[1].0 = "success".into(),
+            "no solved property => needs the run property \"solved BOOLEAN\"",
+        );
+        check(
+            &|l| l.planners[1].properties[0].1 = PropType::Integer,
+            "time not REAL => needs the run property \"time REAL\"",
+        );
+        check(
+            &|l| l.planners[0].runs[0].truncate(4),
+            "short run => has 4 values for 5 properties",
+        );
         check(
             &|l| l.planners[0].runs[0][1] = Some(PropValue::Int(1)),
-            "type mismatch in a run",
+            "type mismatch in a run => INTEGER value for a BOOLEAN property",
         );
         check(
             &|l| l.planners[0].runs[0][3] = Some(PropValue::Enum(4)),
-            "enum out of range",
+            "enum out of range => enum index 4 out of range",
         );
         // what is fine: missing values, spaces in run property names, an empty date
         let mut log = sample_log();
@@ -1202,5 +1275,112 @@ mod tests {
         }
         let err = sample_log().write(&mut Full).unwrap_err();
         assert_eq!(err.kind(), io::ErrorKind::StorageFull);
+    }
+
+    fn arb_value(ty: PropType) -> BoxedStrategy<Option<PropValue>> {
+        let v: BoxedStrategy<PropValue> = match ty {
+            PropType::Boolean => any::<bool>().prop_map(PropValue::Bool).boxed(),
+            PropType::Integer => any::<i64>().prop_map(PropValue::Int).boxed(),
+            PropType::Real => any::<f64>().prop_map(PropValue::Real).boxed(),
+            PropType::Enum => (0u32..4).prop_map(PropValue::Enum).boxed(),
+        };
+        prop::option::weighted(0.9, v).boxed()
+    }
+
+    /// A planner with the required properties, up to 5 more (an ENUM one only as `status`),
+    /// and up to 5 runs of random values (some missing, reals of every kind).
+    fn arb_planner() -> impl Strategy<Value = OmplPlanner> {
+        let extra = prop::collection::vec(
+            (
+                "[a-z][a-z0-9_]{0,6}( [a-z0-9]{1,3})?",
+                prop::sample::select(vec![
+                    PropType::Boolean,
+                    PropType::Integer,
+                    PropType::Real,
+                    PropType::Enum,
+                ]),
+            ),
+            0..5,
+        );
+        (
+            "[A-Za-z_][A-Za-z0-9_ -]{0,12}",
+            prop::collection::vec(("[a-z_]{1,6}", "[ -~]{0,10}"), 0..3),
+            extra,
+            0usize..6,
+        )
+            .prop_flat_map(|(name, common, extra, nruns)| {
+                let mut properties: Vec<(String, PropType)> = REQUIRED_RUN_PROPERTIES
+                    .iter()
+                    .map(|(n, t)| (n.to_string(), *t))
+                    .collect();
+                for (n, t) in extra {
+                    let col = run_column_name(&n);
+                    let t = if t == PropType::Enum {
+                        PropType::Enum
+                    } else {
+                        t
+                    };
+                    if !properties.iter().any(|(m, _)| run_column_name(m) == col)
+                        && !RUN_COLUMNS.contains(&col.as_str())
+                        && (t != PropType::Enum || col == "status")
+                    {
+                        properties.push((n, t));
+                    }
+                }
+                let row: Vec<BoxedStrategy<Option<PropValue>>> =
+                    properties.iter().map(|(_, t)| arb_value(*t)).collect();
+                (
+                    Just(name),
+                    Just(common),
+                    Just(properties),
+                    prop::collection::vec(row, nruns),
+                )
+            })
+            .prop_map(|(name, common, properties, runs)| OmplPlanner {
+                name,
+                common,
+                properties,
+                runs,
+            })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn random_logs_read_back(
+            planners in prop::collection::vec(arb_planner(), 0..4),
+            seed in any::<u64>(),
+            limits in (0.0f64..1e6, 0.0f64..1e6, 0.0f64..1e9),
+            setup in "([ -~]{0,20}\n){0,3}",
+        ) {
+            let mut log = sample_log();
+            log.planners = planners;
+            log.seed = seed;
+            (log.time_limit_s, log.memory_limit_mb, log.total_time_s) = limits;
+            log.setup = setup;
+            let text = log.to_log_string().unwrap();
+            let read = read_benchmark_log(&text);
+            prop_assert_eq!(read.seed, seed.to_string());
+            prop_assert_eq!(
+                (read.timelimit, read.memorylimit, read.totaltime),
+                limits
+            );
+            prop_assert_eq!(&read.setup, &log.setup);
+            prop_assert_eq!(read.planners.len(), log.planners.len());
+            for (p, r) in log.planners.iter().zip(&read.planners) {
+                prop_assert_eq!(&p.name, &r.name);
+                prop_assert_eq!(r.runs.len(), p.runs.len());
+                for (run, read_run) in p.runs.iter().zip(&r.runs) {
+                    for ((value, text), (_, ty)) in run.iter().zip(read_run).zip(&r.properties) {
+                        let back = text.as_deref().map(|t| value_back(t, ty));
+                        let expect = match value {
+                            Some(PropValue::Real(x)) if !x.is_finite() => None,
+                            v => *v,
+                        };
+                        prop_assert_eq!(back, expect);
+                    }
+                }
+            }
+        }
     }
 }
