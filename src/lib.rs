@@ -16,6 +16,7 @@ pub mod mesh;
 pub mod metrics;
 pub mod planner;
 pub mod planning_model;
+pub mod record;
 pub mod robot;
 pub mod scenario;
 pub mod scene;
