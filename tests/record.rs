@@ -766,3 +766,19 @@ fn virtual_obstacle_transitions_and_local_minimum_are_events() {
     assert_eq!(iters[4].1["virtual_on"], false);
     assert!(iters[0].1.get("trial").is_none());
 }
+
+#[test]
+fn the_plan_comes_before_the_execution() {
+    let run = sphere_run();
+    let mut rec = Recorder::in_memory(RecorderOptions::default());
+    rec.log_contacts(&contacts()).unwrap();
+    let err = rec
+        .log_plan(&run.model, &run.outcome.path, None, PLANNER_DT)
+        .unwrap_err();
+    assert!(err.to_string().contains("before"), "{err}");
+    // Without a plan, execution time 0 is recording time 0.
+    assert_eq!(rec.execution_offset_s(), 0.0);
+    let bytes = rec.finish_to_bytes().unwrap();
+    let d = decode_all(&bytes, false);
+    assert_eq!(d.protobuf[topics::SCENE_CONTACTS][0].0, 1_000_000_000);
+}

@@ -73,6 +73,10 @@ use std::io::{self, BufWriter, Cursor, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+/// A display time per planner iteration that suits the Foxglove timeline (s): 10 ms, so a
+/// plan of a few hundred iterations plays in a few seconds.
+pub const DEFAULT_PLANNER_DT_S: f64 = 0.01;
+
 /// The fixed frame of every recording.
 pub const WORLD_FRAME: &str = "world";
 /// Name of the MCAP metadata record.
@@ -349,8 +353,10 @@ pub struct Recorder {
     last: HashMap<&'static str, u64>,
     trial: Option<u64>,
     setup_done: bool,
-    /// Seconds per planner iteration, once a plan was logged.
-    planner_dt_s: Option<f64>,
+    /// Nanoseconds per planner iteration, once a plan was logged.
+    planner_dt_ns: Option<u64>,
+    /// Something was logged on the execution clock (the plan must come before).
+    exec_started: bool,
     /// Start of the execution segment (ns).
     exec_offset_ns: u64,
     /// Executed states logged so far (for the decimation).
@@ -449,7 +455,8 @@ impl Recorder {
             last: HashMap::new(),
             trial: None,
             setup_done: false,
-            planner_dt_s: None,
+            planner_dt_ns: None,
+            exec_started: false,
             exec_offset_ns: 0,
             exec_count: 0,
             exec_batches: 0,
@@ -685,12 +692,12 @@ impl Recorder {
         diagnostics: Option<&[IterationDiag]>,
         planner_dt_s: f64,
     ) -> Result<()> {
-        if self.planner_dt_s.is_some() {
+        if self.planner_dt_ns.is_some() {
             return Err(Error::runtime("recorder: log_plan called twice"));
         }
-        if self.exec_count > 0 {
+        if self.exec_started {
             return Err(Error::runtime(
-                "recorder: log_plan must come before log_executed_states",
+                "recorder: log_plan must come before anything on the execution clock",
             ));
         }
         if !(planner_dt_s.is_finite() && planner_dt_s > 0.0) {
@@ -737,7 +744,7 @@ impl Recorder {
             self.log_diagnostics(model, diags, dt_ns)?;
             end_k = end_k.max(diags.last().map_or(0, |d| d.iteration));
         }
-        self.planner_dt_s = Some(planner_dt_s);
+        self.planner_dt_ns = Some(dt_ns);
         self.exec_offset_ns = at(end_k + 1);
         Ok(())
     }
@@ -901,6 +908,7 @@ impl Recorder {
         if states.is_empty() {
             return Ok(());
         }
+        self.exec_started = true;
         let robot = model.robot.clone();
         let mut data = KinematicsData::new(&robot);
         let mut tool: Vec<Vec3> = self.exec_last_tool.into_iter().collect();
@@ -961,10 +969,12 @@ impl Recorder {
     /// `/scene/contacts` for [`RecorderOptions::contact_lifetime_s`] each; the first contact
     /// of a link-obstacle pair (or one after a gap longer than that) is a collision event.
     pub fn log_contacts(&mut self, contacts: &[Contact]) -> Result<()> {
-        for c in contacts {
-            let t_ns = self.exec_offset_ns + to_ns(c.t, "contact time")?;
-            self.contacts.push((t_ns, c.clone()));
-        }
+        let stamped = contacts
+            .iter()
+            .map(|c| Ok((self.exec_offset_ns + to_ns(c.t, "contact time")?, c.clone())))
+            .collect::<Result<Vec<_>>>()?;
+        self.exec_started |= !stamped.is_empty();
+        self.contacts.extend(stamped);
         Ok(())
     }
 
@@ -972,12 +982,16 @@ impl Recorder {
     pub fn log_event(&mut self, time: EventTime, level: EventLevel, text: &str) -> Result<()> {
         let t_ns = match time {
             EventTime::Iteration(k) => {
-                let dt = self.planner_dt_s.ok_or_else(|| {
+                let dt_ns = self.planner_dt_ns.ok_or_else(|| {
                     Error::runtime("recorder: EventTime::Iteration needs log_plan first")
                 })?;
-                to_ns(k as f64 * dt, "event time")?
+                (k as u64).saturating_mul(dt_ns)
             }
-            EventTime::Execution(t) => self.exec_offset_ns + to_ns(t, "event time")?,
+            EventTime::Execution(t) => {
+                let t_ns = self.exec_offset_ns + to_ns(t, "event time")?;
+                self.exec_started = true;
+                t_ns
+            }
             EventTime::Recording(t) => to_ns(t, "event time")?,
         };
         self.push_event(t_ns, level, text);
@@ -988,8 +1002,9 @@ impl Recorder {
     fn flush_buffered(&mut self) -> Result<()> {
         let mut contacts = std::mem::take(&mut self.contacts);
         contacts.sort_by_key(|(t, _)| *t);
-        let lifetime_ns = to_ns(self.opts.contact_lifetime_s.max(0.0), "contact lifetime")?;
-        let lifetime = FgDuration::saturating_from_secs_f64(self.opts.contact_lifetime_s);
+        let lifetime_s = self.opts.contact_lifetime_s.max(0.0);
+        let lifetime_ns = to_ns(lifetime_s, "contact lifetime")?;
+        let lifetime = FgDuration::saturating_from_secs_f64(lifetime_s);
         let mut last_seen: HashMap<(String, String), u64> = HashMap::new();
         let mut i = 0;
         while i < contacts.len() {
@@ -1139,5 +1154,34 @@ impl Drop for Recorder {
                 let _ = std::fs::remove_file(tmp);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recorder_is_send() {
+        fn send<T: Send>() {}
+        send::<Recorder>();
+    }
+
+    #[test]
+    fn times_must_be_finite_and_non_negative() {
+        assert_eq!(to_ns(1.5, "t").unwrap(), 1_500_000_000);
+        assert!(to_ns(-1e-9, "t").is_err());
+        assert!(to_ns(f64::NAN, "t").is_err());
+        assert!(to_ns(f64::INFINITY, "t").is_err());
+    }
+
+    #[test]
+    fn per_channel_time_never_goes_back() {
+        let mut r = Recorder::in_memory(RecorderOptions::default());
+        r.stamp(topics::TF, 10).unwrap();
+        r.stamp(topics::TF, 10).unwrap();
+        r.stamp(topics::EVENTS, 5).unwrap();
+        assert!(r.stamp(topics::TF, 9).is_err());
+        r.finish_to_bytes().unwrap();
     }
 }
