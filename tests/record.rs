@@ -782,3 +782,47 @@ fn the_plan_comes_before_the_execution() {
     let d = decode_all(&bytes, false);
     assert_eq!(d.protobuf[topics::SCENE_CONTACTS][0].0, 1_000_000_000);
 }
+
+/// A mesh obstacle is drawn as an indexed triangle list in the world frame.
+#[test]
+fn mesh_obstacles_are_triangle_lists() {
+    let scenario =
+        Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/fixture.toml"))
+            .unwrap();
+    let model = PlanningModel::from_scenario(&scenario);
+    let mut rec = Recorder::in_memory(RecorderOptions::default());
+    rec.log_setup(
+        &scenario,
+        &model,
+        "improved-apf",
+        &serde_json::json!({}),
+        0,
+        None,
+    )
+    .unwrap();
+    let bytes = rec.finish_to_bytes().unwrap();
+    let d = decode_all(&bytes, false);
+    let (_, update) = &d.protobuf[topics::SCENE_OBSTACLES][0];
+    let mesh = scenario
+        .obstacles
+        .iter()
+        .find_map(|o| match &o.shape {
+            apf_arm::scene::ObstacleShape::Mesh { mesh, .. } => {
+                Some((o.name.clone(), mesh.clone()))
+            }
+            _ => None,
+        })
+        .expect("fixture.toml has a mesh");
+    let entity = list(field(update, "entities"))
+        .iter()
+        .map(|e| msg(e).clone())
+        .find(|e| string(&field(e, "id")) == format!("obstacle/{}", mesh.0))
+        .unwrap();
+    assert_eq!(string(&field(&entity, "frame_id")), WORLD_FRAME);
+    let tri = msg(&list(field(&entity, "triangles"))[0]).clone();
+    assert_eq!(list(field(&tri, "points")).len(), mesh.1.vertices.len());
+    assert_eq!(
+        list(field(&tri, "indices")).len(),
+        3 * mesh.1.triangles.len()
+    );
+}
