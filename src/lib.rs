@@ -17,6 +17,7 @@ pub mod metrics;
 pub mod output;
 pub mod planner;
 pub mod planning_model;
+pub mod record;
 pub mod robot;
 pub mod scenario;
 pub mod scene;
