@@ -2,11 +2,11 @@
 //! maps to the exit code (0 ok, 1 runtime failure, 2 bad input or usage).
 
 pub mod inspect;
+pub mod mcap;
 pub mod merge;
 pub mod plan;
 pub mod robot;
 pub mod study;
-pub mod study_mcap;
 
 use crate::error::{Error, Result};
 use crate::math::{DOF, Joints};

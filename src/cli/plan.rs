@@ -42,6 +42,10 @@ pub struct PlanArgs {
     /// With --execute --json: include every executed state [t, q1..q6].
     #[arg(long, requires = "execute")]
     pub states: bool,
+    /// Write the run (plan, iterations, forces, execution, contacts) to this MCAP file for
+    /// Foxglove (assets/foxglove-layout.json).
+    #[arg(long, value_name = "FILE")]
+    pub mcap: Option<PathBuf>,
 }
 
 /// Run `plan`.
@@ -54,7 +58,7 @@ pub fn run(a: PlanArgs) -> Result<Outcome> {
         start: scenario.start.q,
         goal: scenario.goal.q,
         seed: a.seed,
-        diagnostics: a.diagnostics,
+        diagnostics: a.diagnostics || a.mcap.is_some(),
     };
     let mut times = Vec::with_capacity(a.repeat as usize);
     let mut outcome: Option<PlanOutcome> = None;
@@ -80,6 +84,19 @@ pub fn run(a: PlanArgs) -> Result<Outcome> {
         }
         None
     };
+    if let Some(file) = &a.mcap {
+        let run = super::mcap::Run {
+            scenario: &scenario,
+            model: &model,
+            planner: planner.as_ref(),
+            seed: a.seed,
+            trial: None,
+            plan: &o,
+            executed: executed.as_ref().map(|(x, v)| (x, v)),
+        };
+        super::mcap::record_run(file, &run)?;
+        eprintln!("wrote {}", file.display());
+    }
     if a.json {
         let path: Vec<&[f64]> = o.path.iter().map(|q| q.as_slice()).collect();
         let mut v = json!({
@@ -103,7 +120,7 @@ pub fn run(a: PlanArgs) -> Result<Outcome> {
             "params": planner.params_json(),
             "path": path,
         });
-        if let Some(d) = &o.diagnostics {
+        if let (true, Some(d)) = (a.diagnostics, &o.diagnostics) {
             v["diagnostics"] =
                 serde_json::to_value(d).map_err(|e| Error::runtime(format!("JSON: {e}")))?;
         }
@@ -215,7 +232,7 @@ pub fn finite_or_null(v: f64) -> serde_json::Value {
     }
 }
 
-/// Execute a path of `scenario` and check it exactly.
+/// Execute a path of `scenario` and check it exactly (settings from its `[execution]`).
 pub fn execute_and_check(
     scenario: &Scenario,
     path: &[crate::math::Joints],
@@ -225,9 +242,19 @@ pub fn execute_and_check(
     if kinematic {
         settings.mode = Mode::Kinematic;
     }
-    let x = execute(&scenario.robot, &scenario.obstacles, path, &settings)
-        .map_err(|e| Error::runtime(e.to_string()))?;
     let rm = std::sync::Arc::new(RobotCollisionModel::new(scenario.robot.clone()));
+    execute_and_check_with(scenario, path, &settings, rm)
+}
+
+/// Execute a path among `scenario`'s obstacles with `settings` and check it exactly.
+pub fn execute_and_check_with(
+    scenario: &Scenario,
+    path: &[crate::math::Joints],
+    settings: &ExecutionSettings,
+    rm: std::sync::Arc<RobotCollisionModel>,
+) -> Result<(Execution, Verdict)> {
+    let x = execute(&scenario.robot, &scenario.obstacles, path, settings)
+        .map_err(|e| Error::runtime(e.to_string()))?;
     let checker = ExactChecker::new(rm, &scenario.obstacles, CheckOptions::default())
         .map_err(Error::runtime)?;
     let samples: Vec<(f64, crate::math::Joints)> = x.states.iter().map(|s| (s.t, s.q)).collect();

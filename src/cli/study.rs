@@ -329,7 +329,7 @@ pub fn run(a: StudyArgs) -> Result<Outcome> {
                 }
                 let run = ctx.run_trial(i);
                 if let (Some(dir), true) = (&out, settings.mcap != McapMode::None) {
-                    crate::cli::study_mcap::log_trial(&ctx, dir, &run, settings.mcap);
+                    crate::cli::mcap::log_trial(&ctx, dir, &run, settings.mcap);
                 }
                 if let (Some(j), Some(p)) = (&journal, &journal_path)
                     && let Ok(text) = crate::study::export::jsonl(&run.records)
