@@ -5,6 +5,13 @@ use clap::Parser;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
+    // Die quietly on a closed stdout (`apf-arm ... | head`), as command-line tools do, instead
+    // of panicking on the failed write.
+    #[cfg(unix)]
+    // SAFETY: restoring the default action of a signal before any other thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     // A panic is a bug: say so on one line instead of a backtrace dump.
     std::panic::set_hook(Box::new(|info| {
         let msg = info

@@ -25,7 +25,7 @@
 
 use crate::math::{DOF, Iso3, Joints, Vec3, from_glam, to_glam, to_pose};
 use crate::robot::kinematics::forward_kinematics;
-use crate::robot::model::LinkJoint;
+use crate::robot::model::{LinkJoint, ShapeKind};
 use crate::robot::{KinematicsData, RobotModel};
 use crate::scene::{Obstacle, ObstacleShape, link_shape_to_parry};
 use parry3d_f64::shape::{HalfSpace, SharedShape};
@@ -48,6 +48,11 @@ pub struct LinkShape {
     pub bound_center: Vec3,
     /// Radius of the bounding sphere.
     pub bound_radius: f64,
+    /// A capsule holding the shape: segment end points in the link frame, and radius.
+    pub capsule: ([Vec3; 2], f64),
+    /// The primitive and its pose in the link frame (URDF conventions), for the exact
+    /// floor distance.
+    pub kind: (ShapeKind, Iso3),
     /// `reach[j]`: bound on the distance of any point of the shape from joint `j`'s axis.
     pub reach: [f64; DOF],
     /// Number of joints that move it.
@@ -77,6 +82,7 @@ impl RobotCollisionModel {
             for c in &link.collision {
                 let (shape, x_ls) = link_shape_to_parry(&c.kind, &c.x_ls);
                 let bound_center = c.x_ls.translation.vector;
+                let capsule = bounding_capsule(&c.kind, &c.x_ls);
                 let bound_radius = c.kind.bounding_radius();
                 let mut reach = [0.0; DOF];
                 for (j, r) in reach.iter_mut().enumerate().take(link.num_ancestor_joints) {
@@ -100,6 +106,8 @@ impl RobotCollisionModel {
                     x_ls,
                     bound_center,
                     bound_radius,
+                    capsule,
+                    kind: (c.kind.clone(), c.x_ls),
                     reach,
                     joints: link.num_ancestor_joints,
                 });
@@ -169,7 +177,71 @@ struct ObstacleGeom {
     pose: Iso3,
     bound_center: Vec3,
     bound_radius: f64,
+    /// A capsule holding the obstacle (world): segment end points and radius.
+    capsule: ([Vec3; 2], f64),
     is_mesh: bool,
+    /// Axis-aligned bounds (for the inside test of meshes).
+    aabb: (Vec3, Vec3),
+}
+
+/// A capsule (segment and radius) that holds a primitive placed at `x` (URDF conventions:
+/// cylinders and capsules along z).
+pub fn bounding_capsule(kind: &ShapeKind, x: &Iso3) -> ([Vec3; 2], f64) {
+    let at = |v: Vec3| (x * nalgebra::Point3::from(v)).coords;
+    match *kind {
+        ShapeKind::Cylinder { radius, length } | ShapeKind::Capsule { radius, length } => (
+            [
+                at(Vec3::new(0.0, 0.0, -0.5 * length)),
+                at(Vec3::new(0.0, 0.0, 0.5 * length)),
+            ],
+            radius,
+        ),
+        ShapeKind::Sphere { radius } => ([at(Vec3::zeros()), at(Vec3::zeros())], radius),
+        ShapeKind::Box { half_extents: h } => box_capsule(&h, x),
+    }
+}
+
+/// The lowest world z of a primitive placed at `x` (URDF conventions), exactly.
+pub fn lowest_z(kind: &ShapeKind, x: &Iso3) -> f64 {
+    let c = x.translation.vector.z;
+    let m = x.rotation.matrix();
+    match *kind {
+        ShapeKind::Cylinder { radius, length } => {
+            let az = m[(2, 2)];
+            c - 0.5 * length * az.abs() - radius * (1.0 - az * az).max(0.0).sqrt()
+        }
+        ShapeKind::Capsule { radius, length } => c - 0.5 * length * m[(2, 2)].abs() - radius,
+        ShapeKind::Sphere { radius } => c - radius,
+        ShapeKind::Box { half_extents: h } => {
+            c - (0..3).map(|i| h[i] * m[(2, i)].abs()).sum::<f64>()
+        }
+    }
+}
+
+/// A capsule along a box's longest axis that holds it.
+fn box_capsule(h: &Vec3, x: &Iso3) -> ([Vec3; 2], f64) {
+    let i = h.imax();
+    let mut e = Vec3::zeros();
+    e[i] = h[i];
+    let r = match i {
+        0 => h.y.hypot(h.z),
+        1 => h.x.hypot(h.z),
+        _ => h.x.hypot(h.y),
+    };
+    let at = |v: Vec3| (x * nalgebra::Point3::from(v)).coords;
+    ([at(-e), at(e)], r)
+}
+
+/// Distance between two segments (m).
+fn segment_distance(a: &[Vec3; 2], b: &[Vec3; 2]) -> f64 {
+    use parry3d_f64::shape::Segment;
+    let sa = Segment::new(to_glam(&a[0]), to_glam(&a[1]));
+    let sb = Segment::new(to_glam(&b[0]), to_glam(&b[1]));
+    parry3d_f64::query::details::distance_segment_segment(
+        &parry3d_f64::math::Pose::IDENTITY,
+        &sa,
+        &sb,
+    )
 }
 
 /// What a pair is between.
@@ -266,10 +338,33 @@ pub struct ExactChecker {
     opts: CheckOptions,
 }
 
+/// Interval bounds of a pair's shapes (the second for self pairs).
+type PairRho = ([f64; DOF], Option<[f64; DOF]>);
+
 /// Scratch per evaluated state: world poses of the shapes.
 struct StateGeom {
+    /// World pose of each shape.
     x: Vec<Iso3>,
+    /// World centre of each shape's bounding sphere.
     c: Vec<Vec3>,
+    /// Distance of each shape's bounding sphere from each joint axis (plus its radius).
+    rho: Vec<[f64; DOF]>,
+    /// World end points of each shape's bounding capsule.
+    seg: Vec<[Vec3; 2]>,
+    /// Lowest world z of each shape (exact).
+    low: Vec<f64>,
+}
+
+impl StateGeom {
+    fn new(n: usize) -> Self {
+        StateGeom {
+            x: vec![Iso3::identity(); n],
+            c: vec![Vec3::zeros(); n],
+            rho: vec![[0.0; DOF]; n],
+            seg: vec![[Vec3::zeros(); 2]; n],
+            low: vec![0.0; n],
+        }
+    }
 }
 
 impl ExactChecker {
@@ -298,12 +393,18 @@ impl ExactChecker {
                 ObstacleShape::Cuboid { pose, .. } => pose.translation.vector,
                 ObstacleShape::Mesh { .. } => c,
             };
+            let capsule = match &o.shape {
+                ObstacleShape::Cuboid { pose, half_extents } => box_capsule(half_extents, pose),
+                _ => ([c, c], r),
+            };
             geoms.push(ObstacleGeom {
                 name: o.name.clone(),
                 shape,
                 pose,
                 bound_center: c,
                 bound_radius: r,
+                capsule,
+                aabb: (lo, hi),
                 is_mesh: matches!(o.shape, ObstacleShape::Mesh { .. }),
             });
         }
@@ -321,8 +422,42 @@ impl ExactChecker {
         for (i, s) in rm.shapes.iter().enumerate() {
             let x_wl = &kin.x_wl[s.link];
             out.x[i] = x_wl * s.x_ls;
-            out.c[i] = (x_wl * nalgebra::Point3::from(s.bound_center)).coords;
+            let c = (x_wl * nalgebra::Point3::from(s.bound_center)).coords;
+            out.c[i] = c;
+            out.low[i] = lowest_z(&s.kind.0, &(x_wl * s.kind.1));
+            let (ends, _) = &s.capsule;
+            out.seg[i] = [
+                (x_wl * nalgebra::Point3::from(ends[0])).coords,
+                (x_wl * nalgebra::Point3::from(ends[1])).coords,
+            ];
+            for j in 0..s.joints {
+                out.rho[i][j] =
+                    kin.joint_axis[j].cross(&(c - kin.joint_origin[j])).norm() + s.bound_radius;
+            }
         }
+    }
+
+    /// For the interval starting at `g` with joint change `dq`: bounds `rho_bar[j]` on the
+    /// distance of shape `s`'s points from joint `j`'s axis over the whole interval (the
+    /// distance at the start plus what the joints after `j` can move the shape, by the
+    /// configuration-free reach). Any sub-interval with change `dq'` then moves every point
+    /// of the shape by at most `sum_j |dq'_j| rho_bar[j]`.
+    fn interval_rho(&self, g: &StateGeom, s: usize, dq: &Joints) -> [f64; DOF] {
+        let sh = &self.robot.shapes[s];
+        let mut out = [0.0; DOF];
+        let mut tail = 0.0;
+        for j in (0..sh.joints).rev() {
+            out[j] = g.rho[s][j] + tail;
+            tail += dq[j].abs() * sh.reach[j];
+        }
+        out
+    }
+
+    /// Displacement bound of shape `s` between two states' poses (m): centre motion plus
+    /// radius times the rotation change.
+    fn pose_displacement(&self, a: &StateGeom, b: &StateGeom, s: usize) -> f64 {
+        let r = self.robot.shapes[s].bound_radius;
+        (b.c[s] - a.c[s]).norm() + r * (b.x[s].rotation.matrix() - a.x[s].rotation.matrix()).norm()
     }
 
     /// The list of pairs to check.
@@ -350,16 +485,28 @@ impl ExactChecker {
     }
 
     /// Lower bound on the distance of a pair from bounding spheres (floor: exact support).
+    /// Lower bound on the distance of a pair: bounding spheres first (cheapest), then, when
+    /// those are close, bounding capsules (segment distances; tight for the cylinder links).
     fn lower_bound(&self, g: &StateGeom, a: usize, other: Other) -> f64 {
         let sa = &self.robot.shapes[a];
+        let ra = sa.capsule.1;
         match other {
             Other::Obstacle(o) => {
                 let ob = &self.obstacles[o];
-                (g.c[a] - ob.bound_center).norm() - sa.bound_radius - ob.bound_radius
+                let sphere = (g.c[a] - ob.bound_center).norm() - sa.bound_radius - ob.bound_radius;
+                if sphere > 0.5 {
+                    return sphere;
+                }
+                sphere.max(segment_distance(&g.seg[a], &ob.capsule.0) - ra - ob.capsule.1)
             }
-            Other::Floor => g.c[a].z - sa.bound_radius,
+            Other::Floor => g.low[a],
             Other::Shape(b) => {
-                (g.c[a] - g.c[b]).norm() - sa.bound_radius - self.robot.shapes[b].bound_radius
+                let sb = &self.robot.shapes[b];
+                let sphere = (g.c[a] - g.c[b]).norm() - sa.bound_radius - sb.bound_radius;
+                if sphere > 0.5 {
+                    return sphere;
+                }
+                sphere.max(segment_distance(&g.seg[a], &g.seg[b]) - ra - sb.capsule.1)
             }
         }
     }
@@ -369,12 +516,13 @@ impl ExactChecker {
     fn exact(&self, g: &StateGeom, a: usize, other: Other) -> f64 {
         let sa = &self.robot.shapes[a];
         let (sb, xb, mesh) = match other {
-            Other::Obstacle(o) => (
-                &self.obstacles[o].shape,
-                self.obstacles[o].pose,
-                self.obstacles[o].is_mesh,
-            ),
-            Other::Floor => (&self.floor, Iso3::identity(), false),
+            Other::Obstacle(o) => {
+                let ob = &self.obstacles[o];
+                let c = &g.c[a];
+                let inside_box = (0..3).all(|i| c[i] >= ob.aabb.0[i] && c[i] <= ob.aabb.1[i]);
+                (&ob.shape, ob.pose, ob.is_mesh && inside_box)
+            }
+            Other::Floor => return g.low[a].max(0.0),
             Other::Shape(b) => (&self.robot.shapes[b].shape, g.x[b], false),
         };
         let d = crate::scene::shape_distance(&sa.shape, &g.x[a], sb, &xb);
@@ -384,12 +532,29 @@ impl ExactChecker {
         d
     }
 
-    fn motion(&self, a: usize, other: Other, dq: &Joints) -> f64 {
-        let m = self.robot.motion_bound(a, dq);
-        match other {
-            Other::Shape(b) => m + self.robot.motion_bound(b, dq),
-            _ => m,
-        }
+    /// Motion bound of a pair over a (sub-)interval with joint change `dq`, given the
+    /// interval's `rho_bar` of both shapes.
+    fn motion(rho: &PairRho, dq: &Joints) -> f64 {
+        let m = |r: &[f64; DOF]| -> f64 { (0..DOF).map(|j| dq[j].abs() * r[j]).sum() };
+        m(&rho.0) + rho.1.as_ref().map_or(0.0, m)
+    }
+
+    fn pair_rho(&self, g: &StateGeom, a: usize, other: Other, dq: &Joints) -> PairRho {
+        (
+            self.interval_rho(g, a, dq),
+            match other {
+                Other::Shape(b) => Some(self.interval_rho(g, b, dq)),
+                _ => None,
+            },
+        )
+    }
+
+    fn pair_displacement(&self, ga: &StateGeom, gb: &StateGeom, a: usize, other: Other) -> f64 {
+        self.pose_displacement(ga, gb, a)
+            + match other {
+                Other::Shape(b) => self.pose_displacement(ga, gb, b),
+                _ => 0.0,
+            }
     }
 
     fn other_name(&self, other: Other) -> String {
@@ -442,22 +607,16 @@ impl ExactChecker {
     }
 
     /// Check an executed motion given as `(t, q)` samples.
+    ///
+    /// Each pair keeps a lower bound on its distance: the last exact distance minus the motion
+    /// bounds accumulated since (and never below the bounding-sphere bound). An exact query is
+    /// made only when that bound no longer certifies the next interval; the minimum clearances
+    /// are then refined best-first over the states where a bound lies below them.
     pub fn check(&self, states: &[(f64, Joints)]) -> Verdict {
         let rm = &self.robot;
         let n = rm.shapes.len();
         let mut kin = KinematicsData::new(&rm.robot);
-        let mut ga = StateGeom {
-            x: vec![Iso3::identity(); n],
-            c: vec![Vec3::zeros(); n],
-        };
-        let mut gb = StateGeom {
-            x: vec![Iso3::identity(); n],
-            c: vec![Vec3::zeros(); n],
-        };
-        let mut gm = StateGeom {
-            x: vec![Iso3::identity(); n],
-            c: vec![Vec3::zeros(); n],
-        };
+        let (mut ga, mut gb, mut gm) = (StateGeom::new(n), StateGeom::new(n), StateGeom::new(n));
         let pairs = self.pairs();
         let mut v = Verdict {
             collision: false,
@@ -472,60 +631,105 @@ impl ExactChecker {
             exact_queries: 0,
             subdivisions: 0,
         };
-        // Pairs currently in contact (to report each contact interval once).
-        let mut in_contact = vec![false; pairs.len()];
-        // Distance of each pair at the current state (lower bound if culled).
-        let mut dist = vec![f64::INFINITY; pairs.len()];
         if states.is_empty() {
             return v;
         }
+        // Pairs currently in contact (to report each contact interval once).
+        let mut in_contact = vec![false; pairs.len()];
+        // Lower bound on each pair's distance at the current state.
+        let mut bound = vec![f64::NEG_INFINITY; pairs.len()];
+        // Displacement bound of each pair from the previous state to this one.
+        let mut moved = vec![f64::INFINITY; pairs.len()];
+        // States where only a bound is known: (bound, state, pair), refined at the end.
+        let mut pending: Vec<(f64, usize, usize)> = Vec::new();
+        // Per pair: cumulative displacement bound from state 0 (so that the displacement
+        // between states e and k is at most |cum[k] - cum[e]|), and the exact distances known.
+        let mut cum = vec![vec![0.0f64; states.len()]; pairs.len()];
+        let mut known: Vec<std::collections::BTreeMap<usize, f64>> =
+            vec![Default::default(); pairs.len()];
         self.geom(&states[0].1, &mut kin, &mut ga);
         for k in 0..states.len() {
             let (t, q) = states[k];
             let next = states.get(k + 1);
             let dq = next.map_or(Joints::zeros(), |(_, qn)| qn - q);
-            // Distances at state k.
-            for (p, &(a, other)) in pairs.iter().enumerate() {
-                let lb = self.lower_bound(&ga, a, other);
-                let best = match other {
-                    Other::Obstacle(_) => v.min_clearance_m,
-                    Other::Floor => v.min_floor_clearance_m,
-                    Other::Shape(_) => v.min_self_clearance_m,
-                };
-                let m = self.motion(a, other, &dq);
-                if lb > m && lb > best {
-                    dist[p] = lb;
-                    continue;
-                }
-                let d = self.exact(&ga, a, other);
-                v.exact_queries += 1;
-                dist[p] = d;
-                self.record(&mut v, &ga, t, a, other, d, &mut in_contact[p]);
+            if let Some((_, qn)) = next {
+                self.geom(qn, &mut kin, &mut gb);
             }
-            let Some(&(tn, qn)) = next else { break };
-            self.geom(&qn, &mut kin, &mut gb);
-            // Certify the interval [k, k+1] for every pair that the end-point bound does not clear.
             for (p, &(a, other)) in pairs.iter().enumerate() {
-                let m = self.motion(a, other, &dq);
-                if dist[p] > m {
-                    continue;
+                let rho = self.pair_rho(&ga, a, other, &dq);
+                let m = Self::motion(&rho, &dq);
+                let lb = self.lower_bound(&ga, a, other).max(bound[p] - moved[p]);
+                if lb > m && lb > self.opts.tolerance {
+                    bound[p] = lb;
+                    pending.push((lb, k, p));
+                } else {
+                    let d = self.exact(&ga, a, other);
+                    v.exact_queries += 1;
+                    bound[p] = d;
+                    known[p].insert(k, d);
+                    self.record(&mut v, &ga, t, a, other, d, &mut in_contact[p]);
                 }
-                if dist[p] <= 0.0 && in_contact[p] {
-                    continue; // already in contact at k; the interval is being reported
+                let Some(&(tn, qn)) = next else { continue };
+                // Certify the interval [k, k+1] unless the bound does.
+                if bound[p] <= m && !(bound[p] <= 0.0 && in_contact[p]) {
+                    self.bisect(
+                        &mut v,
+                        &mut kin,
+                        &mut gm,
+                        (t, &q, bound[p]),
+                        (tn, &qn),
+                        a,
+                        other,
+                        &rho,
+                        &mut in_contact[p],
+                        0,
+                    );
                 }
-                self.bisect(
-                    &mut v,
-                    &mut kin,
-                    &mut gm,
-                    (t, &q, dist[p]),
-                    (tn, &qn),
-                    a,
-                    other,
-                    &mut in_contact[p],
-                    0,
-                );
+                moved[p] = self.pair_displacement(&ga, &gb, a, other);
+                cum[p][k + 1] = cum[p][k] + moved[p];
             }
             std::mem::swap(&mut ga, &mut gb);
+        }
+        // Best-first refinement of the minimum clearances over the bounded states: a state's
+        // bound is first tightened from the nearest exact distances of the same pair (minus
+        // the displacement in between); only if it still lies below the best so far is the
+        // exact distance computed.
+        pending.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let category_best = |v: &Verdict, other: Other| match other {
+            Other::Obstacle(_) => v.min_clearance_m,
+            Other::Floor => v.min_floor_clearance_m,
+            Other::Shape(_) => v.min_self_clearance_m,
+        };
+        let mut quiet;
+        for &(lb, k, p) in &pending {
+            let (a, other) = pairs[p];
+            let worst_best = pairs
+                .iter()
+                .map(|&(_, o)| category_best(&v, o))
+                .fold(f64::NEG_INFINITY, f64::max);
+            if lb >= worst_best {
+                break;
+            }
+            let best = category_best(&v, other);
+            if lb >= best {
+                continue;
+            }
+            let before = known[p].range(..k).next_back();
+            let after = known[p].range(k + 1..).next();
+            let tight = [before, after]
+                .into_iter()
+                .flatten()
+                .map(|(&e, &d)| d - (cum[p][k] - cum[p][e]).abs())
+                .fold(lb, f64::max);
+            if tight >= best {
+                continue;
+            }
+            self.geom(&states[k].1, &mut kin, &mut gm);
+            let d = self.exact(&gm, a, other);
+            v.exact_queries += 1;
+            known[p].insert(k, d);
+            quiet = false;
+            self.record(&mut v, &gm, states[k].0, a, other, d, &mut quiet);
         }
         v.contacts.sort_by(|x, y| x.t.total_cmp(&y.t));
         v.first_contact = v.contacts.first().cloned();
@@ -586,13 +790,14 @@ impl ExactChecker {
         b: (f64, &Joints),
         s: usize,
         other: Other,
+        rho: &PairRho,
         in_contact: &mut bool,
         depth: usize,
     ) {
         let (ta, qa, da) = a;
         let (tb, qb) = b;
         let dq = qb - qa;
-        let m = self.motion(s, other, &dq);
+        let m = Self::motion(rho, &dq);
         if da > m {
             return;
         }
@@ -627,6 +832,7 @@ impl ExactChecker {
                 (tm, &qm),
                 s,
                 other,
+                rho,
                 in_contact,
                 depth + 1,
             );
@@ -640,6 +846,7 @@ impl ExactChecker {
             (tm, &qm),
             s,
             other,
+            rho,
             in_contact,
             depth + 1,
         );
@@ -651,6 +858,7 @@ impl ExactChecker {
             (tb, qb),
             s,
             other,
+            rho,
             in_contact,
             depth + 1,
         );

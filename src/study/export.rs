@@ -144,7 +144,13 @@ pub fn csv(records: &[TrialRecord]) -> Result<String> {
 
 /// The OMPL benchmark log of a study: one "planner" per planner, one run per valid trial.
 pub fn ompl_log(summary: &StudySummary, records: &[TrialRecord], date: &str) -> OmplLog {
-    let mut log = OmplLog::new(format!("apf-arm {}", summary.meta.scenario), date);
+    let mut log = OmplLog::new(
+        format!(
+            "apf-arm_{}",
+            summary.meta.scenario.replace(char::is_whitespace, "_")
+        ),
+        date,
+    );
     log.library = "apf-arm".into();
     log.version = summary.meta.version.clone();
     log.host = summary.host.hostname.clone();
