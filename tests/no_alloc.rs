@@ -76,3 +76,64 @@ fn allocations_do_not_grow_with_iterations() {
     );
     assert!(a_sphere <= 8, "{a_sphere} allocations in set-up");
 }
+
+/// Allocations of one plan of `planner` on sphere.toml (counted on this thread only).
+fn allocations_of(planner: &dyn Planner) -> (usize, usize) {
+    let s = Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/sphere.toml"))
+        .unwrap();
+    let model = PlanningModel::from_scenario(&s);
+    let problem = Problem {
+        model: &model,
+        start: s.start.q,
+        goal: s.goal.q,
+        seed: 0,
+        diagnostics: false,
+    };
+    COUNT.with(|c| c.set(0));
+    ON.with(|o| o.set(true));
+    let o = planner.plan(&problem);
+    ON.with(|o| o.set(false));
+    (COUNT.with(Cell::get), o.stats.iterations)
+}
+
+/// The APF baselines' cycles allocate nothing either: capping a plan at 5 or at 20 cycles
+/// costs the same allocations.
+#[test]
+fn apf_baselines_allocate_nothing_per_cycle() {
+    use apf_arm::planner::cartesian_apf::{CartesianApf, CartesianApfParams};
+    use apf_arm::planner::numerical_apf::{NumericalApf, NumericalApfParams};
+    use apf_arm::planner::sampling_apf::{SamplingApf, SamplingApfParams};
+    let build = |cap: usize| -> Vec<Box<dyn Planner>> {
+        vec![
+            Box::new(SamplingApf {
+                params: SamplingApfParams {
+                    max_iterations: cap,
+                    ..Default::default()
+                },
+            }),
+            Box::new(NumericalApf {
+                params: NumericalApfParams {
+                    max_iterations: cap,
+                    ..Default::default()
+                },
+            }),
+            Box::new(CartesianApf {
+                params: CartesianApfParams {
+                    max_iterations: cap,
+                    ..Default::default()
+                },
+            }),
+        ]
+    };
+    for (short, long) in build(5).iter().zip(build(20).iter()) {
+        let (a_short, it_short) = allocations_of(short.as_ref());
+        let (a_long, it_long) = allocations_of(long.as_ref());
+        assert_eq!((it_short, it_long), (5, 20), "{}", short.name());
+        assert_eq!(
+            a_short,
+            a_long,
+            "{}: {a_short} allocations for 5 cycles, {a_long} for 20",
+            short.name()
+        );
+    }
+}

@@ -109,11 +109,16 @@ pub fn clamp_norm(v: &mut Joints, max: f64) {
 }
 
 /// A (sphere index, signed distance, distance to the centre) triple.
-type Term = (usize, f64, f64);
+pub(crate) type Term = (usize, f64, f64);
 
 /// The nearest sphere of obstacle `o` to point `p` and its nearer neighbour in the series.
 #[inline]
-fn nearest_pair(model: &PlanningModel, o: usize, p: &Vec3, r2: f64) -> (Term, Option<Term>) {
+pub(crate) fn nearest_pair(
+    model: &PlanningModel,
+    o: usize,
+    p: &Vec3,
+    r2: f64,
+) -> (Term, Option<Term>) {
     let range = model.obstacles[o].spheres.clone();
     let mut best = (range.start, f64::INFINITY, 0.0);
     for j in range.clone() {

@@ -26,6 +26,7 @@
 //! and force clamp); here each has its own name. Units: rad for joint-space quantities,
 //! metres for distances, `k` in m^2.
 
+use super::common::{ProgressWatch, limited_step, step_size};
 use super::field::{self, FieldParams, FieldScratch, clamp_norm};
 use super::params::{CheckParams, non_negative, positive, positive_or_inf};
 use super::{IterationDiag, PlanOutcome, PlanStats, PlanStatus, Planner, Problem};
@@ -295,8 +296,7 @@ impl Planner for ImprovedApf {
         }
         let goal = problem.goal;
         let mut q = problem.start;
-        let mut best_goal = f64::INFINITY;
-        let mut last_progress = 0usize;
+        let mut watch = ProgressWatch::default();
         let mut virtual_left = 0usize;
         let (k_v, d0_v) = (p.k * p.virtual_k_factor, p.d0 * p.virtual_d0_factor);
         let mut status = PlanStatus::IterationLimit;
@@ -315,12 +315,9 @@ impl Planner for ImprovedApf {
             let mut f_rep = eval.f_rep;
             clamp_norm(&mut f_rep, p.f_rep_max);
             let f = f_att + f_rep;
-            if goal_dist < best_goal - p.stall_progress {
-                best_goal = goal_dist;
-                last_progress = it;
-            }
+            watch.update(it, goal_dist, p.stall_progress);
             let stalled = (eval.active_terms > 0 && f.norm() < p.local_min_ratio * f_att.norm())
-                || it - last_progress >= p.stall_window;
+                || watch.stalled(it, p.stall_window);
             if virtual_left == 0 && stalled {
                 if p.virtual_obstacle
                     && stats.virtual_activations < p.max_virtual
@@ -328,8 +325,7 @@ impl Planner for ImprovedApf {
                 {
                     virtual_left = p.virtual_hold.max(1);
                     stats.virtual_activations += 1;
-                    last_progress = it;
-                    best_goal = goal_dist;
+                    watch.reset(it, goal_dist);
                 } else {
                     if let Some(d) = diags.as_mut() {
                         let zero = Joints::zeros();
@@ -348,30 +344,16 @@ impl Planner for ImprovedApf {
                 clamp_norm(&mut f_vir, p.f_rep_max);
                 virtual_left -= 1;
             }
-            let d_obs = eval.nearest.map_or(p.d0, |n| n.distance.clamp(0.0, p.d0));
-            let lambda = p.step_base + p.step_goal * goal_dist + p.step_obstacle * d_obs;
+            let lambda = step_size(
+                p.step_base,
+                p.step_goal,
+                p.step_obstacle,
+                goal_dist,
+                eval.nearest.map(|n| n.distance),
+                p.d0,
+            );
             let push = f_rep + f_vir;
-            let mut step = lambda * (f_att + push);
-            if p.joint_limit_scaling {
-                for i in 0..DOF {
-                    let next = q[i] + step[i];
-                    let bound = if next > m.upper[i] {
-                        m.upper[i]
-                    } else if next < m.lower[i] {
-                        m.lower[i]
-                    } else {
-                        continue;
-                    };
-                    let rep = lambda * push[i];
-                    let att = lambda * f_att[i];
-                    // Reduce this joint's repulsive gain so that the step stops at the limit.
-                    if rep != 0.0 && (bound - q[i]) * rep > 0.0 {
-                        let s = ((bound - q[i] - att) / rep).clamp(0.0, 1.0);
-                        step[i] = att + s * rep;
-                    }
-                }
-            }
-            let next = Joints::from_fn(|i, _| (q[i] + step[i]).clamp(m.lower[i], m.upper[i]));
+            let next = limited_step(m, &q, lambda, &f_att, &push, p.joint_limit_scaling);
             if !crate::math::all_finite(next.as_slice()) {
                 status = PlanStatus::NumericalError;
                 message = Some(format!("non-finite configuration at iteration {it}"));

@@ -3,9 +3,16 @@
 //! A planning failure is an outcome ([`PlanStatus`]), not an error. Every planner reports the
 //! same [`PlanStats`]; the field-evaluation count is what the paper's speed claim is about.
 
+pub mod cartesian_apf;
+pub mod common;
 pub mod field;
+pub mod genetic;
 pub mod improved_apf;
+pub mod numerical_apf;
 pub mod params;
+pub mod rrt_connect;
+pub mod sampling_apf;
+pub mod validity;
 
 use crate::math::Joints;
 use crate::planning_model::PlanningModel;
@@ -36,6 +43,9 @@ pub enum PlanStatus {
     Timeout,
     /// A non-finite number appeared.
     NumericalError,
+    /// The arm entered an obstacle envelope (a planner that does not repel the whole arm:
+    /// the Cartesian APF repels the tool only).
+    Collision,
 }
 
 impl PlanStatus {
@@ -51,6 +61,7 @@ impl PlanStatus {
             PlanStatus::InvalidGoal => "invalid_goal",
             PlanStatus::Timeout => "timeout",
             PlanStatus::NumericalError => "numerical_error",
+            PlanStatus::Collision => "collision",
         }
     }
 }
@@ -160,7 +171,14 @@ pub trait Planner: Send + Sync {
 }
 
 /// The planners this build provides, by name.
-pub const AVAILABLE: [&str; 1] = ["improved-apf"];
+pub const AVAILABLE: [&str; 6] = [
+    "improved-apf",
+    "cartesian-apf",
+    "sampling-apf",
+    "numerical-apf",
+    "genetic",
+    "rrt-connect",
+];
 
 /// Build the planner `name` with the parameters of the scenario's `[planner.<name>]` table.
 pub fn from_scenario(
@@ -170,6 +188,21 @@ pub fn from_scenario(
     let table = scenario.planners.get(name);
     match name {
         "improved-apf" => Ok(Box::new(improved_apf::ImprovedApf {
+            params: params::parse_params(&scenario.file, name, table)?,
+        })),
+        "cartesian-apf" => Ok(Box::new(cartesian_apf::CartesianApf {
+            params: params::parse_params(&scenario.file, name, table)?,
+        })),
+        "sampling-apf" => Ok(Box::new(sampling_apf::SamplingApf {
+            params: params::parse_params(&scenario.file, name, table)?,
+        })),
+        "numerical-apf" => Ok(Box::new(numerical_apf::NumericalApf {
+            params: params::parse_params(&scenario.file, name, table)?,
+        })),
+        "genetic" => Ok(Box::new(genetic::Genetic {
+            params: params::parse_params(&scenario.file, name, table)?,
+        })),
+        "rrt-connect" => Ok(Box::new(rrt_connect::RrtConnect {
             params: params::parse_params(&scenario.file, name, table)?,
         })),
         other => Err(crate::Error::usage(format!(

@@ -37,6 +37,9 @@ pub enum Outcome {
     InvalidGoal,
     /// The planner ran out of time.
     Timeout,
+    /// The planner itself drove the arm into an envelope sphere (the Cartesian APF, which
+    /// repels only the tool).
+    PlanCollision,
     /// Reached, but the executed motion touched something although the plan was clear in the
     /// planning model (the gap between the sphere model and the true geometry, or tracking).
     Collision,
@@ -65,6 +68,7 @@ impl Outcome {
             Outcome::InvalidStart => "invalid_start",
             Outcome::InvalidGoal => "invalid_goal",
             Outcome::Timeout => "timeout",
+            Outcome::PlanCollision => "plan_collision",
             Outcome::Collision => "collision",
             Outcome::CollisionPlanned => "collision_planned",
             Outcome::NumericalError => "numerical_error",
@@ -75,7 +79,7 @@ impl Outcome {
     }
 
     /// Every failure category, in report order.
-    pub const FAILURES: [Outcome; 12] = [
+    pub const FAILURES: [Outcome; 13] = [
         Outcome::LocalMinimum,
         Outcome::IterationLimit,
         Outcome::JointLimit,
@@ -83,6 +87,7 @@ impl Outcome {
         Outcome::InvalidStart,
         Outcome::InvalidGoal,
         Outcome::Timeout,
+        Outcome::PlanCollision,
         Outcome::Collision,
         Outcome::CollisionPlanned,
         Outcome::NumericalError,
@@ -101,6 +106,7 @@ impl Outcome {
             PlanStatus::InvalidGoal => Outcome::InvalidGoal,
             PlanStatus::Timeout => Outcome::Timeout,
             PlanStatus::NumericalError => Outcome::NumericalError,
+            PlanStatus::Collision => Outcome::PlanCollision,
         }
     }
 }

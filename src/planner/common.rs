@@ -1,0 +1,106 @@
+//! Pieces shared by the gradient-following APF planners in joint space (the improved APF of
+//! Algorithm 1 and the numerical-gradient baseline): the step-size rule of Eq. 12, the step
+//! with the joint-limit handling of Solution 3, and the no-progress stall watch.
+//!
+//! Units: rad for joint-space quantities, metres for distances.
+
+use crate::math::{DOF, Joints};
+use crate::planning_model::PlanningModel;
+
+/// Step size `lambda` of Eq. 12: `base + goal_gain * goal_dist + obstacle_gain * d_obs`, with
+/// `goal_dist = |q - q_goal|` (rad) and `d_obs` the nearest point-sphere distance (m) clamped
+/// to `[0, d0]` (`d0` when there is no obstacle).
+#[inline]
+pub fn step_size(
+    base: f64,
+    goal_gain: f64,
+    obstacle_gain: f64,
+    goal_dist: f64,
+    nearest: Option<f64>,
+    d0: f64,
+) -> f64 {
+    let d_obs = nearest.map_or(d0, |d| d.clamp(0.0, d0));
+    base + goal_gain * goal_dist + obstacle_gain * d_obs
+}
+
+/// The next configuration `q + lambda * (f_att + push)`, clamped to the joint limits.
+///
+/// With `joint_limit_scaling` (Solution 3), where the step would take a joint past a limit,
+/// the repulsive part `push` of that joint's step is scaled down (a per-joint `k`) so that
+/// the step stops at the limit; the clamp then catches what the attraction alone overshoots.
+/// `push` is the repulsion plus, for the improved APF, the virtual obstacle's force.
+#[inline]
+pub fn limited_step(
+    model: &PlanningModel,
+    q: &Joints,
+    lambda: f64,
+    f_att: &Joints,
+    push: &Joints,
+    joint_limit_scaling: bool,
+) -> Joints {
+    let mut step = lambda * (f_att + push);
+    if joint_limit_scaling {
+        for i in 0..DOF {
+            let next = q[i] + step[i];
+            let bound = if next > model.upper[i] {
+                model.upper[i]
+            } else if next < model.lower[i] {
+                model.lower[i]
+            } else {
+                continue;
+            };
+            let rep = lambda * push[i];
+            let att = lambda * f_att[i];
+            // Reduce this joint's repulsive gain so that the step stops at the limit.
+            if rep != 0.0 && (bound - q[i]) * rep > 0.0 {
+                let s = ((bound - q[i] - att) / rep).clamp(0.0, 1.0);
+                step[i] = att + s * rep;
+            }
+        }
+    }
+    Joints::from_fn(|i, _| (q[i] + step[i]).clamp(model.lower[i], model.upper[i]))
+}
+
+/// Watches progress toward the goal: a stall is `window` cycles without getting `progress`
+/// (same unit as the distances fed in) closer than the best distance so far.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProgressWatch {
+    /// Best distance to the goal so far.
+    pub best: f64,
+    /// Cycle of the last progress.
+    pub last: usize,
+}
+
+impl Default for ProgressWatch {
+    fn default() -> Self {
+        ProgressWatch {
+            best: f64::INFINITY,
+            last: 0,
+        }
+    }
+}
+
+impl ProgressWatch {
+    /// Record the distance `dist` of cycle `it` (progress when it beats the best by more
+    /// than `progress`).
+    #[inline]
+    pub fn update(&mut self, it: usize, dist: f64, progress: f64) {
+        if dist < self.best - progress {
+            self.best = dist;
+            self.last = it;
+        }
+    }
+
+    /// `true` when cycle `it` is `window` or more cycles after the last progress.
+    #[inline]
+    pub fn stalled(&self, it: usize, window: usize) -> bool {
+        it - self.last >= window
+    }
+
+    /// Start a fresh window at cycle `it` from distance `dist`.
+    #[inline]
+    pub fn reset(&mut self, it: usize, dist: f64) {
+        self.best = dist;
+        self.last = it;
+    }
+}

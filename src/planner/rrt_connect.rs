@@ -1,0 +1,328 @@
+//! Bidirectional RRT-Connect in joint space (Kuffner & LaValle, ICRA 2000), a baseline.
+//!
+//! Two trees grow from the start and from the goal. Each iteration draws a sample (uniform
+//! within the joint limits; with probability `goal_bias` the other tree's root instead),
+//! extends the current tree one step toward it (at most `range` rad, Euclidean norm in
+//! joint space), and, if that step was valid, greedily connects the other tree to the new
+//! state (repeated steps toward it until it is reached or a step is invalid). Then the trees
+//! swap roles. When a connection succeeds the two branches make the path.
+//!
+//! Validity is the sphere model's ([`ValidityChecker`]): a state is valid iff
+//! `clearance >= margin`; a step is valid iff its states every `resolution` rad of the largest
+//! joint move are. The path is then shortened by `shortcut_attempts` random shortcuts (two
+//! waypoints drawn at random, the path between them replaced by the straight motion when that
+//! motion is valid) and, with `interpolate`, re-interpolated so that consecutive waypoints are
+//! at most `range` apart.
+//!
+//! Nearest neighbours are found by a linear scan (the trees stay small here). Every draw comes
+//! from one ChaCha8 stream seeded from [`Problem::seed`]. Counting: `iterations` = extend
+//! iterations (samples drawn), `field_evaluations` = validity checks (clearance calls,
+//! shortcutting included). Status: `Reached` when the trees connected (the path then ends at
+//! the goal exactly); otherwise `IterationLimit`, with the path from the start to the start
+//! tree's state nearest to the goal. Units: rad, m.
+
+use super::improved_apf::check_endpoints;
+use super::params::{CheckParams, non_negative, positive};
+use super::validity::ValidityChecker;
+use super::{PlanOutcome, PlanStats, PlanStatus, Planner, Problem};
+use crate::math::{DOF, Joints};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Parameters of [`RrtConnect`]: `[planner.rrt-connect]`. All optional; SI units.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RrtConnectParams {
+    /// Longest extension step (Euclidean norm in joint space), rad.
+    pub range: f64,
+    /// Probability of sampling the other tree's root.
+    pub goal_bias: f64,
+    /// Cap on extend iterations.
+    pub max_iterations: usize,
+    /// Required clearance of a valid state, m.
+    pub margin: f64,
+    /// Motion-check resolution, rad of the largest joint move.
+    pub resolution: f64,
+    /// Random shortcut attempts after a path is found (0: none).
+    pub shortcut_attempts: usize,
+    /// Re-interpolate the final path so that waypoints are at most `range` apart.
+    pub interpolate: bool,
+}
+
+impl Default for RrtConnectParams {
+    fn default() -> Self {
+        RrtConnectParams {
+            range: 0.3,
+            goal_bias: 0.05,
+            max_iterations: 10_000,
+            margin: 0.0,
+            resolution: 0.02,
+            shortcut_attempts: 100,
+            interpolate: true,
+        }
+    }
+}
+
+impl CheckParams for RrtConnectParams {
+    fn check(&self) -> Result<(), (String, String)> {
+        positive("range", self.range)?;
+        if !(0.0..=1.0).contains(&self.goal_bias) {
+            return Err((
+                "goal_bias".into(),
+                format!("must be in [0, 1], got {}", self.goal_bias),
+            ));
+        }
+        if self.max_iterations == 0 {
+            return Err(("max_iterations".into(), "must be >= 1".into()));
+        }
+        non_negative("margin", self.margin)?;
+        positive("resolution", self.resolution)?;
+        Ok(())
+    }
+}
+
+/// The RRT-Connect planner.
+#[derive(Debug, Clone, Default)]
+pub struct RrtConnect {
+    /// Its parameters.
+    pub params: RrtConnectParams,
+}
+
+/// A tree node: its state and its parent's index (`usize::MAX` for the root).
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    q: Joints,
+    parent: usize,
+}
+
+const ROOT: usize = usize::MAX;
+
+/// How an extension ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Extend {
+    /// The step was invalid.
+    Trapped,
+    /// A new state was added short of the target.
+    Advanced,
+    /// The target itself was added.
+    Reached,
+}
+
+/// Index of the node of `tree` nearest to `q`.
+fn nearest(tree: &[Node], q: &Joints) -> usize {
+    let mut best = (0, f64::INFINITY);
+    for (i, n) in tree.iter().enumerate() {
+        let d = (n.q - q).norm_squared();
+        if d < best.1 {
+            best = (i, d);
+        }
+    }
+    best.0
+}
+
+/// One step of `tree` toward `target`.
+fn extend(
+    tree: &mut Vec<Node>,
+    target: &Joints,
+    range: f64,
+    checker: &mut ValidityChecker,
+) -> Extend {
+    let near = nearest(tree, target);
+    let from = tree[near].q;
+    let d = target - from;
+    let dist = d.norm();
+    let (to, reached) = if dist <= range {
+        (*target, true)
+    } else {
+        (from + d * (range / dist), false)
+    };
+    if !checker.motion_valid(&from, &to) {
+        return Extend::Trapped;
+    }
+    tree.push(Node {
+        q: to,
+        parent: near,
+    });
+    if reached {
+        Extend::Reached
+    } else {
+        Extend::Advanced
+    }
+}
+
+/// The states from the root of `tree` to node `i`.
+fn branch(tree: &[Node], mut i: usize) -> Vec<Joints> {
+    let mut out = Vec::new();
+    while i != ROOT {
+        out.push(tree[i].q);
+        i = tree[i].parent;
+    }
+    out.reverse();
+    out
+}
+
+impl RrtConnect {
+    /// Random shortcuts: replace the path between two random waypoints by the straight motion
+    /// when it is valid.
+    fn shortcut(
+        &self,
+        path: &mut Vec<Joints>,
+        rng: &mut ChaCha8Rng,
+        checker: &mut ValidityChecker,
+    ) {
+        for _ in 0..self.params.shortcut_attempts {
+            if path.len() < 3 {
+                break;
+            }
+            let i = rng.random_range(0..path.len());
+            let j = rng.random_range(0..path.len());
+            let (i, j) = (i.min(j), i.max(j));
+            if j < i + 2 {
+                continue;
+            }
+            if checker.motion_valid(&path[i], &path[j]) {
+                path.drain(i + 1..j);
+            }
+        }
+    }
+
+    /// Insert states so that consecutive waypoints are at most `range` apart.
+    fn interpolate(&self, path: &[Joints]) -> Vec<Joints> {
+        let mut out = Vec::with_capacity(path.len());
+        out.push(path[0]);
+        for w in path.windows(2) {
+            let d = w[1] - w[0];
+            let k = (d.norm() / self.params.range).ceil().max(1.0) as usize;
+            for s in 1..=k {
+                out.push(if s == k {
+                    w[1]
+                } else {
+                    w[0] + d * (s as f64 / k as f64)
+                });
+            }
+        }
+        out
+    }
+}
+
+impl Planner for RrtConnect {
+    fn name(&self) -> &'static str {
+        "rrt-connect"
+    }
+
+    fn params_json(&self) -> serde_json::Value {
+        serde_json::to_value(self.params).unwrap_or_default()
+    }
+
+    fn plan(&self, problem: &Problem) -> PlanOutcome {
+        let t0 = Instant::now();
+        let p = &self.params;
+        let m = problem.model;
+        let (start, goal) = (problem.start, problem.goal);
+        let mut stats = PlanStats::default();
+        let finish = |status, path, mut stats: PlanStats, message| {
+            stats.wall_time = t0.elapsed();
+            PlanOutcome {
+                status,
+                path,
+                stats,
+                diagnostics: None,
+                message,
+            }
+        };
+        let mut scratch = super::field::FieldScratch::new(m);
+        if let Some((status, msg)) = check_endpoints(problem, &mut scratch) {
+            return finish(status, vec![start], stats, Some(msg));
+        }
+        let mut checker = ValidityChecker::new(m, p.margin, p.resolution);
+        if !checker.is_valid(&start) {
+            stats.field_evaluations = checker.checks;
+            return finish(
+                PlanStatus::InvalidStart,
+                vec![start],
+                stats,
+                Some(format!("start closer than the margin {} m", p.margin)),
+            );
+        }
+        if !checker.is_valid(&goal) {
+            stats.field_evaluations = checker.checks;
+            return finish(
+                PlanStatus::InvalidGoal,
+                vec![start],
+                stats,
+                Some(format!("goal closer than the margin {} m", p.margin)),
+            );
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(problem.seed);
+        let mut trees = [
+            vec![Node {
+                q: start,
+                parent: ROOT,
+            }],
+            vec![Node {
+                q: goal,
+                parent: ROOT,
+            }],
+        ];
+        let mut connection: Option<(usize, usize)> = None;
+        let mut cur = 0usize;
+        while connection.is_none() && stats.iterations < p.max_iterations {
+            stats.iterations += 1;
+            let other = 1 - cur;
+            let sample = if rng.random_bool(p.goal_bias) {
+                trees[other][0].q
+            } else {
+                Joints::from_fn(|i, _| rng.random_range(m.lower[i]..=m.upper[i]))
+            };
+            if extend(&mut trees[cur], &sample, p.range, &mut checker) != Extend::Trapped {
+                let target = trees[cur].last().map_or(sample, |n| n.q);
+                let mut r = Extend::Advanced;
+                while r == Extend::Advanced {
+                    r = extend(&mut trees[other], &target, p.range, &mut checker);
+                }
+                if r == Extend::Reached {
+                    let (a, b) = (trees[cur].len() - 1, trees[other].len() - 1);
+                    connection = Some(if cur == 0 { (a, b) } else { (b, a) });
+                }
+            }
+            cur = other;
+        }
+        let Some((i0, i1)) = connection else {
+            let near = nearest(&trees[0], &goal);
+            stats.field_evaluations = checker.checks;
+            return finish(
+                PlanStatus::IterationLimit,
+                branch(&trees[0], near),
+                stats,
+                Some(format!(
+                    "no connection within {} iterations",
+                    p.max_iterations
+                )),
+            );
+        };
+        // Start tree's branch to the connection, then the goal tree's branch back to its root
+        // (the connection state is in both trees: keep one copy).
+        let mut path = branch(&trees[0], i0);
+        let mut back = branch(&trees[1], i1);
+        back.reverse();
+        if back.first() == path.last() {
+            back.remove(0);
+        }
+        path.extend(back);
+        if *path.last().unwrap_or(&start) != goal {
+            path.push(goal);
+        }
+        self.shortcut(&mut path, &mut rng, &mut checker);
+        if p.interpolate {
+            path = self.interpolate(&path);
+        }
+        debug_assert!(
+            path.iter()
+                .all(|q| (0..DOF).all(|i| q[i] >= m.lower[i] && q[i] <= m.upper[i]))
+        );
+        stats.field_evaluations = checker.checks;
+        finish(PlanStatus::Reached, path, stats, None)
+    }
+}

@@ -1,0 +1,209 @@
+//! APF by sampling: Chen et al. 2023, Algorithm 3 (their reference 22), a baseline.
+//!
+//! Each cycle every joint takes `theta - h`, `theta`, `theta + h`: the `3^n` (729 for the
+//! ROCR6) candidate configurations of the lattice around `q`, the current one included.
+//! Each candidate within the joint limits costs ONE evaluation of [`field::potential`] (the
+//! same potential the improved APF follows: joint-space attraction plus the repulsion of the
+//! arm points by the envelope spheres); candidates outside the limits are skipped and not
+//! counted. The lowest candidate becomes the next configuration. The plan stops:
+//!
+//! - `Reached` when `|q - q_goal| <= goal_tolerance` (the goal is then appended to the path);
+//!   the lattice `start + h Z^n` reaches the goal only to within `h sqrt(n) / 2` (each joint
+//!   to within `h / 2`), so `goal_tolerance` must be at least that (0.0612 rad for the
+//!   defaults) or the plan ends in a local minimum next to the goal;
+//! - `LocalMinimum` (or `JointLimit`, with a joint at its limit) when no candidate lowers U;
+//! - `IterationLimit` after `max_iterations` cycles.
+//!
+//! Counting: `field_evaluations` = `potential()` calls, `3^n` per cycle when no candidate is
+//! outside the limits. Units: rad; the field's parameters as in
+//! [`ImprovedApfParams`], whose defaults they copy so
+//! that the two planners descend the identical field.
+
+use super::field::{self, FieldParams, FieldScratch};
+use super::improved_apf::{ImprovedApfParams, check_endpoints, stall_status};
+use super::params::{CheckParams, non_negative, positive};
+use super::{PlanOutcome, PlanStats, PlanStatus, Planner, Problem};
+use crate::math::{DOF, Joints};
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// `3^DOF`: candidates per cycle.
+pub const CANDIDATES: usize = 3usize.pow(DOF as u32);
+
+/// Parameters of [`SamplingApf`]: `[planner.sampling-apf]`. All optional; SI units.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SamplingApfParams {
+    /// Lattice step `h` of every joint, rad.
+    pub h: f64,
+    /// Goal tolerance on |q - q_goal|, rad (at least `h sqrt(n) / 2` to be reachable).
+    pub goal_tolerance: f64,
+    /// Cycle cap.
+    pub max_iterations: usize,
+    /// Attractive gain `mu` (Eq. 4); default as the improved APF.
+    pub mu: f64,
+    /// Repulsive gain `k` (Eq. 5), m^2; default as the improved APF.
+    pub k: f64,
+    /// Influence distance `d0` (Eq. 5), m; default as the improved APF.
+    pub d0: f64,
+    /// Floor on distances in the repulsive terms, m; default as the improved APF.
+    pub d_min: f64,
+    /// Fade the repulsion out within this joint-space distance of the goal, rad (0: off).
+    pub goal_fade: f64,
+}
+
+impl Default for SamplingApfParams {
+    fn default() -> Self {
+        let f = ImprovedApfParams::default();
+        SamplingApfParams {
+            h: 0.05,
+            goal_tolerance: 0.065,
+            max_iterations: 2000,
+            mu: f.mu,
+            k: f.k,
+            d0: f.d0,
+            d_min: f.d_min,
+            goal_fade: f.goal_fade,
+        }
+    }
+}
+
+impl CheckParams for SamplingApfParams {
+    fn check(&self) -> Result<(), (String, String)> {
+        positive("h", self.h)?;
+        positive("goal_tolerance", self.goal_tolerance)?;
+        positive("mu", self.mu)?;
+        non_negative("k", self.k)?;
+        positive("d0", self.d0)?;
+        positive("d_min", self.d_min)?;
+        non_negative("goal_fade", self.goal_fade)?;
+        if self.d_min >= self.d0 {
+            return Err((
+                "d_min".into(),
+                format!("must be below d0 ({}), got {}", self.d0, self.d_min),
+            ));
+        }
+        if self.max_iterations == 0 {
+            return Err(("max_iterations".into(), "must be >= 1".into()));
+        }
+        Ok(())
+    }
+}
+
+impl SamplingApfParams {
+    /// The potential's own parameters.
+    pub fn field(&self) -> FieldParams {
+        FieldParams {
+            mu: self.mu,
+            k: self.k,
+            d0: self.d0,
+            d_min: self.d_min,
+            goal_fade: self.goal_fade,
+        }
+    }
+}
+
+/// The sampling APF planner (Algorithm 3).
+#[derive(Debug, Clone, Default)]
+pub struct SamplingApf {
+    /// Its parameters.
+    pub params: SamplingApfParams,
+}
+
+/// The lattice offset of candidate `c` in `0..3^n` (base-3 digits: 0 -> -h, 1 -> 0, 2 -> +h).
+#[inline]
+fn offset(mut c: usize, h: f64) -> Joints {
+    let mut d = Joints::zeros();
+    for i in 0..DOF {
+        d[i] = ((c % 3) as f64 - 1.0) * h;
+        c /= 3;
+    }
+    d
+}
+
+/// The candidate with zero offset (the current configuration).
+const CENTRE: usize = (CANDIDATES - 1) / 2;
+
+impl Planner for SamplingApf {
+    fn name(&self) -> &'static str {
+        "sampling-apf"
+    }
+
+    fn params_json(&self) -> serde_json::Value {
+        serde_json::to_value(self.params).unwrap_or_default()
+    }
+
+    fn plan(&self, problem: &Problem) -> PlanOutcome {
+        let t0 = Instant::now();
+        let p = &self.params;
+        let m = problem.model;
+        let fp = p.field();
+        let mut scratch = FieldScratch::new(m);
+        let mut stats = PlanStats::default();
+        let mut path = Vec::with_capacity((p.max_iterations + 2).min(4096));
+        path.push(problem.start);
+        let finish = |status, path, mut stats: PlanStats, message| {
+            stats.wall_time = t0.elapsed();
+            PlanOutcome {
+                status,
+                path,
+                stats,
+                diagnostics: None,
+                message,
+            }
+        };
+        if let Some((status, msg)) = check_endpoints(problem, &mut scratch) {
+            return finish(status, path, stats, Some(msg));
+        }
+        let goal = problem.goal;
+        let mut q = problem.start;
+        let mut status = PlanStatus::IterationLimit;
+        let mut message = None;
+        let mut cycles = 0;
+        while cycles < p.max_iterations {
+            if (q - goal).norm() <= p.goal_tolerance {
+                status = PlanStatus::Reached;
+                break;
+            }
+            cycles += 1;
+            let mut best = (CENTRE, f64::INFINITY);
+            let mut u_here = f64::INFINITY;
+            for c in 0..CANDIDATES {
+                let cand = q + offset(c, p.h);
+                if !m.within_limits(&cand) {
+                    continue;
+                }
+                let u = field::potential(m, &fp, &cand, &goal, &mut scratch);
+                stats.field_evaluations += 1;
+                if c == CENTRE {
+                    u_here = u;
+                }
+                if u < best.1 {
+                    best = (c, u);
+                }
+            }
+            if !best.1.is_finite() {
+                status = PlanStatus::NumericalError;
+                message = Some(format!("non-finite potential at cycle {cycles}"));
+                break;
+            }
+            if best.0 == CENTRE || best.1 >= u_here {
+                (status, message) = stall_status(problem, &q, PlanStatus::LocalMinimum);
+                break;
+            }
+            q += offset(best.0, p.h);
+            path.push(q);
+        }
+        stats.iterations = cycles;
+        if status == PlanStatus::IterationLimit && (q - goal).norm() <= p.goal_tolerance {
+            status = PlanStatus::Reached;
+        }
+        if status == PlanStatus::IterationLimit {
+            (status, message) = stall_status(problem, &q, PlanStatus::IterationLimit);
+        }
+        if status == PlanStatus::Reached && q != goal {
+            path.push(goal);
+        }
+        finish(status, path, stats, message)
+    }
+}
