@@ -18,6 +18,7 @@ pub mod output;
 pub mod planner;
 pub mod planning_model;
 pub mod record;
+pub mod reproduce;
 pub mod robot;
 pub mod scenario;
 pub mod scene;

@@ -5,6 +5,7 @@ pub mod inspect;
 pub mod mcap;
 pub mod merge;
 pub mod plan;
+pub mod reproduce;
 pub mod robot;
 pub mod study;
 
@@ -34,6 +35,9 @@ pub enum Command {
     Inspect(inspect::InspectArgs),
     /// Plan a scenario with one planner and report status, counts, time and path metrics.
     Plan(plan::PlanArgs),
+    /// Reproduce the paper's experiments (sphere, beam): every planner timed side by side,
+    /// the paper's tables beside ours; --out DIR writes a report with figures.
+    Reproduce(reproduce::ReproduceArgs),
     /// Monte-Carlo study: randomized conveyor picks, paired planners, success rates.
     Study(study::StudyArgs),
     /// Combine the shards of a study into what an unsharded run writes.
@@ -69,6 +73,7 @@ pub fn run(cli: Cli) -> Result<Outcome> {
         Command::Robot(c) => robot::run(c),
         Command::Inspect(a) => inspect::run(a),
         Command::Plan(a) => plan::run(a),
+        Command::Reproduce(a) => reproduce::run(a),
         Command::Study(a) => study::run(a),
         Command::Merge(a) => merge::run(a),
     }
