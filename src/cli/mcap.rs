@@ -38,6 +38,12 @@ pub struct Run<'a> {
 /// Write `run` to `path` (atomically: a temp file, renamed when complete).
 pub fn record_run(path: &Path, run: &Run) -> Result<()> {
     let mut rec = Recorder::create(path, RecorderOptions::default())?;
+    write_run(&mut rec, run)?;
+    rec.finish()
+}
+
+/// Log `run` into `rec` (setup, plan, execution, contacts, events); the caller finishes it.
+pub fn write_run(rec: &mut Recorder, run: &Run) -> Result<()> {
     rec.log_setup(
         run.scenario,
         run.model,
@@ -88,7 +94,7 @@ pub fn record_run(path: &Path, run: &Run) -> Result<()> {
         };
         rec.log_event(EventTime::Execution(end), level, &text)?;
     }
-    rec.finish()
+    Ok(())
 }
 
 /// Re-run the selected (trial, planner) pairs of a finished trial with diagnostics and write

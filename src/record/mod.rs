@@ -149,6 +149,14 @@ pub struct RecorderOptions {
     pub compression: Compression,
     /// Target chunk size before compression (bytes).
     pub chunk_size: u64,
+    /// zstd level (1 fastest .. 19 smallest; 0: the library's default, 3). Runs are written
+    /// while the next trial waits, so the default favours speed: level 1 writes a physics
+    /// trial in a fraction of the trial's time, in files only slightly larger than level 3.
+    pub zstd_level: u32,
+    /// fsync the file before renaming it into place. Off by default for logs: the rename
+    /// alone already guarantees that an interrupted run leaves no half file under the final
+    /// name; the sync only adds safety against a power cut, at several ms per file.
+    pub sync: bool,
     /// Length of the arrow of the largest repulsive force of the plan (m); the others scale
     /// linearly.
     pub force_arrow_length_m: f64,
@@ -164,6 +172,8 @@ impl Default for RecorderOptions {
         RecorderOptions {
             compression: Compression::Zstd,
             chunk_size: 1 << 20,
+            zstd_level: 1,
+            sync: false,
             force_arrow_length_m: 0.15,
             contact_lifetime_s: 0.2,
             path_line_width_m: 0.004,
@@ -431,7 +441,10 @@ impl Recorder {
         };
         let write_opts = McapWriteOptions::new()
             .compression(compression)
-            .chunk_size(Some(opts.chunk_size.max(1024)));
+            .chunk_size(Some(opts.chunk_size.max(1024)))
+            .compression_level(opts.zstd_level)
+            // one thread per writer: studies already run one trial per core
+            .compression_threads(0);
         let ctx = Context::new();
         let target = Target { sink, error: None };
         let out_path = match &dest {
@@ -1080,10 +1093,11 @@ impl Recorder {
         match (r, &self.dest) {
             (Ok(Sink::File(w)), Dest::File { tmp, path }) => {
                 let (tmp, path) = (tmp.clone(), path.clone());
+                let sync = self.opts.sync;
                 let done = w
                     .into_inner()
                     .map_err(|e| e.into_error())
-                    .and_then(|f| f.sync_all())
+                    .and_then(|f| if sync { f.sync_all() } else { Ok(()) })
                     .map_err(|source| Error::Output {
                         path: tmp.clone(),
                         source,
