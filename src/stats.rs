@@ -422,6 +422,26 @@ mod tests {
     }
 
     #[test]
+    fn wilson_matches_newcombe_1998_table_1() {
+        // Published: R. G. Newcombe, "Two-sided confidence intervals for the single
+        // proportion: comparison of seven methods", Statistics in Medicine 17 (1998) 857-872,
+        // Table I, method 3 (score interval without continuity correction), to 4 decimals.
+        let published = [
+            (81, 263, 0.2553, 0.3662),
+            (15, 148, 0.0624, 0.1605),
+            (0, 20, 0.0000, 0.1611),
+            (1, 29, 0.0061, 0.1718),
+        ];
+        for (k, n, lo, hi) in published {
+            let (l, h) = wilson_interval(k, n, Z_95);
+            assert!(
+                close(l, lo, 5e-5) && close(h, hi, 5e-5),
+                "{k}/{n}: ({l:.5}, {h:.5}), published ({lo}, {hi})"
+            );
+        }
+    }
+
+    #[test]
     fn mcnemar_exact_p_values() {
         // Reference (Python): n = b + c; k = min(b, c);
         // p = min(1, 2 * sum(math.comb(n, i) for i in range(k + 1)) / 2**n)

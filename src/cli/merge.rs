@@ -28,6 +28,7 @@ pub fn run(a: MergeArgs) -> Result<Outcome> {
     let mut shards = BTreeSet::new();
     let mut records = Vec::new();
     let mut wall = 0.0;
+    let mut run = 0;
     for d in &a.dirs {
         let s = read_settings(d)?;
         if d.join("journal.jsonl").exists() {
@@ -64,6 +65,7 @@ pub fn run(a: MergeArgs) -> Result<Outcome> {
             && let Ok(v) = serde_json::from_str::<serde_json::Value>(&text)
         {
             wall += v["timing"]["wall_time_s"].as_f64().unwrap_or(0.0);
+            run += v["timing"]["trials_run"].as_u64().unwrap_or(0);
         }
     }
     let settings = base.ok_or_else(|| Error::usage("no shard directories given"))?;
@@ -88,12 +90,9 @@ pub fn run(a: MergeArgs) -> Result<Outcome> {
     sort_records(&mut records, &settings.planners);
     let timing = Timing {
         wall_time_s: wall,
-        trials_per_s: if wall > 0.0 {
-            settings.trials as f64 / wall
-        } else {
-            0.0
-        },
+        trials_per_s: if wall > 0.0 { run as f64 / wall } else { 0.0 },
         threads: 0,
+        trials_run: run,
     };
     let summary = summarize(meta(&ctx, &settings), &records, timing, host());
     ensure_dir(&a.out)?;

@@ -276,6 +276,15 @@ pub fn run(a: StudyArgs) -> Result<Outcome> {
         .into_iter()
         .filter(|i| !finished.contains(i))
         .collect();
+    if let Some(dir) = &a.resume {
+        eprintln!(
+            "resuming {}: {} of {} trials already finished, {} to run",
+            dir.display(),
+            finished.len(),
+            finished.len() + todo.len(),
+            todo.len()
+        );
+    }
     let journal = match &journal_path {
         Some(p) => {
             let mut f = std::fs::OpenOptions::new()
@@ -372,6 +381,7 @@ pub fn run(a: StudyArgs) -> Result<Outcome> {
         wall_time_s: wall,
         trials_per_s: if wall > 0.0 { ran as f64 / wall } else { 0.0 },
         threads,
+        trials_run: ran as u64,
     };
     let summary = summarize(meta(&ctx, &settings), &records, timing, host());
     if let Some(dir) = &out {

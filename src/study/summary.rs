@@ -1,8 +1,20 @@
 //! The summary of a study: per planner, success rate with a Wilson 95 % interval, a failure
 //! taxonomy, percentiles of plan time and path metrics; paired comparisons of the planners on
 //! the same trials (difference of success rates with Newcombe's interval, McNemar's exact
-//! test); and what it takes to rerun it (seed, scenario hash, version), apart from the timing
-//! and host fields, which alone vary between runs of the same study.
+//! test); and what it takes to rerun it (seed, scenario hash, version).
+//!
+//! # What varies between runs of the same study
+//!
+//! Exactly these fields of `summary.json` depend on the run rather than on the scenario and
+//! seed, and nothing else does (whatever the thread count, sharding or resumption):
+//!
+//! - `timing` (wall time, trials per second, threads, trials run by this invocation),
+//! - `host` (host name, CPU model, logical CPUs),
+//! - `planners[].plan_time_s` (percentiles of the planners' measured wall time).
+//!
+//! In `trials.jsonl` and `trials.csv` only `plan_time_s` varies; in `study.log` the host
+//! (`Running on`), the date (`Starting at`), the CPU block, the seconds spent collecting the
+//! data and the `time` property of each run.
 
 use crate::stats::{Summary, Z_95, mcnemar, paired_difference_counts, wilson_interval};
 use crate::study::trial::{Outcome, TrialRecord};
@@ -27,7 +39,7 @@ pub struct PlannerSummary {
     pub ci95: [f64; 2],
     /// Failures by category (every category listed, zeros included).
     pub failures: BTreeMap<String, u64>,
-    /// Plan time, s (a timing field).
+    /// Plan time, s (a timing field: varies between runs).
     pub plan_time_s: Dist,
     /// Iterations.
     pub iterations: Dist,
@@ -92,12 +104,16 @@ pub struct StudyMeta {
 /// Timing fields (vary between runs).
 #[derive(Debug, Clone, Serialize, Deserialize, Default)]
 pub struct Timing {
-    /// Wall time of the study, s.
+    /// Wall time of the study, s (of this invocation; of all shards together after a merge).
     pub wall_time_s: f64,
-    /// Trials per second.
+    /// Trials per second (`trials_run / wall_time_s`).
     pub trials_per_s: f64,
-    /// Worker threads.
+    /// Worker threads (0 after a merge).
     pub threads: usize,
+    /// Trials run by this invocation: fewer than `trials` when `--resume` found some
+    /// finished (after a merge, the sum over the shards).
+    #[serde(default)]
+    pub trials_run: u64,
 }
 
 /// Host fields (vary between machines).
@@ -111,7 +127,8 @@ pub struct Host {
     pub cpus: usize,
 }
 
-/// `summary.json`.
+/// `summary.json`. Everything except `timing`, `host` and `planners[].plan_time_s` is the
+/// same for the same scenario and seed (see the module documentation).
 #[derive(Debug, Clone, Serialize)]
 pub struct StudySummary {
     /// Trials run (all, valid or not).

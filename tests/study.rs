@@ -1,0 +1,653 @@
+//! Monte-Carlo studies end to end, running the real binary: the same seed gives the same
+//! study whatever the thread count, however it is sharded and merged, and however often it
+//! is interrupted and resumed; summary.json has the documented keys; study.log follows
+//! OMPL's benchmark log grammar.
+//!
+//! "The same" means: equal apart from exactly the fields documented as varying between runs
+//! (`apf_arm::study::summary`): in summary.json `timing`, `host` and `planners[].plan_time_s`;
+//! in trials.jsonl and trials.csv `plan_time_s`; in study.log the host, date, CPU block,
+//! collection time and the `time` of each run.
+
+use serde_json::Value;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+const SCENARIO: &str = "scenarios/conveyor-sphere.toml";
+const TRIALS: u64 = 100;
+const SEED: &str = "11";
+/// Two planners, so that the pairing and the pairwise comparison are exercised too;
+/// RRT-Connect draws from its per-(trial, planner) stream.
+const PLANNERS: [&str; 2] = ["improved-apf", "rrt-connect"];
+
+fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_apf-arm"));
+    c.current_dir(env!("CARGO_MANIFEST_DIR"));
+    c
+}
+
+/// A fresh scratch directory under the target directory.
+fn scratch(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("study-{name}"));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// `study SCENARIO` with the common settings, writing into `out`.
+fn study_cmd(out: &Path, extra: &[&str]) -> Command {
+    let mut c = bin();
+    c.args(["study", SCENARIO, "--trials"])
+        .arg(TRIALS.to_string())
+        .args(["--seed", SEED, "--kinematic", "--quiet", "--planners"])
+        .arg(PLANNERS.join(","))
+        .arg("--out")
+        .arg(out)
+        .args(extra);
+    c
+}
+
+fn ok(mut c: Command) -> Output {
+    let o = c.output().expect("run apf-arm");
+    assert!(
+        o.status.success(),
+        "{c:?}: exit {:?}\n{}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+/// The unsharded, uninterrupted reference study on one thread (shared by the tests).
+fn reference() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let d = scratch("reference");
+        ok(study_cmd(&d, &["--threads", "1"]));
+        d
+    })
+}
+
+fn read(dir: &Path, file: &str) -> String {
+    std::fs::read_to_string(dir.join(file))
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.join(file).display()))
+}
+
+fn summary(dir: &Path) -> Value {
+    serde_json::from_str(&read(dir, "summary.json")).unwrap()
+}
+
+/// Remove `key` from a JSON object, insisting that it is there (so that what is stripped is
+/// exactly what is documented, and a renamed field makes the test fail).
+fn strip(v: &mut Value, key: &str) {
+    let o = v.as_object_mut().expect("an object");
+    assert!(o.remove(key).is_some(), "no key {key:?} to strip in {o:?}");
+}
+
+/// summary.json without its timing and host fields.
+fn summary_sans_timing(dir: &Path) -> Value {
+    let mut v = summary(dir);
+    strip(&mut v, "timing");
+    strip(&mut v, "host");
+    for p in v["planners"].as_array_mut().unwrap() {
+        strip(p, "plan_time_s");
+    }
+    v
+}
+
+/// trials.jsonl without `plan_time_s`.
+fn jsonl_sans_timing(dir: &Path) -> Vec<Value> {
+    read(dir, "trials.jsonl")
+        .lines()
+        .map(|l| {
+            let mut v: Value = serde_json::from_str(l).unwrap();
+            strip(&mut v, "plan_time_s");
+            v
+        })
+        .collect()
+}
+
+/// trials.csv without the `plan_time_s` column.
+fn csv_sans_timing(dir: &Path) -> Vec<Vec<String>> {
+    let mut r = csv::Reader::from_path(dir.join("trials.csv")).unwrap();
+    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    let t = header
+        .iter()
+        .position(|h| h == "plan_time_s")
+        .expect("a plan_time_s column");
+    let mut rows = vec![header];
+    for rec in r.records() {
+        rows.push(rec.unwrap().iter().map(String::from).collect());
+    }
+    for row in &mut rows {
+        row.remove(t);
+    }
+    rows
+}
+
+/// A study.log as read by the grammar of `ompl_benchmark_statistics.py` (see
+/// `apf_arm::study::ompl_log`): every line where the grammar puts it, or a panic.
+#[derive(Debug, PartialEq)]
+struct Log {
+    library: String,
+    version: String,
+    experiment: String,
+    experiment_properties: Vec<String>,
+    host: String,
+    date: String,
+    setup: String,
+    cpu: String,
+    seed: String,
+    time_limit: String,
+    memory_limit: String,
+    run_count: String,
+    total_time: String,
+    enums: Vec<String>,
+    planners: Vec<LogPlanner>,
+}
+
+#[derive(Debug, PartialEq)]
+struct LogPlanner {
+    name: String,
+    common: Vec<String>,
+    /// (name, type)
+    properties: Vec<(String, String)>,
+    runs: Vec<Vec<String>>,
+}
+
+impl LogPlanner {
+    fn column(&self, name: &str) -> usize {
+        self.properties
+            .iter()
+            .position(|(n, _)| n == name)
+            .unwrap_or_else(|| panic!("no run property {name:?}"))
+    }
+}
+
+fn parse_log(text: &str) -> Log {
+    let mut lines = text.lines();
+    let mut next = || lines.next().expect("log ends early");
+    // "<k> <words...>": the count and the words after it must be `what`
+    fn count(line: &str, what: &str) -> usize {
+        let (n, rest) = line.split_once(' ').unwrap_or_else(|| panic!("{line:?}"));
+        assert_eq!(rest, what, "{line:?}");
+        n.parse()
+            .unwrap_or_else(|_| panic!("{line:?}: not a count"))
+    }
+    fn value(line: &str, what: &str) -> String {
+        line.strip_suffix(what)
+            .unwrap_or_else(|| panic!("{line:?}: expected \"... {what}\""))
+            .trim()
+            .to_string()
+    }
+    let head: Vec<&str> = next().split(' ').collect();
+    assert!(head.len() == 3 && head[1] == "version", "{head:?}");
+    let (library, version) = (head[0].to_string(), head[2].to_string());
+    let experiment = next()
+        .strip_prefix("Experiment ")
+        .expect("Experiment line")
+        .to_string();
+    assert!(!experiment.contains(char::is_whitespace));
+    let k = count(next(), "experiment properties");
+    let experiment_properties = (0..k).map(|_| next().to_string()).collect();
+    let host = next()
+        .strip_prefix("Running on ")
+        .expect("Running on line")
+        .to_string();
+    assert!(!host.contains(char::is_whitespace), "{host:?}");
+    let date = next()
+        .strip_prefix("Starting at ")
+        .expect("Starting at line")
+        .to_string();
+    let mut text_block = || {
+        assert_eq!(next(), "<<<|");
+        let mut s = String::new();
+        loop {
+            let l = next();
+            if l.starts_with("|>>>") {
+                break s;
+            }
+            s.push_str(l);
+            s.push('\n');
+        }
+    };
+    let setup = text_block();
+    let cpu = text_block();
+    let seed = value(next(), "is the random seed");
+    let time_limit = value(next(), "seconds per run");
+    let memory_limit = value(next(), "MB per run");
+    let run_count = value(next(), "runs per planner");
+    let total_time = value(next(), "seconds spent to collect the data");
+    let l = next();
+    let e = count(
+        l,
+        if l.ends_with("types") {
+            "enum types"
+        } else {
+            "enum type"
+        },
+    );
+    let enums = (0..e).map(|_| next().to_string()).collect();
+    let p = count(next(), "planners");
+    let mut planners = Vec::new();
+    for _ in 0..p {
+        let name = next().to_string();
+        let c = count(next(), "common properties");
+        let common = (0..c).map(|_| next().to_string()).collect();
+        let k = count(next(), "properties for each run");
+        let properties: Vec<(String, String)> = (0..k)
+            .map(|_| {
+                let l = next();
+                let (n, ty) = l.rsplit_once(' ').unwrap();
+                assert!(
+                    ["BOOLEAN", "INTEGER", "REAL", "ENUM"].contains(&ty),
+                    "{l:?}"
+                );
+                (n.to_string(), ty.to_string())
+            })
+            .collect();
+        let r = count(next(), "runs");
+        let runs = (0..r)
+            .map(|_| {
+                let l = next();
+                // every value is followed by "; ", so the last piece is empty
+                let mut v: Vec<String> = l.split("; ").map(String::from).collect();
+                assert_eq!(v.pop().as_deref(), Some(""), "{l:?}");
+                assert_eq!(v.len(), k, "{l:?}");
+                v
+            })
+            .collect();
+        assert_eq!(next(), ".");
+        planners.push(LogPlanner {
+            name,
+            common,
+            properties,
+            runs,
+        });
+    }
+    assert_eq!(lines.next(), None, "text after the last planner");
+    Log {
+        library,
+        version,
+        experiment,
+        experiment_properties,
+        host,
+        date,
+        setup,
+        cpu,
+        seed,
+        time_limit,
+        memory_limit,
+        run_count,
+        total_time,
+        enums,
+        planners,
+    }
+}
+
+/// study.log without the host, date, CPU, collection time and run times.
+fn log_sans_timing(dir: &Path) -> Log {
+    let mut log = parse_log(&read(dir, "study.log"));
+    for s in [
+        &mut log.host,
+        &mut log.date,
+        &mut log.cpu,
+        &mut log.total_time,
+    ] {
+        s.clear();
+    }
+    for p in &mut log.planners {
+        let t = p.column("time");
+        for run in &mut p.runs {
+            assert!(run[t].parse::<f64>().unwrap() >= 0.0);
+            run[t].clear();
+        }
+    }
+    log
+}
+
+/// Every output of `dir` equals the reference's, apart from the varying fields.
+fn assert_same_study(dir: &Path, what: &str) {
+    let r = reference();
+    assert_eq!(
+        summary_sans_timing(dir),
+        summary_sans_timing(r),
+        "{what}: summary.json"
+    );
+    assert_eq!(
+        jsonl_sans_timing(dir),
+        jsonl_sans_timing(r),
+        "{what}: trials.jsonl"
+    );
+    assert_eq!(
+        csv_sans_timing(dir),
+        csv_sans_timing(r),
+        "{what}: trials.csv"
+    );
+    assert_eq!(
+        log_sans_timing(dir),
+        log_sans_timing(r),
+        "{what}: study.log"
+    );
+}
+
+#[test]
+fn summary_has_the_documented_keys_and_agrees_with_the_trials() {
+    let dir = reference();
+    let s = summary(dir);
+    for k in ["trials", "valid_trials", "invalid_trials", "seed"] {
+        assert!(s[k].is_u64(), "{k}: {}", s[k]);
+    }
+    assert_eq!(s["trials"], TRIALS);
+    assert_eq!(s["seed"].to_string(), SEED);
+    assert_eq!(
+        s["valid_trials"].as_u64().unwrap() + s["invalid_trials"].as_u64().unwrap(),
+        TRIALS
+    );
+    let valid = s["valid_trials"].as_u64().unwrap();
+    assert!(valid > 0);
+    // identity: the scenario file's SHA-256, the version
+    use sha2::Digest;
+    let text = std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join(SCENARIO)).unwrap();
+    let hash: String = sha2::Sha256::digest(&text)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    assert_eq!(s["meta"]["scenario_hash"], hash.as_str());
+    assert_eq!(s["meta"]["version"], env!("CARGO_PKG_VERSION"));
+    assert_eq!(s["meta"]["execution"], "kinematic");
+    assert!(!s["host"]["hostname"].as_str().unwrap().is_empty());
+    assert!(!s["host"]["cpu"].as_str().unwrap().is_empty());
+    assert!(s["timing"]["wall_time_s"].as_f64().unwrap() > 0.0);
+    assert_eq!(s["timing"]["threads"], 1);
+    assert_eq!(s["timing"]["trials_run"], TRIALS);
+
+    let records: Vec<Value> = read(dir, "trials.jsonl")
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(records.len() as u64, TRIALS * PLANNERS.len() as u64);
+    let planners = s["planners"].as_array().unwrap();
+    assert_eq!(planners.len(), PLANNERS.len());
+    let mut successes = Vec::new();
+    for (p, name) in planners.iter().zip(PLANNERS) {
+        assert_eq!(p["planner"], name);
+        let mine: Vec<&Value> = records
+            .iter()
+            .filter(|r| r["planner"] == name && r["outcome"] != "invalid")
+            .collect();
+        let n = mine.len() as u64;
+        assert_eq!(p["trials"], n);
+        assert_eq!(n, valid);
+        let k = p["successes"].as_u64().unwrap();
+        assert_eq!(
+            k,
+            mine.iter().filter(|r| r["outcome"] == "success").count() as u64
+        );
+        let rate = p["success_rate"].as_f64().unwrap();
+        assert_eq!(rate, k as f64 / n as f64);
+        let ci = p["ci95"].as_array().unwrap();
+        assert_eq!(ci.len(), 2);
+        let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+        assert!(0.0 <= lo && lo <= rate && rate <= hi && hi <= 1.0, "{ci:?}");
+        assert!(lo < hi);
+        // the failure taxonomy: every category named by the issue, zeros included, and
+        // every non-success counted in exactly one
+        let f = p["failures"].as_object().unwrap();
+        for c in [
+            "local_minimum",
+            "iteration_limit",
+            "joint_limit",
+            "singular",
+            "collision",
+            "numerical_error",
+            "internal_error",
+        ] {
+            assert!(f[c].is_u64(), "failures.{c}");
+        }
+        let failed: u64 = f.values().map(|v| v.as_u64().unwrap()).sum();
+        assert_eq!(failed + k, n, "{f:?}");
+        for (c, v) in f {
+            let count = mine.iter().filter(|r| r["outcome"] == c.as_str()).count();
+            assert_eq!(v.as_u64().unwrap(), count as u64, "failures.{c}");
+        }
+        let t = &p["plan_time_s"];
+        let q: Vec<f64> = ["p50", "p95", "p99", "max"]
+            .iter()
+            .map(|k| t[k].as_f64().unwrap_or_else(|| panic!("plan_time_s.{k}")))
+            .collect();
+        assert!(
+            q[0] > 0.0 && q.windows(2).all(|w| w[0] <= w[1]),
+            "plan_time_s {q:?}"
+        );
+        let max = mine
+            .iter()
+            .map(|r| r["plan_time_s"].as_f64().unwrap())
+            .fold(0.0, f64::max);
+        assert_eq!(q[3], max);
+        successes.push(k);
+    }
+    let pw = s["pairwise"].as_array().unwrap();
+    assert_eq!(pw.len(), 1);
+    let pw = &pw[0];
+    assert_eq!(pw["a"], PLANNERS[0]);
+    assert_eq!(pw["b"], PLANNERS[1]);
+    let cell = |k: &str| pw[k].as_u64().unwrap();
+    assert_eq!(
+        cell("both") + cell("only_a") + cell("only_b") + cell("neither"),
+        valid
+    );
+    assert_eq!(cell("both") + cell("only_a"), successes[0]);
+    assert_eq!(cell("both") + cell("only_b"), successes[1]);
+    let d = pw["difference"].as_f64().unwrap();
+    assert!((d - (successes[0] as f64 - successes[1] as f64) / valid as f64).abs() < 1e-12);
+    let p = pw["mcnemar_p"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&p));
+}
+
+#[test]
+fn study_log_follows_the_ompl_grammar_and_matches_the_trials() {
+    let dir = reference();
+    let s = summary(dir);
+    let log = parse_log(&read(dir, "study.log"));
+    assert_eq!(log.library, "apf-arm");
+    assert_eq!(log.version, env!("CARGO_PKG_VERSION"));
+    assert_eq!(log.seed, SEED);
+    assert_eq!(log.run_count, s["valid_trials"].to_string());
+    assert!(log.cpu.contains(s["host"]["cpu"].as_str().unwrap()));
+    let records: Vec<Value> = read(dir, "trials.jsonl")
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let names: Vec<&str> = log.planners.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(names, PLANNERS);
+    for p in &log.planners {
+        // OMPL's script needs `time REAL` and `solved BOOLEAN`
+        assert_eq!(p.properties[p.column("time")].1, "REAL");
+        assert_eq!(p.properties[p.column("solved")].1, "BOOLEAN");
+        let mine: Vec<&Value> = records
+            .iter()
+            .filter(|r| r["planner"] == p.name.as_str() && r["outcome"] != "invalid")
+            .collect();
+        assert_eq!(p.runs.len(), mine.len());
+        let (trial, success, time) = (p.column("trial"), p.column("success"), p.column("time"));
+        for (run, r) in p.runs.iter().zip(&mine) {
+            assert_eq!(run[trial], r["trial"].to_string());
+            let ok = r["outcome"] == "success";
+            assert_eq!(run[success], if ok { "1" } else { "0" });
+            assert_eq!(
+                run[time].parse::<f64>().unwrap(),
+                r["plan_time_s"].as_f64().unwrap()
+            );
+        }
+    }
+}
+
+#[test]
+fn thread_count_does_not_change_the_study() {
+    let d = scratch("threads2");
+    ok(study_cmd(&d, &["--threads", "2"]));
+    assert_eq!(summary(&d)["timing"]["threads"], 2);
+    assert_same_study(&d, "--threads 2 vs --threads 1");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn physics_execution_does_not_depend_on_the_thread_count() {
+    let run = |name: &str, threads: &str| {
+        let d = scratch(name);
+        let mut c = bin();
+        c.args([
+            "study", SCENARIO, "--trials", "12", "--seed", SEED, "--quiet",
+        ])
+        .args(["--planners", PLANNERS[0], "--threads", threads, "--out"])
+        .arg(&d);
+        ok(c);
+        d
+    };
+    let (one, two) = (run("physics1", "1"), run("physics2", "2"));
+    assert_eq!(summary(&one)["meta"]["execution"], "physics");
+    assert_eq!(summary_sans_timing(&one), summary_sans_timing(&two));
+    assert_eq!(jsonl_sans_timing(&one), jsonl_sans_timing(&two));
+    // physics tracks with an error, which the records carry
+    assert!(jsonl_sans_timing(&one).iter().any(|r| {
+        r["max_tracking_error_rad"]
+            .as_f64()
+            .is_some_and(|e| e > 0.0)
+    }));
+    for d in [one, two] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn two_shards_merged_equal_the_unsharded_study() {
+    let (s1, s2, m) = (scratch("shard1"), scratch("shard2"), scratch("merged"));
+    ok(study_cmd(&s1, &["--shard", "1/2", "--threads", "1"]));
+    ok(study_cmd(&s2, &["--shard", "2/2", "--threads", "1"]));
+    for (d, k, parity) in [(&s1, "1/2", 0), (&s2, "2/2", 1)] {
+        let s = summary(d);
+        assert_eq!(s["meta"]["shard"], k);
+        assert_eq!(s["trials"], TRIALS / 2);
+        let trials: Vec<u64> = jsonl_sans_timing(d)
+            .iter()
+            .map(|r| r["trial"].as_u64().unwrap())
+            .collect();
+        assert!(!trials.is_empty() && trials.iter().all(|t| t % 2 == parity));
+    }
+    // an incomplete set of shards is refused
+    let o = bin()
+        .arg("merge")
+        .arg(&s2)
+        .arg("--out")
+        .arg(&m)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("incomplete set of shards"), "{err}");
+    assert!(!m.join("summary.json").exists());
+
+    // given in either order
+    let o = ok({
+        let mut c = bin();
+        c.arg("merge").arg(&s2).arg(&s1).arg("--out").arg(&m);
+        c
+    });
+    assert!(String::from_utf8_lossy(&o.stdout).contains("merged 2 shards"));
+    let s = summary(&m);
+    assert_eq!(s["meta"]["shard"], Value::Null);
+    assert_eq!(s["timing"]["trials_run"], TRIALS);
+    assert_same_study(&m, "2 shards merged vs unsharded");
+    assert_eq!(read(&m, "study.json"), read(reference(), "study.json"));
+    for d in [s1, s2, m] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+/// Complete lines of the journal.
+fn journal_lines(dir: &Path) -> Vec<String> {
+    let mut text = String::new();
+    if let Ok(mut f) = std::fs::File::open(dir.join("journal.jsonl")) {
+        let _ = f.read_to_string(&mut text);
+    }
+    let complete = text.rfind('\n').map_or("", |i| &text[..=i]);
+    complete.lines().map(String::from).collect()
+}
+
+#[test]
+fn an_interrupted_study_resumes_to_the_same_study_without_redoing_trials() {
+    let d = scratch("interrupted");
+    let mut child = study_cmd(&d, &["--threads", "1"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Interrupt once the journal holds a finished trial (every planner's record of it).
+    let t0 = Instant::now();
+    loop {
+        if journal_lines(&d).len() >= PLANNERS.len() {
+            break;
+        }
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("the study ended ({status}) before it could be interrupted");
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "no trial finished in 2 minutes"
+        );
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    // SAFETY: sending a signal to our own child process.
+    assert_eq!(
+        unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) },
+        0
+    );
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(err.contains("--resume"), "{err}");
+    assert!(!d.join("summary.json").exists() && !d.join("trials.jsonl").exists());
+    let journal = journal_lines(&d);
+    let finished: std::collections::BTreeSet<u64> = journal
+        .iter()
+        .map(|l| {
+            serde_json::from_str::<Value>(l).unwrap()["trial"]
+                .as_u64()
+                .unwrap()
+        })
+        .collect();
+    let k = finished.len() as u64;
+    assert_eq!(journal.len() as u64, k * PLANNERS.len() as u64);
+    assert!(
+        (1..TRIALS).contains(&k),
+        "{k} of {TRIALS} trials in the journal"
+    );
+
+    let mut c = bin();
+    c.args(["study", "--resume"])
+        .arg(&d)
+        .args(["--threads", "2", "--quiet"]);
+    let o = ok(c);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains(&format!(
+            "{k} of {TRIALS} trials already finished, {} to run",
+            TRIALS - k
+        )),
+        "{err}"
+    );
+    assert_eq!(summary(&d)["timing"]["trials_run"], TRIALS - k);
+    assert!(!d.join("journal.jsonl").exists());
+    // The finished trials were kept as they were, plan times included (a rerun would have
+    // measured new ones).
+    let trials = read(&d, "trials.jsonl");
+    let kept: std::collections::BTreeSet<&str> = trials.lines().collect();
+    for l in &journal {
+        assert!(kept.contains(l.as_str()), "trial redone or changed: {l}");
+    }
+    assert_same_study(&d, "interrupted and resumed vs uninterrupted");
+    let _ = std::fs::remove_dir_all(&d);
+}
