@@ -550,10 +550,47 @@ fn two_shards_merged_equal_the_unsharded_study() {
     assert!(err.contains("incomplete set of shards"), "{err}");
     assert!(!m.join("summary.json").exists());
 
-    // given in either order
+    // a shard of another study (another seed) is refused
+    let other = scratch("shard-other");
+    let mut c = bin();
+    c.args([
+        "study",
+        SCENARIO,
+        "--trials",
+        "4",
+        "--seed",
+        "12",
+        "--kinematic",
+        "--quiet",
+    ])
+    .arg("--planners")
+    .arg(PLANNERS.join(","))
+    .args(["--shard", "2/2", "--out"])
+    .arg(&other);
+    ok(c);
+    let o = bin()
+        .arg("merge")
+        .arg(&s1)
+        .arg(&other)
+        .arg("--out")
+        .arg(&m)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("not a shard of the same study"), "{err}");
+    assert!(err.contains("shard-other"), "{err}");
+
+    // Given in either order, merged elsewhere: the merge needs neither the scenario file nor
+    // the working directory the shards ran in.
     let o = ok({
         let mut c = bin();
-        c.arg("merge").arg(&s2).arg(&s1).arg("--out").arg(&m);
+        c.current_dir(env!("CARGO_TARGET_TMPDIR"))
+            .arg("merge")
+            .arg(&s2)
+            .arg(&s1)
+            .arg("--out")
+            .arg(&m);
         c
     });
     assert!(String::from_utf8_lossy(&o.stdout).contains("merged 2 shards"));
@@ -562,7 +599,7 @@ fn two_shards_merged_equal_the_unsharded_study() {
     assert_eq!(s["timing"]["trials_run"], TRIALS);
     assert_same_study(&m, "2 shards merged vs unsharded");
     assert_eq!(read(&m, "study.json"), read(reference(), "study.json"));
-    for d in [s1, s2, m] {
+    for d in [s1, s2, m, other] {
         let _ = std::fs::remove_dir_all(d);
     }
 }

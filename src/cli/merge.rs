@@ -1,12 +1,16 @@
 //! `apf-arm merge DIR... --out DIR`: combine the shards of a study into exactly what an
 //! unsharded run writes (apart from timing and host fields).
+//!
+//! The merge reads only the shard directories: the scenario file need not be at hand (nor at
+//! the same path as on the machines that ran the shards); the shards must agree on its
+//! SHA-256, the seed, the trial count, the planners and the execution mode.
 
 use super::Outcome;
-use super::study::{StudySettings, context, meta, now_utc, read_settings, shard_indices};
+use super::study::{StudySettings, now_utc, read_settings, shard_indices};
 use crate::error::{Error, Result};
 use crate::output::{ensure_dir, write_atomic};
 use crate::study::export::{read_jsonl, sort_records, write_all};
-use crate::study::summary::{Timing, host, summarize, table};
+use crate::study::summary::{StudyMeta, Timing, host, summarize, table};
 use clap::Args;
 use std::collections::BTreeSet;
 use std::path::PathBuf;
@@ -22,13 +26,22 @@ pub struct MergeArgs {
     pub out: PathBuf,
 }
 
+/// What a shard's `summary.json` holds that the merge needs.
+#[derive(serde::Deserialize)]
+struct ShardSummary {
+    meta: StudyMeta,
+    #[serde(default)]
+    timing: Timing,
+}
+
 /// Run `merge`.
 pub fn run(a: MergeArgs) -> Result<Outcome> {
-    let mut base: Option<StudySettings> = None;
+    // (settings and meta with the shard and the scenario path blanked, as the shards must agree)
+    let mut base: Option<(StudySettings, StudyMeta)> = None;
+    let mut first: Option<((u64, u64), StudySettings, StudyMeta)> = None;
     let mut shards = BTreeSet::new();
     let mut records = Vec::new();
-    let mut wall = 0.0;
-    let mut run = 0;
+    let (mut wall, mut run) = (0.0, 0);
     for d in &a.dirs {
         let s = read_settings(d)?;
         if d.join("journal.jsonl").exists() {
@@ -37,13 +50,26 @@ pub fn run(a: MergeArgs) -> Result<Outcome> {
                 "this shard was interrupted: finish it with `apf-arm study --resume` first",
             ));
         }
-        let unsharded = StudySettings {
-            shard: None,
-            ..s.clone()
-        };
+        let sp = d.join("summary.json");
+        let text = std::fs::read_to_string(&sp)
+            .map_err(|e| Error::file(&sp, format!("cannot read (did the shard finish?): {e}")))?;
+        let summary: ShardSummary = serde_json::from_str(&text)
+            .map_err(|e| Error::file(&sp, format!("not a study summary: {e}")))?;
+        let key = (
+            StudySettings {
+                shard: None,
+                scenario: Default::default(),
+                ..s.clone()
+            },
+            StudyMeta {
+                shard: None,
+                scenario_file: String::new(),
+                ..summary.meta.clone()
+            },
+        );
         match &base {
-            None => base = Some(unsharded),
-            Some(b) if *b != unsharded => {
+            None => base = Some(key),
+            Some(b) if *b != key => {
                 return Err(Error::file(
                     d,
                     "not a shard of the same study (scenario, seed, trials, planners or execution differ)",
@@ -60,15 +86,23 @@ pub fn run(a: MergeArgs) -> Result<Outcome> {
                 format!("shard {}/{} given twice", shard.0, shard.1),
             ));
         }
-        records.extend(read_jsonl(&d.join("trials.jsonl"))?);
-        if let Ok(text) = std::fs::read_to_string(d.join("summary.json"))
-            && let Ok(v) = serde_json::from_str::<serde_json::Value>(&text)
-        {
-            wall += v["timing"]["wall_time_s"].as_f64().unwrap_or(0.0);
-            run += v["timing"]["trials_run"].as_u64().unwrap_or(0);
+        if first.as_ref().is_none_or(|(f, _, _)| shard < *f) {
+            first = Some((shard, s.clone(), summary.meta.clone()));
         }
+        records.extend(read_jsonl(&d.join("trials.jsonl"))?);
+        wall += summary.timing.wall_time_s;
+        run += summary.timing.trials_run;
     }
-    let settings = base.ok_or_else(|| Error::usage("no shard directories given"))?;
+    // The merged study is described as shard 1 (the lowest given) describes it.
+    let (_, settings, meta) = first.ok_or_else(|| Error::usage("no shard directories given"))?;
+    let settings = StudySettings {
+        shard: None,
+        ..settings
+    };
+    let meta = StudyMeta {
+        shard: None,
+        ..meta
+    };
     let n = shards.iter().next().map_or(0, |s| s.1);
     if shards.iter().any(|s| s.1 != n) || shards.len() as u64 != n {
         let have: Vec<String> = shards.iter().map(|(k, n)| format!("{k}/{n}")).collect();
@@ -79,14 +113,15 @@ pub fn run(a: MergeArgs) -> Result<Outcome> {
     }
     let expected: BTreeSet<u64> = shard_indices(settings.trials, None).into_iter().collect();
     let got: BTreeSet<u64> = records.iter().map(|r| r.trial).collect();
-    if expected != got {
+    if expected != got || records.len() != expected.len() * settings.planners.len() {
         return Err(Error::usage(format!(
-            "the shards hold {} trials, the study has {}",
+            "the shards hold {} records of {} trials, the study has {} trials of {} planner(s)",
+            records.len(),
             got.len(),
-            expected.len()
+            expected.len(),
+            settings.planners.len()
         )));
     }
-    let ctx = context(&settings)?;
     sort_records(&mut records, &settings.planners);
     let timing = Timing {
         wall_time_s: wall,
@@ -94,7 +129,7 @@ pub fn run(a: MergeArgs) -> Result<Outcome> {
         threads: 0,
         trials_run: run,
     };
-    let summary = summarize(meta(&ctx, &settings), &records, timing, host());
+    let summary = summarize(meta, &records, timing, host());
     ensure_dir(&a.out)?;
     let sj = serde_json::to_string_pretty(&settings)
         .map_err(|e| Error::runtime(format!("JSON: {e}")))?;
