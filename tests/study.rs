@@ -593,7 +593,9 @@ fn two_shards_merged_equal_the_unsharded_study() {
             .arg(&m);
         c
     });
-    assert!(String::from_utf8_lossy(&o.stdout).contains("merged 2 shards"));
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert!(table.contains("merged 2 shards"), "{table}");
+    assert!(table.contains("trials/s summed over the shards"), "{table}");
     let s = summary(&m);
     assert_eq!(s["meta"]["shard"], Value::Null);
     assert_eq!(s["timing"]["trials_run"], TRIALS);

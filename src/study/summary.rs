@@ -363,10 +363,14 @@ pub fn table(s: &StudySummary) -> String {
             pw.mcnemar_p
         );
     }
+    let threads = match s.timing.threads {
+        0 => "summed over the shards".to_string(),
+        t => format!("on {t} thread(s)"),
+    };
     let _ = writeln!(
         out,
-        "{:.1} s wall, {:.1} trials/s on {} thread(s), {}",
-        s.timing.wall_time_s, s.timing.trials_per_s, s.timing.threads, s.host.cpu
+        "{:.1} s wall, {:.1} trials/s {threads}, {}",
+        s.timing.wall_time_s, s.timing.trials_per_s, s.host.cpu
     );
     out
 }
