@@ -70,8 +70,9 @@ pub struct StudyArgs {
     /// Print summary.json on stdout instead of the table.
     #[arg(long)]
     pub json: bool,
-    /// Continue the interrupted study in DIR (its settings are read from DIR/study.json).
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["scenario", "out", "shard"])]
+    /// Continue the interrupted study in DIR (its settings are read from DIR/study.json;
+    /// the flags that define a study may not be given again).
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["scenario", "out", "shard", "trials", "seed", "planners", "kinematic"])]
     pub resume: Option<PathBuf>,
 }
 
