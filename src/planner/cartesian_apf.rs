@@ -275,6 +275,7 @@ impl Planner for CartesianApf {
                 diagnostics: None,
                 message,
             }
+            .guard_finite()
         };
         if let Some((status, msg)) = check_endpoints(problem, &mut scratch) {
             return finish(status, path, stats, Some(msg));

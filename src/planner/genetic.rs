@@ -331,6 +331,7 @@ impl Planner for Genetic {
                 diagnostics: None,
                 message,
             }
+            .guard_finite()
         };
         let mut scratch = super::field::FieldScratch::new(m);
         if let Some((status, msg)) = check_endpoints(problem, &mut scratch) {

@@ -290,6 +290,7 @@ impl Planner for ImprovedApf {
                 diagnostics: diags,
                 message,
             }
+            .guard_finite()
         };
         if let Some((status, msg)) = check_endpoints(problem, &mut scratch) {
             return finish(status, path, stats, diags, Some(msg));

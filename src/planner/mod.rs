@@ -160,6 +160,30 @@ pub struct PlanOutcome {
     pub message: Option<String>,
 }
 
+impl PlanOutcome {
+    /// The numerical guard every planner's result passes through: when a waypoint holds a
+    /// NaN or an infinity, the path is cut before it (every waypoint kept is finite) and the
+    /// status becomes [`PlanStatus::NumericalError`], whatever the planner said. A finite
+    /// outcome is returned unchanged.
+    pub fn guard_finite(mut self) -> PlanOutcome {
+        let Some(k) = self
+            .path
+            .iter()
+            .position(|q| !crate::math::all_finite(q.as_slice()))
+        else {
+            return self;
+        };
+        self.path.truncate(k);
+        if self.status != PlanStatus::NumericalError || self.message.is_none() {
+            self.message = Some(format!(
+                "non-finite configuration at waypoint {k} (the path is cut there)"
+            ));
+        }
+        self.status = PlanStatus::NumericalError;
+        self
+    }
+}
+
 /// A motion planner over the planning model.
 pub trait Planner: Send + Sync {
     /// Its name (as in `[planner.<name>]` and `--planner`).
@@ -209,5 +233,51 @@ pub fn from_scenario(
             "unknown planner {other:?} (available: {})",
             AVAILABLE.join(", ")
         ))),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn outcome(status: PlanStatus, path: Vec<Joints>) -> PlanOutcome {
+        PlanOutcome {
+            status,
+            path,
+            stats: PlanStats::default(),
+            diagnostics: None,
+            message: None,
+        }
+    }
+
+    #[test]
+    fn guard_cuts_a_non_finite_path_and_reports_numerical_error() {
+        let a = Joints::repeat(0.1);
+        let b = Joints::repeat(0.2);
+        let mut nan = b;
+        nan[3] = f64::NAN;
+        let mut inf = b;
+        inf[0] = f64::NEG_INFINITY;
+        for bad in [nan, inf] {
+            let o = outcome(PlanStatus::Reached, vec![a, b, bad, a]).guard_finite();
+            assert_eq!(o.status, PlanStatus::NumericalError);
+            assert_eq!(o.path, vec![a, b]);
+            let msg = o.message.unwrap();
+            assert!(msg.contains("waypoint 2"), "{msg}");
+        }
+        // A planner's own numerical message is kept.
+        let mut o = outcome(PlanStatus::NumericalError, vec![a, nan]);
+        o.message = Some("non-finite configuration at iteration 7".into());
+        let o = o.guard_finite();
+        assert_eq!(o.path, vec![a]);
+        assert_eq!(
+            o.message.as_deref(),
+            Some("non-finite configuration at iteration 7")
+        );
+        // A finite outcome passes unchanged, whatever its status.
+        for s in [PlanStatus::Reached, PlanStatus::LocalMinimum] {
+            let o = outcome(s, vec![a, b]);
+            assert_eq!(o.clone().guard_finite(), o);
+        }
     }
 }

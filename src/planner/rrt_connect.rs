@@ -231,6 +231,7 @@ impl Planner for RrtConnect {
                 diagnostics: None,
                 message,
             }
+            .guard_finite()
         };
         let mut scratch = super::field::FieldScratch::new(m);
         if let Some((status, msg)) = check_endpoints(problem, &mut scratch) {

@@ -151,6 +151,7 @@ impl Planner for SamplingApf {
                 diagnostics: None,
                 message,
             }
+            .guard_finite()
         };
         if let Some((status, msg)) = check_endpoints(problem, &mut scratch) {
             return finish(status, path, stats, Some(msg));
