@@ -131,7 +131,12 @@ pub fn context(settings: &StudySettings) -> Result<StudyContext> {
         ));
     }
     let mut planners = Vec::new();
-    for p in &settings.planners {
+    for (i, p) in settings.planners.iter().enumerate() {
+        if settings.planners[..i].contains(p) {
+            return Err(Error::usage(format!(
+                "--planners: {p:?} is listed twice (each planner runs once per trial)"
+            )));
+        }
         if !planner::AVAILABLE.contains(&p.as_str()) {
             return Err(Error::usage(format!(
                 "--planners: unknown planner {p:?} (available: {})",

@@ -55,6 +55,17 @@ pub const PLANNER_NAMES: [&str; 6] = [
     "rrt-connect",
 ];
 
+/// The largest magnitude a number in a scenario file may have (in the file's units): far
+/// beyond any robot cell (1000 km in metres, 1 km in millimetres), and small enough that
+/// squares and differences of such numbers stay finite.
+pub const MAX_MAGNITUDE: f64 = 1e6;
+
+/// The most spheres `envelope.count` may ask for.
+pub const MAX_ENVELOPE_COUNT: usize = 1000;
+
+/// The most extra points per segment `arm.link_points` may ask for.
+pub const MAX_LINK_POINTS: usize = 100;
+
 /// Length unit of a scenario file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -401,7 +412,11 @@ pub struct Scenario {
 
 /// Line and column (1-based) of a byte offset.
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
+    let mut end = offset.min(text.len());
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    let before = &text[..end];
     let line = before.matches('\n').count() + 1;
     let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
     (line, col)
@@ -446,10 +461,15 @@ impl Check<'_> {
     }
 
     fn finite(&self, key: &str, v: f64) -> Result<f64> {
-        if v.is_finite() {
-            Ok(v)
-        } else {
+        if !v.is_finite() {
             Err(self.err(key, format!("must be a finite number, got {v}")))
+        } else if v.abs() > MAX_MAGNITUDE {
+            Err(self.err(
+                key,
+                format!("{v:e} is too large (the magnitude may be at most {MAX_MAGNITUDE:e})"),
+            ))
+        } else {
+            Ok(v)
         }
     }
 
@@ -514,11 +534,14 @@ impl Check<'_> {
 }
 
 impl Scenario {
-    /// Read and check a scenario file.
+    /// Read and check a scenario file, its planner and execution tables included
+    /// ([`Scenario::check_tables`]).
     pub fn load(path: &Path) -> Result<Scenario> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| Error::file(path, format!("cannot read scenario: {e}")))?;
-        Scenario::from_str(&text, path)
+        let s = Scenario::from_str(&text, path)?;
+        s.check_tables()?;
+        Ok(s)
     }
 
     /// Check a scenario given as text; `path` names it in errors and anchors relative paths.
@@ -589,7 +612,7 @@ impl Scenario {
             .iter()
             .map(|b| format!("{b:02x}"))
             .collect();
-        Ok(Scenario {
+        let scenario = Scenario {
             name: raw.name,
             description: raw.description,
             file: path.to_path_buf(),
@@ -605,7 +628,20 @@ impl Scenario {
             randomize,
             start_ik_reference,
             execution: raw.execution,
-        })
+        };
+        Ok(scenario)
+    }
+
+    /// Check every `[planner.<name>]` table (with the parameter parser of that planner) and
+    /// the `[execution]` table. [`Scenario::from_str`] keeps them raw for the planner and
+    /// execution constructors; [`Scenario::load`] calls this, so that every command refuses
+    /// a typo in any of them, not only the command that builds that planner.
+    pub fn check_tables(&self) -> Result<()> {
+        crate::sim::execute::ExecutionSettings::from_table(&self.file, self.execution.as_ref())?;
+        for name in self.planners.keys() {
+            crate::planner::from_scenario(name, self)?;
+        }
+        Ok(())
     }
 
     /// Every envelope sphere of every obstacle, in order, with the obstacle index.
@@ -814,6 +850,12 @@ fn resolve_obstacle(
             );
             let count = match env.count {
                 Some(0) => return Err(ck.err(&k("envelope.count"), "must be >= 1")),
+                Some(c) if c > MAX_ENVELOPE_COUNT => {
+                    return Err(ck.err(
+                        &k("envelope.count"),
+                        format!("must be at most {MAX_ENVELOPE_COUNT}, got {c}"),
+                    ));
+                }
                 c => c,
             };
             let overlap = match env.overlap {
@@ -1103,6 +1145,14 @@ fn resolve_arm(ck: &Check, spec: Option<&ArmSpec>, robot: &RobotModel) -> Result
             Some(out)
         }
     };
+    if let Some(n) = spec.link_points
+        && n > MAX_LINK_POINTS
+    {
+        return Err(ck.err(
+            "arm.link_points",
+            format!("must be at most {MAX_LINK_POINTS}, got {n}"),
+        ));
+    }
     Ok(ArmSettings {
         link_points: spec.link_points,
         thickness,
