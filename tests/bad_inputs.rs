@@ -796,6 +796,24 @@ fn joints_flag_not_finite() {
 }
 
 #[test]
+fn rpy_flag_of_the_wrong_length() {
+    Case::new("ik-rpy").refuses(
+        &["robot", "ik", "--position", "0.5,0,0.3", "--rpy", "0,3.14"],
+        &["--rpy: expected 3 comma-separated numbers", "got 2"],
+    );
+}
+
+#[test]
+fn unwritable_mcap_file() {
+    let c = Case::scenario("mcap", BASE);
+    c.write("taken", b"x");
+    c.refuses(
+        &["plan", "s.toml", "--mcap", "taken/run.mcap"],
+        &["cannot write taken/run.mcap", "Not a directory"],
+    );
+}
+
+#[test]
 fn urdf_flag_with_a_broken_file() {
     let c = Case::new("fk-urdf");
     c.write(
@@ -818,6 +836,23 @@ fn trials_zero() {
     Case::scenario("trials-0", BASE).refuses(
         &["study", "s.toml", "--trials", "0"],
         &["invalid value '0' for '--trials"],
+    );
+}
+
+#[test]
+fn trials_beyond_the_cap() {
+    // Far more than a study can run; refused before any trial list is allocated.
+    Case::scenario("trials-huge", BASE).refuses(
+        &["study", "s.toml", "--trials", "1000000000000000"],
+        &["invalid value '1000000000000000' for '--trials"],
+    );
+}
+
+#[test]
+fn threads_zero() {
+    Case::scenario("threads-0", BASE).refuses(
+        &["study", "s.toml", "--trials", "1", "--threads", "0"],
+        &["invalid value '0' for '--threads"],
     );
 }
 

@@ -40,14 +40,14 @@ pub struct StudyArgs {
     /// The scenario file (TOML, with a [randomize] table). Not needed with --resume.
     #[arg(required_unless_present = "resume")]
     pub scenario: Option<PathBuf>,
-    /// Number of trials (all shards together).
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..), required_unless_present = "resume")]
+    /// Number of trials (all shards together), at most 100,000,000.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=100_000_000), required_unless_present = "resume")]
     pub trials: Option<u64>,
     /// Study seed: trial i draws only from the stream (seed, i).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Worker threads (default: every CPU). Results do not depend on it.
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    /// Worker threads (default: every CPU; at most 4096). Results do not depend on it.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=4096))]
     pub threads: Option<u64>,
     /// Planners to compare on the same trials, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "improved-apf")]
