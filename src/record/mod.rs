@@ -414,8 +414,9 @@ impl Recorder {
         let mut tmp = path.as_os_str().to_owned();
         tmp.push(".tmp");
         let tmp = PathBuf::from(tmp);
+        // errors name the file the user asked for, not its temp file
         let file = File::create(&tmp).map_err(|source| Error::Output {
-            path: tmp.clone(),
+            path: path.to_path_buf(),
             source,
         })?;
         let dest = Dest::File {
