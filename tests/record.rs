@@ -574,7 +574,12 @@ fn dropped_recorder_leaves_no_file_and_finish_renames() {
     let bad = Path::new("/nonexistent-dir-apf-arm/run.mcap");
     let err = Recorder::create(bad, RecorderOptions::default()).unwrap_err();
     assert_eq!(err.exit_code(), 2);
-    assert!(err.to_string().contains("run.mcap.tmp"), "{err}");
+    assert!(
+        err.to_string()
+            .contains("/nonexistent-dir-apf-arm/run.mcap")
+            && !err.to_string().contains(".tmp"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -74,7 +74,7 @@ fn reproduce_all_writes_the_report_the_tables_and_the_figures() {
     assert_eq!(exps.len(), 2);
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     for e in exps {
-        let name = e["experiment"].as_str().unwrap();
+        let name = e["name"].as_str().unwrap();
         let improved = planner(e, "improved-apf");
         assert_eq!(improved["status"], "reached", "{name}");
         // one field evaluation per cycle; 3^6 and 2n for the baselines: the counts that the
@@ -99,12 +99,35 @@ fn reproduce_all_writes_the_report_the_tables_and_the_figures() {
         assert_eq!(improved["executed"]["mode"], "physics", "{name}");
         assert_eq!(improved["executed"]["collision"], false, "{name}");
         // the report holds our joint increment as printed in its table
-        let inc = improved["metrics"]["joint_increment_rad"].as_f64().unwrap();
+        let inc = improved["joint_increment_rad"].as_f64().unwrap();
         assert!(
             report.contains(&format!("| {inc:.4} |")),
             "{name}: {inc:.4}"
         );
-        for f in [format!("paths-{name}.png"), format!("field-{name}.png")] {
+        // the JSON shape users script against
+        for p in e["planners"].as_array().unwrap() {
+            for key in [
+                "planner",
+                "status",
+                "iterations",
+                "field_evaluations",
+                "plan_time_s",
+                "joint_increment_rad",
+                "ee_path_length_m",
+                "min_clearance_m",
+                "paper",
+            ] {
+                assert!(p.get(key).is_some(), "{name}: {key} missing in {p}");
+            }
+            assert!(p["plan_time_s"].as_f64().unwrap() > 0.0);
+        }
+        assert!(improved["paper"]["joint_increment_rad"].as_f64().is_some());
+        assert!(planner(e, "rrt-connect")["paper"].is_null());
+        for f in [
+            format!("paths-{name}.png"),
+            format!("field-{name}.png"),
+            format!("joints-{name}.png"),
+        ] {
             let (w, h) = png_size(&out.join(&f));
             assert!(w >= 800 && h >= 500, "{f}: {w}x{h}");
             assert!(report.contains(&format!("]({f})")), "report lacks {f}");
@@ -152,6 +175,7 @@ fn reproduce_json_is_deterministic_but_for_the_times() {
         for e in v["experiments"].as_array_mut().unwrap() {
             for p in e["planners"].as_array_mut().unwrap() {
                 p.as_object_mut().unwrap().remove("plan_time_s");
+                p.as_object_mut().unwrap().remove("plan_time");
             }
             for r in e["ratios"].as_array_mut().unwrap() {
                 r.as_object_mut().unwrap().remove("time_ratio");

@@ -210,6 +210,18 @@ fn write_report(out: &Path, r: &Reproduction, json: &serde_json::Value) -> Resul
             x,
             format!("{x}: tool paths of every planner, from above and from the side (mm)"),
         )?;
+        if let Some(png) = plots::joints_png(e)? {
+            put(
+                &format!("joints-{x}.png"),
+                png,
+                x,
+                format!(
+                    "{x}: joint angles against step, improved APF and genetic algorithm (the \
+                     paper's Figs. {})",
+                    if x == "sphere" { "11-12" } else { "14-15" }
+                ),
+            )?;
+        }
         if let Some(png) = plots::field_png(e)? {
             put(
                 &format!("field-{x}.png"),

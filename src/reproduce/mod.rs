@@ -126,10 +126,16 @@ pub struct PlannerResult {
     pub virtual_activations: usize,
     /// Worst Jacobian condition number met (Cartesian APF).
     pub worst_condition: Option<f64>,
-    /// Plan wall time over the timed runs, s.
-    pub plan_time_s: Summary,
-    /// Metrics of the returned path (the paper's Tables 3 and 6).
+    /// Median plan wall time over the timed runs, s.
+    pub plan_time_s: f64,
+    /// Plan wall time over the timed runs (median, percentiles, n), s.
+    pub plan_time: Summary,
+    /// Metrics of the returned path (the paper's Tables 3 and 6): joint_increment_rad,
+    /// ee_path_length_m, min_clearance_m (planning model), max_joint_step_rad, waypoints.
+    #[serde(flatten)]
     pub metrics: PathMetrics,
+    /// The paper's numbers for this planner and experiment, where it gives any.
+    pub paper: Option<PaperValues>,
     /// The executed plan's exact check, when it reached and was executed.
     pub executed: Option<Executed>,
     /// The parameters used.
@@ -151,6 +157,30 @@ impl PlannerResult {
     }
 }
 
+/// The paper's numbers for one planner on one experiment (SI: the paper's mm converted).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PaperValues {
+    /// Joint angle increment (Table 3 / 6), rad.
+    pub joint_increment_rad: Option<f64>,
+    /// End-effector path length (Table 3 / 6), m.
+    pub ee_path_length_m: Option<f64>,
+    /// Run time (Table 4 / 7, MATLAB), s.
+    pub time_s: Option<f64>,
+}
+
+impl PaperValues {
+    /// What the paper gives for `planner` in `paper`, `None` if nothing.
+    pub fn of(paper: &PaperExperiment, planner: &str) -> Option<PaperValues> {
+        let m = paper.metrics(planner);
+        let t = paper.time_s(planner);
+        (m.is_some() || t.is_some()).then(|| PaperValues {
+            joint_increment_rad: m.map(|m| m.joint_increment_rad),
+            ee_path_length_m: m.map(|m| m.path_length_mm * 1e-3),
+            time_s: t,
+        })
+    }
+}
+
 /// A ratio of a baseline to the improved APF, measured in one run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Ratio {
@@ -169,7 +199,8 @@ pub struct Ratio {
 /// One experiment, every planner.
 #[derive(Debug, Clone, Serialize)]
 pub struct ExperimentResult {
-    /// Which one.
+    /// Which one (`"sphere"` or `"beam"`).
+    #[serde(rename = "name")]
     pub experiment: Experiment,
     /// The scenario's name.
     pub scenario: String,
@@ -307,6 +338,8 @@ pub fn run_experiment(
             .iter()
             .map(|q| tool_position(&model, &mut kin, q))
             .collect();
+        let plan_time = Summary::of(&times[k])
+            .ok_or_else(|| crate::Error::runtime("plan times are not finite"))?;
         results.push(PlannerResult {
             planner: p.name().to_string(),
             status: o.status,
@@ -315,9 +348,10 @@ pub fn run_experiment(
             field_evaluations: o.stats.field_evaluations,
             virtual_activations: o.stats.virtual_activations,
             worst_condition: o.stats.worst_condition,
-            plan_time_s: Summary::of(&times[k])
-                .ok_or_else(|| crate::Error::runtime("plan times are not finite"))?,
+            plan_time_s: plan_time.p50,
+            plan_time,
             metrics: path_metrics(&model, &o.path),
+            paper: PaperValues::of(experiment.paper(), p.name()),
             executed,
             params: p.params_json(),
             path: o.path,
@@ -369,7 +403,7 @@ fn ratios(results: &[PlannerResult], paper: &PaperExperiment) -> Vec<Ratio> {
         .filter(|r| r.planner != base.planner)
         .map(|r| Ratio {
             planner: r.planner.clone(),
-            time_ratio: r.plan_time_s.p50 / base.plan_time_s.p50,
+            time_ratio: r.plan_time_s / base.plan_time_s,
             evaluation_ratio: r.field_evaluations as f64 / base.field_evaluations.max(1) as f64,
             iteration_ratio: r.iterations as f64 / base.iterations.max(1) as f64,
             paper_time_ratio: paper

@@ -201,7 +201,7 @@ pub fn times_png(r: &Reproduction) -> crate::Result<Vec<u8>> {
         let areas = root.split_evenly((1, n as usize));
         for (e, area) in r.experiments.iter().zip(&areas) {
             let groups: Vec<String> = e.planners.iter().map(|p| p.planner.clone()).collect();
-            let ours = e.planners.iter().map(|p| Some(p.plan_time_s.p50)).collect();
+            let ours = e.planners.iter().map(|p| Some(p.plan_time.p50)).collect();
             let paper = e
                 .planners
                 .iter()
@@ -647,6 +647,80 @@ pub fn field_png(e: &ExperimentResult) -> crate::Result<Option<Vec<u8>>> {
                 chart
                     .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))?
                     .label(*label)
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(3))
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font((FAMILY, 13))
+                .draw()?;
+        }
+        Ok(())
+    })?;
+    Ok(Some(png))
+}
+
+/// Joint angles against step for the improved APF and the genetic algorithm (the paper's
+/// Figs. 11-12 for the sphere, 14-15 for the beam). `None` when neither produced a path.
+pub fn joints_png(e: &ExperimentResult) -> crate::Result<Option<Vec<u8>>> {
+    let shown: Vec<_> = ["improved-apf", "genetic"]
+        .iter()
+        .filter_map(|n| e.planner(n))
+        .filter(|p| p.path.len() >= 2)
+        .collect();
+    if shown.is_empty() {
+        return Ok(None);
+    }
+    const JOINT_COLORS: [RGBColor; 6] = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+    ];
+    let png = render((650 * shown.len() as u32, 560), |root| {
+        let root = root.titled(
+            &format!("{}: joint angles along the path", e.experiment.as_str()),
+            (FAMILY, 22),
+        )?;
+        let areas = root.split_evenly((1, shown.len()));
+        for (p, area) in shown.iter().zip(&areas) {
+            let (lo, hi) = p
+                .path
+                .iter()
+                .flat_map(|q| q.iter().copied())
+                .fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(v), b.max(v)));
+            let pad = 0.1 * (hi - lo).max(0.1);
+            let steps = (p.path.len() - 1) as f64;
+            let mut chart = ChartBuilder::on(area)
+                .caption(
+                    format!("{} ({}, {} waypoints)", p.planner, p.status, p.path.len()),
+                    (FAMILY, 18),
+                )
+                .margin(12)
+                .x_label_area_size(40)
+                .y_label_area_size(70)
+                .build_cartesian_2d(0.0..steps.max(1.0), (lo - pad)..(hi + pad * 4.0))?;
+            chart
+                .configure_mesh()
+                .x_desc("step (waypoint index)")
+                .y_desc("joint angle (rad)")
+                .x_label_formatter(&|v| format!("{v:.0}"))
+                .label_style((FAMILY, 14))
+                .draw()?;
+            for (j, c) in JOINT_COLORS.iter().enumerate() {
+                let c = *c;
+                chart
+                    .draw_series(LineSeries::new(
+                        p.path.iter().enumerate().map(|(k, q)| (k as f64, q[j])),
+                        c.stroke_width(2),
+                    ))?
+                    .label(format!("joint {}", j + 1))
                     .legend(move |(x, y)| {
                         PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(3))
                     });

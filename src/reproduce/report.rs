@@ -159,8 +159,8 @@ pub fn times_table(e: &ExperimentResult) -> Table {
             status(p),
             p.iterations.to_string(),
             p.field_evaluations.to_string(),
-            fmt_time(p.plan_time_s.p50),
-            fmt_time(p.plan_time_s.p95),
+            fmt_time(p.plan_time.p50),
+            fmt_time(p.plan_time.p95),
             if is_base {
                 "1x".into()
             } else {
