@@ -273,6 +273,10 @@ pub struct Trajectory {
     duration: f64,
     path_length: f64,
     max_deviation: f64,
+    /// The acceleration limits it was built under (rad/s^2).
+    acceleration: Joints,
+    /// Bound on the sum of the velocity jumps at the corners treated as straight (rad/s).
+    velocity_jumps: f64,
 }
 
 /// A blend at an interior waypoint.
@@ -318,6 +322,8 @@ impl Trajectory {
                 duration: 0.0,
                 path_length: 0.0,
                 max_deviation: 0.0,
+                acceleration: limits.acceleration,
+                velocity_jumps: 0.0,
             });
         }
 
@@ -334,11 +340,18 @@ impl Trajectory {
         // corners at the interior waypoints 1..m-1 (index k - 1 in `corners`)
         let delta = limits.max_deviation;
         let mut max_deviation: f64 = 0.0;
+        // |u_out - u_in| summed over the corners taken as straight: the velocity jumps there
+        // are at most the path speed times this.
+        let mut straight_turns = 0.0;
         let corners: Vec<Corner> = (1..m - 1)
             .map(|k| {
                 let corner = corner(&dirs[k - 1], &dirs[k], lens[k - 1], lens[k], delta);
-                if let Corner::Arc { l, angle, .. } = corner {
-                    max_deviation = max_deviation.max(l * (0.25 * angle).tan());
+                match corner {
+                    Corner::Arc { l, angle, .. } => {
+                        max_deviation = max_deviation.max(l * (0.25 * angle).tan());
+                    }
+                    Corner::Straight => straight_turns += (dirs[k] - dirs[k - 1]).norm(),
+                    Corner::Stop => {}
                 }
                 corner
             })
@@ -455,6 +468,7 @@ impl Trajectory {
             path_length += len;
         }
 
+        let top_speed = pieces.iter().map(|p| p.vp).fold(0.0, f64::max);
         Ok(Trajectory {
             pieces,
             first,
@@ -462,6 +476,8 @@ impl Trajectory {
             duration: t,
             path_length,
             max_deviation,
+            acceleration: amax,
+            velocity_jumps: top_speed * straight_turns,
         })
     }
 
@@ -481,6 +497,34 @@ impl Trajectory {
     /// is at most this far from the polyline through the waypoints.
     pub fn max_deviation(&self) -> f64 {
         self.max_deviation
+    }
+
+    /// The acceleration limits the trajectory keeps (rad/s^2, per joint).
+    pub fn acceleration_limits(&self) -> Joints {
+        self.acceleration
+    }
+
+    /// Per joint, how far the trajectory can stray from its chord over any window of `h`
+    /// seconds (rad): for `t0 <= t <= t0 + h`,
+    /// `|q_j(t) - q_j(t0) - (t - t0) / h (q_j(t0 + h) - q_j(t0))| <= chord_slack(h)[j]`,
+    /// and so `|q_j(t) - q_j(t0)| <= |q_j(t0 + h) - q_j(t0)| + chord_slack(h)[j]`.
+    ///
+    /// Why: the position is continuous, the velocity too except at the corners taken as
+    /// straight (turning by less than [`STRAIGHT_ANGLE`]: jumps whose sum is at most
+    /// `J` = the top path speed times the summed direction changes there), and the
+    /// acceleration is piecewise continuous with `|q_j''| <= a_j` (see the module's
+    /// guarantees; clamping to the ends only adds rest, where `q'' = 0`). The interpolation
+    /// error `e` of the chord vanishes at both ends of the window; where `e` is smooth,
+    /// `|e''| = |q''| <= a_j`, so `|e(t)| <= a_j (t - t0)(t0 + h - t) / 2 <= a_j h^2 / 8`; a
+    /// velocity jump `dv` inside the window adds a kink worth at most `|dv| h / 4`. The
+    /// result is `a_j h^2 / 8 + J h / 4`, with `a_j` raised by a relative `1e-6` and
+    /// `1e-12` rad added for floating-point rounding. Outside `[0, duration]` the
+    /// trajectory rests, so the bound holds for any `t0`.
+    pub fn chord_slack(&self, h: f64) -> Joints {
+        let h = h.abs();
+        let kink = self.velocity_jumps * h / 4.0 + 1e-12;
+        self.acceleration
+            .map(|a| a * (1.0 + 1e-6) * h * h / 8.0 + kink)
     }
 
     /// Number of pieces (segments and blend arcs) of the path.
@@ -1229,6 +1273,60 @@ mod tests {
         fn random_paths_keep_the_limits(path in arb_path(), limits in arb_limits()) {
             let traj = Trajectory::new(&path, &limits).unwrap();
             check(&traj, &path, &limits, 1000);
+        }
+    }
+
+    /// Largest chord deviation over windows of `h` seconds, as a fraction of `chord_slack`.
+    fn worst_chord_ratio(traj: &Trajectory, h: f64) -> f64 {
+        let slack = traj.chord_slack(h);
+        let mut worst: f64 = 0.0;
+        // windows starting every 0.37 h (at most 4000 of them), from before the start to
+        // after the end
+        let span = traj.duration() + 2.0 * h;
+        let step = (0.37 * h).max(span / 4000.0);
+        let n = (span / step).ceil() as usize;
+        for k in 0..n {
+            let t0 = -h + step * k as f64;
+            let (qa, _, _) = traj.sample(t0);
+            let (qb, _, _) = traj.sample(t0 + h);
+            for i in 1..32 {
+                let s = i as f64 / 32.0;
+                let (q, _, _) = traj.sample(t0 + s * h);
+                let e = q - qa - (qb - qa) * s;
+                for jn in 0..DOF {
+                    worst = worst.max(e[jn].abs() / slack[jn]);
+                }
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn the_chord_slack_bounds_the_trajectory_between_samples_and_is_tight() {
+        let limits = rocr6_limits();
+        for path in [apf_like_path(40), rrt_like_path()] {
+            let traj = Trajectory::new(&path, &limits).unwrap();
+            for h in [0.01, 0.05, 0.2, 0.5] {
+                let r = worst_chord_ratio(&traj, h);
+                assert!(r <= 1.0, "h = {h}: deviation {r} times the slack");
+                // Not vacuous: somewhere the trajectory uses a good part of it (the bound
+                // is attained by a window of constant, limit acceleration).
+                assert!(r > 0.3, "h = {h}: slack {r} is far from tight");
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(32))]
+        #[test]
+        fn random_trajectories_keep_within_the_chord_slack(
+            path in arb_path(),
+            limits in arb_limits(),
+            h in 0.02f64..1.0,
+        ) {
+            let traj = Trajectory::new(&path, &limits).unwrap();
+            let r = worst_chord_ratio(&traj, h);
+            prop_assert!(r <= 1.0, "deviation {} times the slack", r);
         }
     }
 }

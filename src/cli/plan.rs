@@ -7,7 +7,7 @@ use crate::planner::{self, PlanOutcome, Problem};
 use crate::planning_model::PlanningModel;
 use crate::scenario::Scenario;
 use crate::sim::check::{CheckOptions, ExactChecker, RobotCollisionModel, Verdict};
-use crate::sim::execute::{Execution, ExecutionSettings, Mode, execute};
+use crate::sim::execute::{Execution, ExecutionSettings, Mode, check_execution, execute};
 use crate::stats::percentile;
 use clap::Args;
 use serde_json::json;
@@ -257,8 +257,7 @@ pub fn execute_and_check_with(
         .map_err(|e| Error::runtime(e.to_string()))?;
     let checker = ExactChecker::new(rm, &scenario.obstacles, CheckOptions::default())
         .map_err(Error::runtime)?;
-    let samples: Vec<(f64, crate::math::Joints)> = x.states.iter().map(|s| (s.t, s.q)).collect();
-    let v = checker.check(&samples);
+    let v = check_execution(&checker, &x, settings);
     Ok((x, v))
 }
 

@@ -1,20 +1,38 @@
 //! Exact collision checks of an executed motion (parry3d-f64), against the true geometry:
 //! every link collision shape against every obstacle, the floor (z = 0) and every
-//! non-adjacent link, at every executed state and, certified, between consecutive states.
+//! non-adjacent link, at every checked sample and, certified, between consecutive samples.
 //!
-//! **Continuous check.** Between two states the motion is taken as the straight joint-space
-//! interpolation. A point of a link shape moves by at most
-//! `m = sum_j |dq_j| R_j` where `R_j` bounds the distance of any point of the shape from the
-//! axis of joint `j` over all configurations (the lengths of the chain from joint `j` to the
-//! link plus the shape's extent). When a pair's distance at one end exceeds its motion bound
-//! (for a self pair, the sum of both shapes' bounds), no contact can happen in between;
-//! otherwise the interval is bisected until every piece is certified or a contact is found
-//! (pieces shorter than [`CheckOptions::tolerance`] of motion count as touching when their
-//! distance is below it). So no contact between samples goes unseen.
+//! **Continuous check.** Between two samples `ta < tb` the arm follows a [`Motion`]: the
+//! straight joint-space interpolation ([`PiecewiseLinear`], for [`ExactChecker::check`] and
+//! physics states) or a time-parameterized trajectory ([`TrajectoryMotion`], kinematic
+//! execution). The motion supplies `e_j`, a bound on how far joint `j` strays from its value
+//! at `ta` within the interval ([`Motion::excursion`]: `|dq_j|` for a straight piece; for the
+//! trajectory `|dq_j|` plus its chord slack `a_j h^2 / 8`, see
+//! [`Trajectory::chord_slack`]). Every configuration of the interval then lies in the box
+//! `|q_j - q_j(ta)| <= e_j`, and along the straight joint-space segment from `q(ta)` to any of
+//! them a point of a link shape moves by at most `m = sum_j e_j rho_j`, where `rho_j` bounds
+//! the point's distance from joint `j`'s axis over the box (its distance at `ta` plus what the
+//! joints after `j` can move it, by the configuration-free reach `R_k`: the lengths of the
+//! chain from joint `k` to the link plus the shape's extent). When a pair's distance at the
+//! interval's start exceeds its motion bound, no contact can happen in between; otherwise the
+//! interval is bisected, evaluating the motion itself at the midpoint, until every piece is
+//! certified or a contact is found (pieces shorter than [`CheckOptions::tolerance`] of motion
+//! count as touching when their distance is below it). So no contact between samples goes
+//! unseen, however coarse the samples.
 //!
-//! **Culling.** Every shape and obstacle has a bounding sphere; a pair whose bounding spheres
-//! are farther apart than both the best clearance so far and the motion bound needs no exact
-//! query.
+//! The motion bound of a pair counts only the joints that can change its distance: for two
+//! links of the arm, the joints before both (which carry them rigidly together) are left
+//! out, and a joint is left out for a shape that is a solid of revolution about that joint's
+//! axis (a cylinder coaxial with its own last joint, which turns it onto itself; or, for a
+//! link pair, the shape the earlier joints alone move when it is coaxial with the next joint,
+//! which then only turns the other link about it). Both leave every distance unchanged, so
+//! the bound stays a bound.
+//!
+//! **Culling.** Every shape and obstacle has a bounding sphere and a bounding capsule; a pair
+//! whose bound (or the last exact distance minus the motion since) exceeds the motion bound
+//! needs no exact query there. The minimum clearances are exact over the samples: bounds
+//! below the best distance of their kind are refined best-first at the end, after dropping
+//! those above the smallest upper bound seen (the distance of capsules inside the shapes).
 //!
 //! **Meshes are hollow in parry**: a link entirely inside a closed mesh has a positive distance
 //! to its surface. Mesh obstacles are built with oriented triangles and a link whose bounding
@@ -28,6 +46,7 @@ use crate::robot::kinematics::forward_kinematics;
 use crate::robot::model::{LinkJoint, ShapeKind};
 use crate::robot::{KinematicsData, RobotModel};
 use crate::scene::{Obstacle, ObstacleShape, link_shape_to_parry};
+use crate::trajectory::Trajectory;
 use parry3d_f64::shape::{HalfSpace, SharedShape};
 use rand::{RngExt, SeedableRng};
 use serde::Serialize;
@@ -50,6 +69,8 @@ pub struct LinkShape {
     pub bound_radius: f64,
     /// A capsule holding the shape: segment end points in the link frame, and radius.
     pub capsule: ([Vec3; 2], f64),
+    /// A capsule inside the shape (link frame), for upper bounds on distances.
+    pub inner: ([Vec3; 2], f64),
     /// The primitive and its pose in the link frame (URDF conventions), for the exact
     /// floor distance.
     pub kind: (ShapeKind, Iso3),
@@ -57,6 +78,10 @@ pub struct LinkShape {
     pub reach: [f64; DOF],
     /// Number of joints that move it.
     pub joints: usize,
+    /// The shape is a solid of revolution (cylinder, capsule, sphere) about the axis of the
+    /// last joint that moves it: that joint turns it onto itself, so its rotation changes no
+    /// distance (`Some(joints - 1)`).
+    pub symmetric_about_own_joint: Option<usize>,
 }
 
 /// The robot's side of the exact check: shapes, allowed self pairs, motion bounds. Built
@@ -107,10 +132,23 @@ impl RobotCollisionModel {
                     bound_center,
                     bound_radius,
                     capsule,
+                    inner: inner_capsule(&c.kind, &c.x_ls),
                     kind: (c.kind.clone(), c.x_ls),
                     reach,
                     joints: link.num_ancestor_joints,
+                    symmetric_about_own_joint: None,
                 });
+            }
+        }
+        // Solids of revolution about their own last joint's axis (checked at q = 0: the shape
+        // and that axis are rigid in the same link frame).
+        let mut kin = KinematicsData::new(&robot);
+        forward_kinematics(&robot, &mut kin, &Joints::zeros());
+        for sh in &mut shapes {
+            if let Some(j) = sh.joints.checked_sub(1)
+                && revolves_about(&sh.kind.0, &(kin.x_wl[sh.link] * sh.kind.1), &kin, j)
+            {
+                sh.symmetric_about_own_joint = Some(j);
             }
         }
         let mut m = RobotCollisionModel {
@@ -169,6 +207,22 @@ impl RobotCollisionModel {
     }
 }
 
+/// Whether the primitive `kind` placed at `x` (world, URDF conventions: cylinders and
+/// capsules along z) is a solid of revolution about the axis of joint `j` as `kin` has it.
+fn revolves_about(kind: &ShapeKind, x: &Iso3, kin: &KinematicsData, j: usize) -> bool {
+    const EPS: f64 = 1e-9;
+    let axis = kin.joint_axis[j];
+    let off = x.translation.vector - kin.joint_origin[j];
+    let centre_on_axis = off.cross(&axis).norm() <= EPS;
+    match kind {
+        ShapeKind::Sphere { .. } => centre_on_axis,
+        ShapeKind::Cylinder { .. } | ShapeKind::Capsule { .. } => {
+            centre_on_axis && (x.rotation * Vec3::z()).cross(&axis).norm() <= EPS
+        }
+        ShapeKind::Box { .. } => false,
+    }
+}
+
 /// A true obstacle ready for parry.
 #[derive(Clone)]
 struct ObstacleGeom {
@@ -179,6 +233,8 @@ struct ObstacleGeom {
     bound_radius: f64,
     /// A capsule holding the obstacle (world): segment end points and radius.
     capsule: ([Vec3; 2], f64),
+    /// A capsule inside it (world), for upper bounds on distances (none for meshes).
+    inner: Option<([Vec3; 2], f64)>,
     is_mesh: bool,
     /// Axis-aligned bounds (for the inside test of meshes).
     aabb: (Vec3, Vec3),
@@ -218,6 +274,37 @@ pub fn lowest_z(kind: &ShapeKind, x: &Iso3) -> f64 {
     }
 }
 
+/// A capsule (segment and radius) inside a primitive placed at `x` (URDF conventions).
+pub fn inner_capsule(kind: &ShapeKind, x: &Iso3) -> ([Vec3; 2], f64) {
+    let at = |v: Vec3| (x * nalgebra::Point3::from(v)).coords;
+    let along = |axis: Vec3, half: f64, r: f64| {
+        // the axis, shortened by r at both ends, holds balls of radius r inside the solid
+        let e = (half - r).max(0.0);
+        ([at(-axis * e), at(axis * e)], r.min(half))
+    };
+    match *kind {
+        ShapeKind::Cylinder { radius, length } => along(Vec3::z(), 0.5 * length, radius),
+        ShapeKind::Capsule { radius, length } => (
+            [
+                at(Vec3::new(0.0, 0.0, -0.5 * length)),
+                at(Vec3::new(0.0, 0.0, 0.5 * length)),
+            ],
+            radius,
+        ),
+        ShapeKind::Sphere { radius } => ([at(Vec3::zeros()), at(Vec3::zeros())], radius),
+        ShapeKind::Box { half_extents: h } => {
+            let i = h.imax();
+            let r = (0..3)
+                .filter(|&k| k != i)
+                .map(|k| h[k])
+                .fold(f64::INFINITY, f64::min);
+            let mut axis = Vec3::zeros();
+            axis[i] = 1.0;
+            along(axis, h[i], r)
+        }
+    }
+}
+
 /// A capsule along a box's longest axis that holds it.
 fn box_capsule(h: &Vec3, x: &Iso3) -> ([Vec3; 2], f64) {
     let i = h.imax();
@@ -234,14 +321,18 @@ fn box_capsule(h: &Vec3, x: &Iso3) -> ([Vec3; 2], f64) {
 
 /// Distance between two segments (m).
 fn segment_distance(a: &[Vec3; 2], b: &[Vec3; 2]) -> f64 {
-    use parry3d_f64::shape::Segment;
-    let sa = Segment::new(to_glam(&a[0]), to_glam(&a[1]));
-    let sb = Segment::new(to_glam(&b[0]), to_glam(&b[1]));
-    parry3d_f64::query::details::distance_segment_segment(
-        &parry3d_f64::math::Pose::IDENTITY,
-        &sa,
-        &sb,
-    )
+    use parry3d_f64::shape::SegmentPointLocation;
+    let [a0, a1, b0, b1] = [a[0], a[1], b[0], b[1]].map(|p| to_glam(&p));
+    let (la, lb) = parry3d_f64::query::details::closest_points_segment_segment_with_locations_nD(
+        (&a0, &a1),
+        (&b0, &b1),
+    );
+    let at = |l: SegmentPointLocation, p0: parry3d_f64::math::Vector, p1| match l {
+        SegmentPointLocation::OnVertex(0) => p0,
+        SegmentPointLocation::OnVertex(_) => p1,
+        SegmentPointLocation::OnEdge([u, w]) => p0 * u + p1 * w,
+    };
+    (at(la, a0, a1) - at(lb, b0, b1)).length()
 }
 
 /// What a pair is between.
@@ -330,16 +421,125 @@ impl Default for CheckOptions {
     }
 }
 
+/// How the arm moves between the samples given to [`ExactChecker::check_motion`]: the
+/// continuous check evaluates it at bisection points and bounds how far each joint can stray
+/// within an interval.
+pub trait Motion {
+    /// The configuration at time `t` (s).
+    fn at(&self, t: f64) -> Joints;
+
+    /// Per joint, a bound on `|q_j(t) - q_j(ta)|` over every `t` in `[ta, tb]` (rad), given
+    /// `qa = q(ta)` and `qb = q(tb)`. The continuous check is exactly as sound as this bound.
+    fn excursion(&self, ta: f64, qa: &Joints, tb: f64, qb: &Joints) -> Joints;
+}
+
+/// The straight joint-space interpolation through consecutive `(t, q)` states, the motion
+/// of [`ExactChecker::check`]. Also the physics world's own model of a step: the integrator
+/// moves every joint at one velocity over a step.
+pub struct PiecewiseLinear<'a> {
+    states: &'a [(f64, Joints)],
+}
+
+impl<'a> PiecewiseLinear<'a> {
+    /// The motion through `states` (time-ordered; before the first and after the last the
+    /// arm rests there).
+    pub fn new(states: &'a [(f64, Joints)]) -> Self {
+        PiecewiseLinear { states }
+    }
+}
+
+impl Motion for PiecewiseLinear<'_> {
+    fn at(&self, t: f64) -> Joints {
+        let s = self.states;
+        let i = s.partition_point(|(ti, _)| *ti <= t);
+        match (i.checked_sub(1).map(|j| s[j]), s.get(i)) {
+            (Some((t0, q0)), Some(&(t1, q1))) if t1 > t0 => q0 + (q1 - q0) * ((t - t0) / (t1 - t0)),
+            (_, Some(&(_, q1))) => q1,
+            (Some((_, q0)), None) => q0,
+            (None, None) => Joints::zeros(),
+        }
+    }
+
+    /// Exact: a straight piece is farthest from `qa` at one of its ends, so the largest
+    /// excursion is at a state inside the interval or at `tb`.
+    fn excursion(&self, ta: f64, qa: &Joints, tb: f64, qb: &Joints) -> Joints {
+        let s = self.states;
+        let lo = s.partition_point(|(ti, _)| *ti <= ta);
+        let hi = s.partition_point(|(ti, _)| *ti < tb);
+        let mut e = (qb - qa).abs();
+        for (_, q) in &s[lo..hi.max(lo)] {
+            e = e.sup(&(q - qa).abs());
+        }
+        e
+    }
+}
+
+/// A [`Trajectory`] followed exactly (kinematic execution): bisection samples the trajectory
+/// itself, and the excursion over `[ta, tb]` is the chord's `|qb - qa|` plus
+/// [`Trajectory::chord_slack`] of the part of the interval inside `[0, duration]` (the
+/// trajectory rests outside). Sound by the trajectory's acceleration bound: see
+/// [`Trajectory::chord_slack`].
+pub struct TrajectoryMotion<'a> {
+    traj: &'a Trajectory,
+}
+
+impl<'a> TrajectoryMotion<'a> {
+    /// Follow `traj`.
+    pub fn new(traj: &'a Trajectory) -> Self {
+        TrajectoryMotion { traj }
+    }
+}
+
+impl Motion for TrajectoryMotion<'_> {
+    fn at(&self, t: f64) -> Joints {
+        self.traj.sample(t).0
+    }
+
+    fn excursion(&self, ta: f64, qa: &Joints, tb: f64, qb: &Joints) -> Joints {
+        let h = (tb.min(self.traj.duration()) - ta.max(0.0)).max(0.0);
+        let d = (qb - qa).abs();
+        if h == 0.0 {
+            d
+        } else {
+            d + self.traj.chord_slack(h)
+        }
+    }
+}
+
 /// The exact checker for one world (robot + obstacles).
 pub struct ExactChecker {
     robot: Arc<RobotCollisionModel>,
     obstacles: Vec<ObstacleGeom>,
     floor: SharedShape,
     opts: CheckOptions,
+    pairs: Vec<Pair>,
 }
 
-/// Interval bounds of a pair's shapes (the second for self pairs).
-type PairRho = ([f64; DOF], Option<[f64; DOF]>);
+/// A checked pair: robot shape `a` against `other`. Only joints `from_a..` of shape `a`'s
+/// motion (and `from_b..` of shape `b`'s, for a self pair) can change the pair's distance:
+/// for a self pair, joints before `min(n_a, n_b)` move both shapes rigidly together; and when
+/// the shape that those joints alone move is a solid of revolution about the axis of the next
+/// joint, that joint only turns the other shape about it and is skipped too.
+#[derive(Debug, Clone, Copy)]
+struct Pair {
+    a: usize,
+    other: Other,
+    from_a: usize,
+    from_b: usize,
+}
+
+/// Bounds of a pair over an interval: `rho_bar` of shape `a` and of shape `b` (zeros but for
+/// self pairs), the first joint counted for each, and the joint each shape ignores
+/// ([`LinkShape::symmetric_about_own_joint`]).
+#[derive(Debug, Clone, Copy)]
+struct PairRho {
+    rho_a: [f64; DOF],
+    rho_b: [f64; DOF],
+    from_a: usize,
+    from_b: usize,
+    skip_a: Option<usize>,
+    skip_b: Option<usize>,
+}
 
 /// Scratch per evaluated state: world poses of the shapes.
 struct StateGeom {
@@ -351,6 +551,8 @@ struct StateGeom {
     rho: Vec<[f64; DOF]>,
     /// World end points of each shape's bounding capsule.
     seg: Vec<[Vec3; 2]>,
+    /// World end points of each shape's inner capsule.
+    inner: Vec<[Vec3; 2]>,
     /// Lowest world z of each shape (exact).
     low: Vec<f64>,
 }
@@ -362,9 +564,117 @@ impl StateGeom {
             c: vec![Vec3::zeros(); n],
             rho: vec![[0.0; DOF]; n],
             seg: vec![[Vec3::zeros(); 2]; n],
+            inner: vec![[Vec3::zeros(); 2]; n],
             low: vec![0.0; n],
         }
     }
+}
+
+/// A pending bound of the refinement: `(bound, state, pair)`, ordered by the bound.
+#[derive(Debug, Clone, Copy)]
+struct Pending(f64, usize, usize);
+
+impl PartialEq for Pending {
+    fn eq(&self, o: &Self) -> bool {
+        self.cmp(o) == std::cmp::Ordering::Equal
+    }
+}
+
+impl Eq for Pending {}
+
+impl PartialOrd for Pending {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+
+impl Ord for Pending {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        self.0
+            .total_cmp(&o.0)
+            .then(self.1.cmp(&o.1))
+            .then(self.2.cmp(&o.2))
+    }
+}
+
+/// The shapes' world geometry at every sample (what the pair queries read), kept for the
+/// refinement so that it needs no forward kinematics; not kept beyond
+/// [`StoredGeom::MAX_ENTRIES`] shape-states (the refinement then recomputes).
+struct StoredGeom {
+    n: usize,
+    x: Vec<Iso3>,
+    c: Vec<Vec3>,
+    seg: Vec<[Vec3; 2]>,
+    low: Vec<f64>,
+}
+
+impl StoredGeom {
+    const MAX_ENTRIES: usize = 1 << 16;
+
+    fn new(n: usize, samples: usize) -> Self {
+        let cap = if n * samples <= Self::MAX_ENTRIES {
+            n * samples
+        } else {
+            0
+        };
+        StoredGeom {
+            n,
+            x: Vec::with_capacity(cap),
+            c: Vec::with_capacity(cap),
+            seg: Vec::with_capacity(cap),
+            low: Vec::with_capacity(cap),
+        }
+    }
+
+    /// Keep `g` as the next sample's geometry (while there is room).
+    fn push(&mut self, g: &StateGeom) {
+        if self.x.len() + self.n <= self.x.capacity() {
+            self.x.extend_from_slice(&g.x);
+            self.c.extend_from_slice(&g.c);
+            self.seg.extend_from_slice(&g.seg);
+            self.low.extend_from_slice(&g.low);
+        }
+    }
+
+    /// Put sample `k`'s geometry of `pair`'s shapes into `g`; false if not kept.
+    fn load(&self, k: usize, g: &mut StateGeom, pair: &Pair) -> bool {
+        if (k + 1) * self.n > self.x.len() {
+            return false;
+        }
+        let mut put = |s: usize| {
+            let i = k * self.n + s;
+            g.x[s] = self.x[i];
+            g.c[s] = self.c[i];
+            g.seg[s] = self.seg[i];
+            g.low[s] = self.low[i];
+        };
+        put(pair.a);
+        if let Other::Shape(b) = pair.other {
+            put(b);
+        }
+        true
+    }
+}
+
+/// Reusable buffers of [`ExactChecker::check_state`].
+pub struct CheckScratch {
+    kin: KinematicsData,
+    g: StateGeom,
+}
+
+/// The clearances of one configuration ([`ExactChecker::check_state`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateClearance {
+    /// Any contact (obstacle, floor, self).
+    pub collision: bool,
+    /// Smallest distance to the obstacles (m; 0 in contact; infinity without obstacles).
+    pub min_clearance_m: f64,
+    /// Smallest distance of the moving links to the floor (m).
+    pub min_floor_clearance_m: f64,
+    /// Smallest distance between checked link pairs (m).
+    pub min_self_clearance_m: f64,
+    /// Exact distance queries made.
+    pub exact_queries: usize,
 }
 
 impl ExactChecker {
@@ -397,6 +707,16 @@ impl ExactChecker {
                 ObstacleShape::Cuboid { pose, half_extents } => box_capsule(half_extents, pose),
                 _ => ([c, c], r),
             };
+            let inner = match &o.shape {
+                ObstacleShape::Ball { .. } => Some(([c, c], r)),
+                ObstacleShape::Cuboid { pose, half_extents } => Some(inner_capsule(
+                    &ShapeKind::Box {
+                        half_extents: *half_extents,
+                    },
+                    pose,
+                )),
+                ObstacleShape::Mesh { .. } => None,
+            };
             geoms.push(ObstacleGeom {
                 name: o.name.clone(),
                 shape,
@@ -404,51 +724,86 @@ impl ExactChecker {
                 bound_center: c,
                 bound_radius: r,
                 capsule,
+                inner,
                 aabb: (lo, hi),
                 is_mesh: matches!(o.shape, ObstacleShape::Mesh { .. }),
             });
         }
-        Ok(ExactChecker {
+        let mut ck = ExactChecker {
             robot,
             obstacles: geoms,
             floor: SharedShape::new(HalfSpace::new(parry3d_f64::math::Vector::Z)),
             opts,
-        })
+            pairs: Vec::new(),
+        };
+        ck.pairs = ck.pairs();
+        Ok(ck)
     }
 
+    /// World poses of every shape at `q`.
     fn geom(&self, q: &Joints, kin: &mut KinematicsData, out: &mut StateGeom) {
-        let rm = &self.robot;
-        forward_kinematics(&rm.robot, kin, q);
-        for (i, s) in rm.shapes.iter().enumerate() {
-            let x_wl = &kin.x_wl[s.link];
-            out.x[i] = x_wl * s.x_ls;
-            let c = (x_wl * nalgebra::Point3::from(s.bound_center)).coords;
-            out.c[i] = c;
-            out.low[i] = lowest_z(&s.kind.0, &(x_wl * s.kind.1));
-            let (ends, _) = &s.capsule;
-            out.seg[i] = [
-                (x_wl * nalgebra::Point3::from(ends[0])).coords,
-                (x_wl * nalgebra::Point3::from(ends[1])).coords,
-            ];
-            for j in 0..s.joints {
-                out.rho[i][j] =
-                    kin.joint_axis[j].cross(&(c - kin.joint_origin[j])).norm() + s.bound_radius;
-            }
+        forward_kinematics(&self.robot.robot, kin, q);
+        for i in 0..self.robot.shapes.len() {
+            self.shape_geom(kin, out, i);
         }
     }
 
-    /// For the interval starting at `g` with joint change `dq`: bounds `rho_bar[j]` on the
-    /// distance of shape `s`'s points from joint `j`'s axis over the whole interval (the
-    /// distance at the start plus what the joints after `j` can move the shape, by the
-    /// configuration-free reach). Any sub-interval with change `dq'` then moves every point
-    /// of the shape by at most `sum_j |dq'_j| rho_bar[j]`.
-    fn interval_rho(&self, g: &StateGeom, s: usize, dq: &Joints) -> [f64; DOF] {
+    /// World poses at `q` of the shapes of one pair only (what the pair's queries read).
+    fn pair_geom(&self, q: &Joints, kin: &mut KinematicsData, out: &mut StateGeom, p: &Pair) {
+        forward_kinematics(&self.robot.robot, kin, q);
+        self.shape_geom(kin, out, p.a);
+        if let Other::Shape(b) = p.other {
+            self.shape_geom(kin, out, b);
+        }
+    }
+
+    fn shape_geom(&self, kin: &KinematicsData, out: &mut StateGeom, i: usize) {
+        let s = &self.robot.shapes[i];
+        let x_wl = &kin.x_wl[s.link];
+        out.x[i] = x_wl * s.x_ls;
+        let c = (x_wl * nalgebra::Point3::from(s.bound_center)).coords;
+        out.c[i] = c;
+        out.low[i] = lowest_z(&s.kind.0, &(x_wl * s.kind.1));
+        let (ends, _) = &s.capsule;
+        out.seg[i] = [
+            (x_wl * nalgebra::Point3::from(ends[0])).coords,
+            (x_wl * nalgebra::Point3::from(ends[1])).coords,
+        ];
+        let (ends, _) = &s.inner;
+        out.inner[i] = [
+            (x_wl * nalgebra::Point3::from(ends[0])).coords,
+            (x_wl * nalgebra::Point3::from(ends[1])).coords,
+        ];
+        for j in 0..s.joints {
+            out.rho[i][j] =
+                kin.joint_axis[j].cross(&(c - kin.joint_origin[j])).norm() + s.bound_radius;
+        }
+    }
+
+    /// For the interval starting at `g` with joint excursions `exc` (see
+    /// [`Motion::excursion`]): bounds `rho_bar[j]` on the distance of shape `s`'s points from
+    /// joint `j`'s axis over every configuration of the interval (the distance at the start
+    /// plus what the joints after `j` can move the shape, by the configuration-free reach:
+    /// moving joints before `j` carries axis and shape together). Any sub-interval with
+    /// excursions `exc'` then moves every point of the shape by at most
+    /// `sum_j exc'_j rho_bar[j]` (integrate the point's speed along the straight joint-space
+    /// segment from the sub-interval's start to any of its configurations; the segment stays
+    /// in the box of the interval's excursions, where `rho_bar` holds).
+    fn shape_excursion(&self, s: usize, exc: &Joints) -> Joints {
+        let mut e = *exc;
+        if let Some(j) = self.robot.shapes[s].symmetric_about_own_joint {
+            e[j] = 0.0;
+        }
+        e
+    }
+
+    fn interval_rho(&self, g: &StateGeom, s: usize, exc: &Joints) -> [f64; DOF] {
         let sh = &self.robot.shapes[s];
         let mut out = [0.0; DOF];
         let mut tail = 0.0;
         for j in (0..sh.joints).rev() {
             out[j] = g.rho[s][j] + tail;
-            tail += dq[j].abs() * sh.reach[j];
+            tail += exc[j] * sh.reach[j];
         }
         out
     }
@@ -461,7 +816,7 @@ impl ExactChecker {
     }
 
     /// The list of pairs to check.
-    fn pairs(&self) -> Vec<(usize, Other)> {
+    fn pairs(&self) -> Vec<Pair> {
         let rm = &self.robot;
         let mut v = Vec::new();
         for (i, s) in rm.shapes.iter().enumerate() {
@@ -470,23 +825,59 @@ impl ExactChecker {
                 continue; // the base: fixed, checked against obstacles once by the scenario
             }
             for o in 0..self.obstacles.len() {
-                v.push((i, Other::Obstacle(o)));
+                v.push(Pair {
+                    a: i,
+                    other: Other::Obstacle(o),
+                    from_a: 0,
+                    from_b: 0,
+                });
             }
             if self.opts.floor && rm.robot.links[s.link].joint != LinkJoint::Root {
-                v.push((i, Other::Floor));
+                v.push(Pair {
+                    a: i,
+                    other: Other::Floor,
+                    from_a: 0,
+                    from_b: 0,
+                });
             }
         }
         if self.opts.self_collision {
+            let mut kin = KinematicsData::new(&rm.robot);
+            forward_kinematics(&rm.robot, &mut kin, &Joints::zeros());
             for &(a, b) in &rm.self_pairs {
-                v.push((a, Other::Shape(b)));
+                // The arm is a serial chain: both shapes hang below joints
+                // 0..min(n_a, n_b), which move them rigidly together.
+                let (na, nb) = (rm.shapes[a].joints, rm.shapes[b].joints);
+                let from = na.min(nb);
+                let (mut from_a, mut from_b) = (from, from);
+                // The shape those joints alone move, if a solid of revolution about the next
+                // joint's axis (both rigid in the same frame, so checked at q = 0): that joint
+                // turns the other shape about it, which changes no distance.
+                let (fixed, other_joints) = if na <= nb { (a, nb) } else { (b, na) };
+                let sf = &rm.shapes[fixed];
+                if from < other_joints
+                    && revolves_about(&sf.kind.0, &(kin.x_wl[sf.link] * sf.kind.1), &kin, from)
+                {
+                    if na <= nb {
+                        from_b = from + 1;
+                    } else {
+                        from_a = from + 1;
+                    }
+                }
+                v.push(Pair {
+                    a,
+                    other: Other::Shape(b),
+                    from_a,
+                    from_b,
+                });
             }
         }
         v
     }
 
-    /// Lower bound on the distance of a pair from bounding spheres (floor: exact support).
     /// Lower bound on the distance of a pair: bounding spheres first (cheapest), then, when
     /// those are close, bounding capsules (segment distances; tight for the cylinder links).
+    /// Floor: exact support.
     fn lower_bound(&self, g: &StateGeom, a: usize, other: Other) -> f64 {
         let sa = &self.robot.shapes[a];
         let ra = sa.capsule.1;
@@ -511,6 +902,23 @@ impl ExactChecker {
         }
     }
 
+    /// Upper bound on the distance of a pair (m; >= 0): the distance of capsules inside the
+    /// shapes (infinite against a mesh). The floor's is exact.
+    fn upper_bound(&self, g: &StateGeom, a: usize, other: Other) -> f64 {
+        let ra = self.robot.shapes[a].inner.1;
+        let d = match other {
+            Other::Obstacle(o) => match &self.obstacles[o].inner {
+                Some((seg, r)) => segment_distance(&g.inner[a], seg) - ra - r,
+                None => f64::INFINITY,
+            },
+            Other::Floor => g.low[a],
+            Other::Shape(b) => {
+                segment_distance(&g.inner[a], &g.inner[b]) - ra - self.robot.shapes[b].inner.1
+            }
+        };
+        d.max(0.0)
+    }
+
     /// Exact signed-ish distance of a pair (m): > 0 apart; 0 touching or overlapping; for a
     /// link inside a mesh, minus its distance to the surface.
     fn exact(&self, g: &StateGeom, a: usize, other: Other) -> f64 {
@@ -532,29 +940,18 @@ impl ExactChecker {
         d
     }
 
-    /// Motion bound of a pair over a (sub-)interval with joint change `dq`, given the
-    /// interval's `rho_bar` of both shapes.
-    fn motion(rho: &PairRho, dq: &Joints) -> f64 {
-        let m = |r: &[f64; DOF]| -> f64 { (0..DOF).map(|j| dq[j].abs() * r[j]).sum() };
-        m(&rho.0) + rho.1.as_ref().map_or(0.0, m)
-    }
-
-    fn pair_rho(&self, g: &StateGeom, a: usize, other: Other, dq: &Joints) -> PairRho {
-        (
-            self.interval_rho(g, a, dq),
-            match other {
-                Other::Shape(b) => Some(self.interval_rho(g, b, dq)),
-                _ => None,
-            },
-        )
-    }
-
-    fn pair_displacement(&self, ga: &StateGeom, gb: &StateGeom, a: usize, other: Other) -> f64 {
-        self.pose_displacement(ga, gb, a)
-            + match other {
-                Other::Shape(b) => self.pose_displacement(ga, gb, b),
-                _ => 0.0,
-            }
+    /// Motion bound of a pair over a (sub-)interval with joint excursions `exc`, given the
+    /// interval's `rho_bar` of both shapes: for a self pair only the joints from `from` on,
+    /// which move the shapes relative to each other (their distance is the same in the frame
+    /// of the link both hang from, where the joints before `from` move neither).
+    fn motion(rho: &PairRho, exc: &Joints) -> f64 {
+        let m = |r: &[f64; DOF], from: usize, skip: Option<usize>| -> f64 {
+            (from..DOF)
+                .filter(|&j| Some(j) != skip)
+                .map(|j| exc[j] * r[j])
+                .sum()
+        };
+        m(&rho.rho_a, rho.from_a, rho.skip_a) + m(&rho.rho_b, rho.from_b, rho.skip_b)
     }
 
     fn other_name(&self, other: Other) -> String {
@@ -606,18 +1003,119 @@ impl ExactChecker {
         }
     }
 
-    /// Check an executed motion given as `(t, q)` samples.
+    /// Buffers for [`Self::check_state`].
+    pub fn scratch(&self) -> CheckScratch {
+        CheckScratch {
+            kin: KinematicsData::new(&self.robot.robot),
+            g: StateGeom::new(self.robot.shapes.len()),
+        }
+    }
+
+    /// The exact clearances of one configuration `q`: every pair (link-obstacle, link-floor,
+    /// link-link) whose bounding-volume bound does not already exceed the smallest distance
+    /// of its kind is queried exactly, so the minima are exact. No allocation.
+    pub fn check_state(&self, q: &Joints, scratch: &mut CheckScratch) -> StateClearance {
+        let CheckScratch { kin, g } = scratch;
+        self.geom(q, kin, g);
+        let mut c = StateClearance {
+            collision: false,
+            min_clearance_m: f64::INFINITY,
+            min_floor_clearance_m: f64::INFINITY,
+            min_self_clearance_m: f64::INFINITY,
+            exact_queries: 0,
+        };
+        for p in &self.pairs {
+            let best = match p.other {
+                Other::Obstacle(_) => &mut c.min_clearance_m,
+                Other::Floor => &mut c.min_floor_clearance_m,
+                Other::Shape(_) => &mut c.min_self_clearance_m,
+            };
+            let lb = self.lower_bound(g, p.a, p.other);
+            if lb > 0.0 && lb >= *best {
+                continue;
+            }
+            let d = self.exact(g, p.a, p.other);
+            c.exact_queries += 1;
+            *best = best.min(d.max(0.0));
+            c.collision |= d <= 0.0;
+        }
+        c
+    }
+
+    /// Check an executed motion given as `(t, q)` samples, moving in a straight line in
+    /// joint space from each to the next ([`PiecewiseLinear`]).
+    pub fn check(&self, states: &[(f64, Joints)]) -> Verdict {
+        self.check_motion(states, &PiecewiseLinear::new(states))
+    }
+
+    /// Check dense `states` (e.g. every physics step) at every `stride`-th one and the last:
+    /// the continuous check covers the states in between exactly, along the same
+    /// piecewise-linear motion as [`Self::check`] (the excursion of a coarse interval is the
+    /// largest over the states inside it). So the verdict on contact is the same as
+    /// `check(states)`'s; the minimum clearances are taken over the checked states (and the
+    /// bisection points) only. `stride` 0 counts as 1.
+    pub fn check_strided(&self, states: &[(f64, Joints)], stride: usize) -> Verdict {
+        let stride = stride.max(1);
+        if stride == 1 || states.len() < 3 {
+            return self.check(states);
+        }
+        let mut samples: Vec<(f64, Joints)> = states.iter().step_by(stride).copied().collect();
+        if !(states.len() - 1).is_multiple_of(stride) {
+            samples.push(states[states.len() - 1]);
+        }
+        self.check_motion(&samples, &PiecewiseLinear::new(states))
+    }
+
+    /// Check the trajectory `traj` followed exactly from `t = 0` to `t_end` (it rests after
+    /// its duration): samples every `dt` seconds and at the end of the trajectory and at
+    /// `t_end`, certified in between along the trajectory itself ([`TrajectoryMotion`]).
+    /// A contact anywhere on the trajectory is found whatever `dt`; the minimum clearances are
+    /// taken over the samples (and the bisection points) only.
+    pub fn check_trajectory(&self, traj: &Trajectory, dt: f64, t_end: f64) -> Verdict {
+        let t_traj = traj.duration();
+        let dt = if dt.is_finite() && dt > 0.0 {
+            dt
+        } else {
+            t_traj.max(1e-3)
+        };
+        let n = (t_traj / dt).ceil().min(1e7) as usize;
+        let mut samples: Vec<(f64, Joints)> = Vec::with_capacity(n + 2);
+        for i in 0..n {
+            let t = i as f64 * dt;
+            if t < t_traj {
+                samples.push((t, traj.sample(t).0));
+            }
+        }
+        if samples.is_empty() || t_traj > 0.0 {
+            samples.push((t_traj, traj.sample(t_traj).0));
+        }
+        if t_end > t_traj {
+            samples.push((t_end, traj.sample(t_end).0));
+        }
+        self.check_motion(&samples, &TrajectoryMotion::new(traj))
+    }
+
+    /// Check a motion at its `samples` (time-ordered `(t, q(t))`, on the motion), and,
+    /// certified, between consecutive samples along `motion` (see the module documentation:
+    /// the motion bounds use [`Motion::excursion`] and bisection evaluates
+    /// [`Motion::at`]).
     ///
     /// Each pair keeps a lower bound on its distance: the last exact distance minus the motion
-    /// bounds accumulated since (and never below the bounding-sphere bound). An exact query is
+    /// bounds accumulated since (and never below the bounding-volume bound). An exact query is
     /// made only when that bound no longer certifies the next interval; the minimum clearances
-    /// are then refined best-first over the states where a bound lies below them.
-    pub fn check(&self, states: &[(f64, Joints)]) -> Verdict {
+    /// are then refined best-first over the samples where a bound lies below them.
+    pub fn check_motion<M: Motion + ?Sized>(
+        &self,
+        samples: &[(f64, Joints)],
+        motion: &M,
+    ) -> Verdict {
         let rm = &self.robot;
         let n = rm.shapes.len();
         let mut kin = KinematicsData::new(&rm.robot);
         let (mut ga, mut gb, mut gm) = (StateGeom::new(n), StateGeom::new(n), StateGeom::new(n));
-        let pairs = self.pairs();
+        let pairs = &self.pairs;
+        let np = pairs.len();
+        let ns = samples.len();
         let mut v = Verdict {
             collision: false,
             first_contact: None,
@@ -627,114 +1125,249 @@ impl ExactChecker {
             min_floor_clearance_m: f64::INFINITY,
             min_self_clearance_m: f64::INFINITY,
             min_self_clearance_at: None,
-            states: states.len(),
+            states: ns,
             exact_queries: 0,
             subdivisions: 0,
         };
-        if states.is_empty() {
+        if samples.is_empty() {
             return v;
         }
+        let tol = self.opts.tolerance;
         // Pairs currently in contact (to report each contact interval once).
-        let mut in_contact = vec![false; pairs.len()];
+        let mut in_contact = vec![false; np];
         // Lower bound on each pair's distance at the current state.
-        let mut bound = vec![f64::NEG_INFINITY; pairs.len()];
+        let mut bound = vec![f64::NEG_INFINITY; np];
         // Displacement bound of each pair from the previous state to this one.
-        let mut moved = vec![f64::INFINITY; pairs.len()];
-        // States where only a bound is known: (bound, state, pair), refined at the end.
+        let mut moved = vec![f64::INFINITY; np];
+        // States where only a bound is known: (bound, state, pair), refined at the end. Only
+        // bounds below the best distance of their kind so far are kept: the best only
+        // decreases, so the others could never lower it.
         let mut pending: Vec<(f64, usize, usize)> = Vec::new();
-        // Per pair: cumulative displacement bound from state 0 (so that the displacement
-        // between states e and k is at most |cum[k] - cum[e]|), and the exact distances known.
-        let mut cum = vec![vec![0.0f64; states.len()]; pairs.len()];
-        let mut known: Vec<std::collections::BTreeMap<usize, f64>> =
-            vec![Default::default(); pairs.len()];
-        self.geom(&states[0].1, &mut kin, &mut ga);
-        for k in 0..states.len() {
-            let (t, q) = states[k];
-            let next = states.get(k + 1);
-            let dq = next.map_or(Joints::zeros(), |(_, qn)| qn - q);
+        // Per pair: cumulative displacement bound from state 0 (`cum[p * ns + k]`; the
+        // displacement between states e and k is at most their difference), and the exact
+        // distances known, `(state, distance)` in state order.
+        let mut cum = vec![0.0f64; np * ns];
+        let mut known: Vec<Vec<(usize, f64)>> = vec![Vec::new(); np];
+        // Per shape, for the current interval: `rho_bar`, the motion bound from each joint
+        // on (`tail[s][j] = sum_{i >= j} exc_i rho_bar[s][i]`), and the displacement of the
+        // poses at its ends.
+        let mut rho_bar = vec![[0.0; DOF]; n];
+        let mut tail = vec![[0.0; DOF + 1]; n];
+        let mut disp = vec![0.0; n];
+        let mut stored = StoredGeom::new(n, ns);
+        // Per kind (obstacle, floor, self): the smallest upper bound on a distance seen at a
+        // sample.
+        let mut upper = [f64::INFINITY; 3];
+        let category = |o: Other| match o {
+            Other::Obstacle(_) => 0,
+            Other::Floor => 1,
+            Other::Shape(_) => 2,
+        };
+        self.geom(&samples[0].1, &mut kin, &mut ga);
+        for k in 0..ns {
+            stored.push(&ga);
+            let (t, q) = samples[k];
+            let next = samples.get(k + 1);
+            let exc = next.map_or(Joints::zeros(), |(tn, qn)| motion.excursion(t, &q, *tn, qn));
             if let Some((_, qn)) = next {
                 self.geom(qn, &mut kin, &mut gb);
             }
-            for (p, &(a, other)) in pairs.iter().enumerate() {
-                let rho = self.pair_rho(&ga, a, other, &dq);
-                let m = Self::motion(&rho, &dq);
-                let lb = self.lower_bound(&ga, a, other).max(bound[p] - moved[p]);
-                if lb > m && lb > self.opts.tolerance {
+            for s in 0..n {
+                let exc_s = self.shape_excursion(s, &exc);
+                rho_bar[s] = self.interval_rho(&ga, s, &exc_s);
+                let mut acc = 0.0;
+                for j in (0..DOF).rev() {
+                    acc += exc_s[j] * rho_bar[s][j];
+                    tail[s][j] = acc;
+                }
+                disp[s] = if next.is_some() {
+                    self.pose_displacement(&ga, &gb, s)
+                } else {
+                    0.0
+                };
+            }
+            for (p, pair) in pairs.iter().enumerate() {
+                let (a, other) = (pair.a, pair.other);
+                let (m, d_ends) = match other {
+                    Other::Shape(b) => (
+                        tail[a][pair.from_a] + tail[b][pair.from_b],
+                        disp[a] + disp[b],
+                    ),
+                    _ => (tail[a][pair.from_a], disp[a]),
+                };
+                let propagated = bound[p] - moved[p];
+                // The floor's bound is its exact distance: no pending refinement.
+                let lb = if other == Other::Floor {
+                    f64::NEG_INFINITY
+                } else if propagated > m && propagated > tol {
+                    propagated
+                } else {
+                    self.lower_bound(&ga, a, other).max(propagated)
+                };
+                if lb > m && lb > tol {
                     bound[p] = lb;
-                    pending.push((lb, k, p));
+                    let c = category(other);
+                    if lb < self.category_best(&v, other).min(upper[c]) {
+                        // A distance at a sample bounds the final minimum from above: keep
+                        // the smallest such bound of the kind, and drop what cannot beat it.
+                        let ub = self.upper_bound(&ga, a, other);
+                        upper[c] = upper[c].min(ub);
+                        if lb < upper[c] {
+                            pending.push((lb, k, p));
+                        } else if ub <= lb {
+                            // The pair's bounds meet (e.g. a ball against a cylinder's side,
+                            // where both capsules are exact): that is its distance (> tol > 0),
+                            // up to rounding.
+                            known[p].push((k, ub));
+                            self.record(&mut v, &ga, t, a, other, ub, &mut in_contact[p]);
+                        }
+                    }
                 } else {
                     let d = self.exact(&ga, a, other);
                     v.exact_queries += 1;
                     bound[p] = d;
-                    known[p].insert(k, d);
+                    known[p].push((k, d));
                     self.record(&mut v, &ga, t, a, other, d, &mut in_contact[p]);
                 }
                 let Some(&(tn, qn)) = next else { continue };
                 // Certify the interval [k, k+1] unless the bound does.
                 if bound[p] <= m && !(bound[p] <= 0.0 && in_contact[p]) {
+                    let b = match other {
+                        Other::Shape(b) => Some(b),
+                        _ => None,
+                    };
+                    let rho = PairRho {
+                        rho_a: rho_bar[a],
+                        rho_b: b.map_or([0.0; DOF], |b| rho_bar[b]),
+                        from_a: pair.from_a,
+                        from_b: pair.from_b,
+                        skip_a: rm.shapes[a].symmetric_about_own_joint,
+                        skip_b: b.and_then(|b| rm.shapes[b].symmetric_about_own_joint),
+                    };
                     self.bisect(
                         &mut v,
+                        motion,
                         &mut kin,
                         &mut gm,
                         (t, &q, bound[p]),
                         (tn, &qn),
-                        a,
-                        other,
+                        pair,
                         &rho,
                         &mut in_contact[p],
                         0,
                     );
                 }
-                moved[p] = self.pair_displacement(&ga, &gb, a, other);
-                cum[p][k + 1] = cum[p][k] + moved[p];
+                // The distance changes by at most the motion bound over the interval, and by
+                // at most the displacement of the poses at its ends.
+                moved[p] = d_ends.min(m);
+                cum[p * ns + k + 1] = cum[p * ns + k] + moved[p];
             }
             std::mem::swap(&mut ga, &mut gb);
         }
-        // Best-first refinement of the minimum clearances over the bounded states: a state's
-        // bound is first tightened from the nearest exact distances of the same pair (minus
-        // the displacement in between); only if it still lies below the best so far is the
-        // exact distance computed.
-        pending.sort_by(|x, y| x.0.total_cmp(&y.0));
-        let category_best = |v: &Verdict, other: Other| match other {
-            Other::Obstacle(_) => v.min_clearance_m,
-            Other::Floor => v.min_floor_clearance_m,
-            Other::Shape(_) => v.min_self_clearance_m,
-        };
-        let mut quiet;
-        for &(lb, k, p) in &pending {
-            let (a, other) = pairs[p];
-            let worst_best = pairs
-                .iter()
-                .map(|&(_, o)| category_best(&v, o))
-                .fold(f64::NEG_INFINITY, f64::max);
+        // Best-first refinement of the minimum clearances over the bounded states, from a
+        // heap keyed by the bound: a popped bound is first tightened from the nearest exact
+        // distances of the same pair (minus the displacement in between) and from the
+        // bounding volumes; if it is then no longer the smallest it goes back with the new
+        // key, and only if it still lies below the best so far is the exact distance computed.
+        // Keys only grow, so the order stays best-first; the loop ends when the smallest bound
+        // reaches the largest best.
+        pending.retain(|e| e.0 < upper[category(pairs[e.2].other)]);
+        let mut heap: std::collections::BinaryHeap<std::cmp::Reverse<Pending>> = pending
+            .into_iter()
+            .map(|(lb, k, p)| std::cmp::Reverse(Pending(lb, k, p)))
+            .collect();
+        let refine_self = self.opts.self_collision;
+        while let Some(std::cmp::Reverse(Pending(lb, k, p))) = heap.pop() {
+            let worst_best = if refine_self {
+                v.min_clearance_m.max(v.min_self_clearance_m)
+            } else {
+                v.min_clearance_m
+            };
             if lb >= worst_best {
                 break;
             }
-            let best = category_best(&v, other);
-            if lb >= best {
-                continue;
+            let next = heap.peek().map_or(f64::INFINITY, |e| e.0.0);
+            if let Some(t) = self.refine(
+                &mut v,
+                samples,
+                &stored,
+                &mut kin,
+                &mut gm,
+                &cum,
+                &mut known,
+                (lb, k, p),
+                next,
+            ) {
+                heap.push(std::cmp::Reverse(Pending(t, k, p)));
             }
-            let before = known[p].range(..k).next_back();
-            let after = known[p].range(k + 1..).next();
-            let tight = [before, after]
-                .into_iter()
-                .flatten()
-                .map(|(&e, &d)| d - (cum[p][k] - cum[p][e]).abs())
-                .fold(lb, f64::max);
-            if tight >= best {
-                continue;
-            }
-            self.geom(&states[k].1, &mut kin, &mut gm);
-            let d = self.exact(&gm, a, other);
-            v.exact_queries += 1;
-            known[p].insert(k, d);
-            quiet = false;
-            self.record(&mut v, &gm, states[k].0, a, other, d, &mut quiet);
         }
         v.contacts.sort_by(|x, y| x.t.total_cmp(&y.t));
         v.first_contact = v.contacts.first().cloned();
         v.collision = !v.contacts.is_empty();
         v
+    }
+
+    /// The best distance so far of `other`'s kind.
+    fn category_best(&self, v: &Verdict, other: Other) -> f64 {
+        match other {
+            Other::Obstacle(_) => v.min_clearance_m,
+            Other::Floor => v.min_floor_clearance_m,
+            Other::Shape(_) => v.min_self_clearance_m,
+        }
+    }
+
+    /// Refine the pending bound `(lb, k, p)` (state `k`, pair `p`) if it could lower the
+    /// best distance of its kind. Returns a tighter bound when that is above `next` (the
+    /// next smallest pending bound), for the entry to be queued again; otherwise makes the
+    /// exact query (or finds it needless) and returns `None`.
+    #[allow(clippy::too_many_arguments)]
+    fn refine(
+        &self,
+        v: &mut Verdict,
+        samples: &[(f64, Joints)],
+        stored: &StoredGeom,
+        kin: &mut KinematicsData,
+        gm: &mut StateGeom,
+        cum: &[f64],
+        known: &mut [Vec<(usize, f64)>],
+        (lb, k, p): (f64, usize, usize),
+        next: f64,
+    ) -> Option<f64> {
+        let ns = samples.len();
+        let pair = &self.pairs[p];
+        let (a, other) = (pair.a, pair.other);
+        let best = self.category_best(v, other);
+        if lb >= best {
+            return None;
+        }
+        let kp = &known[p];
+        let i = kp.partition_point(|e| e.0 < k);
+        let before = i.checked_sub(1).map(|j| kp[j]);
+        let after = kp.get(i).copied();
+        let mut tight = [before, after]
+            .into_iter()
+            .flatten()
+            .map(|(e, d)| d - (cum[p * ns + k] - cum[p * ns + e]).abs())
+            .fold(lb, f64::max);
+        if tight >= best {
+            return None;
+        }
+        if !stored.load(k, gm, pair) {
+            self.pair_geom(&samples[k].1, kin, gm, pair);
+        }
+        tight = tight.max(self.lower_bound(gm, a, other));
+        if tight >= best {
+            return None;
+        }
+        if tight > next && tight > lb {
+            return Some(tight);
+        }
+        let d = self.exact(gm, a, other);
+        v.exact_queries += 1;
+        known[p].insert(i, (k, d));
+        let mut quiet = false;
+        self.record(v, gm, samples[k].0, a, other, d, &mut quiet);
+        None
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -779,34 +1412,35 @@ impl ExactChecker {
         }
     }
 
-    /// Certify or refine the interval from `a` (distance known) to `b` for one pair.
+    /// Certify or refine the interval from `a` (distance bound known) to `b` for one pair,
+    /// along `motion`.
     #[allow(clippy::too_many_arguments)]
-    fn bisect(
+    fn bisect<M: Motion + ?Sized>(
         &self,
         v: &mut Verdict,
+        motion: &M,
         kin: &mut KinematicsData,
         gm: &mut StateGeom,
         a: (f64, &Joints, f64),
         b: (f64, &Joints),
-        s: usize,
-        other: Other,
+        pair: &Pair,
         rho: &PairRho,
         in_contact: &mut bool,
         depth: usize,
     ) {
         let (ta, qa, da) = a;
         let (tb, qb) = b;
-        let dq = qb - qa;
-        let m = Self::motion(rho, &dq);
+        let m = Self::motion(rho, &motion.excursion(ta, qa, tb, qb));
         if da > m {
             return;
         }
+        let (s, other) = (pair.a, pair.other);
         let tm = 0.5 * (ta + tb);
-        let qm = qa + 0.5 * dq;
+        let qm = motion.at(tm);
         if m < self.opts.tolerance || depth > 40 {
             // Too short to split further: touching if the distance is within the tolerance.
             if da <= self.opts.tolerance && !*in_contact {
-                self.geom(&qm, kin, gm);
+                self.pair_geom(&qm, kin, gm, pair);
                 let d = self.exact(gm, s, other).min(0.0);
                 v.subdivisions += 1;
                 self.record(v, gm, tm, s, other, d, in_contact);
@@ -814,7 +1448,7 @@ impl ExactChecker {
             }
             return;
         }
-        self.geom(&qm, kin, gm);
+        self.pair_geom(&qm, kin, gm, pair);
         let dm = self.exact(gm, s, other);
         v.exact_queries += 1;
         v.subdivisions += 1;
@@ -822,45 +1456,212 @@ impl ExactChecker {
         self.record(v, gm, tm, s, other, dm, in_contact);
         // An interior sample in contact is reported once; the end states report theirs.
         *in_contact = was && dm <= 0.0;
-        if dm <= 0.0 {
-            // Look for an earlier first contact in the left half.
-            self.bisect(
-                v,
-                kin,
-                gm,
-                (ta, qa, da),
-                (tm, &qm),
-                s,
-                other,
-                rho,
-                in_contact,
-                depth + 1,
-            );
-            return;
-        }
+        // Left half first (an earlier first contact); when the midpoint is in contact the
+        // right half needs no search (the contact is already reported).
         self.bisect(
             v,
+            motion,
             kin,
             gm,
             (ta, qa, da),
             (tm, &qm),
-            s,
-            other,
+            pair,
             rho,
             in_contact,
             depth + 1,
         );
-        self.bisect(
-            v,
-            kin,
-            gm,
-            (tm, &qm, dm),
-            (tb, qb),
-            s,
-            other,
-            rho,
-            in_contact,
-            depth + 1,
+        if dm > 0.0 {
+            self.bisect(
+                v,
+                motion,
+                kin,
+                gm,
+                (tm, &qm, dm),
+                (tb, qb),
+                pair,
+                rho,
+                in_contact,
+                depth + 1,
+            );
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand_chacha::ChaCha8Rng;
+
+    fn model() -> Arc<RobotCollisionModel> {
+        Arc::new(RobotCollisionModel::new(Arc::new(
+            RobotModel::rocr6().unwrap(),
+        )))
+    }
+
+    fn random_q(rng: &mut ChaCha8Rng, robot: &RobotModel) -> Joints {
+        let (lo, hi) = (robot.lower_limits(), robot.upper_limits());
+        Joints::from_fn(|i, _| rng.random_range(lo[i]..hi[i]))
+    }
+
+    /// Distance between two robot shapes at `q`.
+    fn shape_pair_distance(rm: &RobotCollisionModel, a: usize, b: usize, q: &Joints) -> f64 {
+        let mut kin = KinematicsData::new(&rm.robot);
+        forward_kinematics(&rm.robot, &mut kin, q);
+        let (sa, sb) = (&rm.shapes[a], &rm.shapes[b]);
+        crate::scene::shape_distance(
+            &sa.shape,
+            &(kin.x_wl[sa.link] * sa.x_ls),
+            &sb.shape,
+            &(kin.x_wl[sb.link] * sb.x_ls),
+        )
+    }
+
+    /// Every joint the motion bounds leave out must really leave the distances unchanged:
+    /// a shape flagged as a solid of revolution about its own joint keeps its distance to
+    /// fixed probes when that joint turns, and so does a link pair whose bound starts after
+    /// joint `from`. A wrong flag (an off-axis or tilted shape) fails this.
+    #[test]
+    fn joints_left_out_of_the_motion_bounds_change_no_distance() {
+        let rm = model();
+        let robot = rm.robot.clone();
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let flagged: Vec<usize> = (0..rm.shapes.len())
+            .filter(|&s| rm.shapes[s].symmetric_about_own_joint.is_some())
+            .collect();
+        assert!(!flagged.is_empty(), "the ROCR6 has coaxial cylinders");
+        let probe = SharedShape::ball(0.01);
+        let mut kin = KinematicsData::new(&robot);
+        for _ in 0..200 {
+            let q = random_q(&mut rng, &robot);
+            let p = Iso3::translation(
+                rng.random_range(-0.8..0.8),
+                rng.random_range(-0.8..0.8),
+                rng.random_range(0.0..1.2),
+            );
+            for &s in &flagged {
+                let j = rm.shapes[s].symmetric_about_own_joint.unwrap();
+                let sh = &rm.shapes[s];
+                let mut dist = |q: &Joints| {
+                    forward_kinematics(&robot, &mut kin, q);
+                    crate::scene::shape_distance(
+                        &sh.shape,
+                        &(kin.x_wl[sh.link] * sh.x_ls),
+                        &probe,
+                        &p,
+                    )
+                };
+                let d0 = dist(&q);
+                let mut q1 = q;
+                q1[j] += rng.random_range(-2.0..2.0);
+                assert!(
+                    (dist(&q1) - d0).abs() < 1e-7,
+                    "{} about joint {}",
+                    sh.name,
+                    j + 1
+                );
+            }
+        }
+        let ck = ExactChecker::new(rm.clone(), &[], CheckOptions::default()).unwrap();
+        let mut shifted = 0;
+        for pair in &ck.pairs {
+            let Other::Shape(b) = pair.other else {
+                continue;
+            };
+            let from = rm.shapes[pair.a].joints.min(rm.shapes[b].joints);
+            assert!(pair.from_a >= from && pair.from_b >= from);
+            let skipped: Vec<usize> = (0..DOF)
+                .filter(|&j| j < pair.from_a.max(pair.from_b) && (j >= from))
+                .collect();
+            if !skipped.is_empty() {
+                shifted += 1;
+            }
+            for _ in 0..50 {
+                let q = random_q(&mut rng, &robot);
+                let d0 = shape_pair_distance(&rm, pair.a, b, &q);
+                // joints before `from` and the skipped joint: any rotation, same distance
+                let mut q1 = q;
+                for j in (0..from).chain(skipped.iter().copied()) {
+                    q1[j] += rng.random_range(-2.0..2.0);
+                }
+                let d1 = shape_pair_distance(&rm, pair.a, b, &q1);
+                // (parry GJK distances agree to ~1e-9 m; a wrong skip changes them by mm)
+                assert!(
+                    (d1 - d0).abs() < 1e-7,
+                    "{} / {}: {d0} vs {d1}",
+                    rm.shapes[pair.a].name,
+                    rm.shapes[b].name
+                );
+            }
+        }
+        assert!(shifted > 0, "some link pair skips a coaxial joint");
+    }
+
+    /// The inner capsules lie inside their shapes: their distance is never below the exact
+    /// one (else the refinement could drop the true minimum).
+    #[test]
+    fn inner_capsules_bound_distances_from_above() {
+        let rm = model();
+        let ball = Obstacle {
+            name: "ball".into(),
+            shape: ObstacleShape::Ball {
+                center: Vec3::new(0.3, -0.2, 0.3),
+                radius: 0.05,
+            },
+            envelope: vec![],
+        };
+        let ck = ExactChecker::new(rm.clone(), &[ball], CheckOptions::default()).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut kin = KinematicsData::new(&rm.robot);
+        let mut g = StateGeom::new(rm.shapes.len());
+        let mut tight = 0;
+        for _ in 0..300 {
+            let q = random_q(&mut rng, &rm.robot);
+            ck.geom(&q, &mut kin, &mut g);
+            for p in &ck.pairs {
+                let d = ck.exact(&g, p.a, p.other).max(0.0);
+                let ub = ck.upper_bound(&g, p.a, p.other);
+                let lb = ck.lower_bound(&g, p.a, p.other);
+                assert!(ub >= d - 1e-7, "{}: ub {ub} < d {d}", rm.shapes[p.a].name);
+                assert!(lb <= d + 1e-7, "{}: lb {lb} > d {d}", rm.shapes[p.a].name);
+                if ub - d < 1e-3 && d > 0.0 {
+                    tight += 1;
+                }
+            }
+        }
+        assert!(tight > 100, "the upper bounds are often tight ({tight})");
+    }
+
+    /// `check_state` gives the same minima as a one-sample `check`.
+    #[test]
+    fn check_state_agrees_with_a_one_sample_check() {
+        let rm = model();
+        let ball = Obstacle {
+            name: "ball".into(),
+            shape: ObstacleShape::Ball {
+                center: Vec3::new(0.4, -0.1, 0.35),
+                radius: 0.08,
+            },
+            envelope: vec![],
+        };
+        let ck = ExactChecker::new(rm.clone(), &[ball], CheckOptions::default()).unwrap();
+        let mut scratch = ck.scratch();
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut hits = 0;
+        for _ in 0..200 {
+            let q = random_q(&mut rng, &rm.robot);
+            let a = ck.check_state(&q, &mut scratch);
+            let v = ck.check(&[(0.0, q)]);
+            assert_eq!(a.collision, v.collision);
+            // (where both capsule bounds meet, that value stands for GJK's: last digits)
+            let same = |x: f64, y: f64| (x - y).abs() <= 1e-12 || x == y;
+            assert!(same(a.min_clearance_m, v.min_clearance_m), "{a:?} {v:?}");
+            assert!(same(a.min_floor_clearance_m, v.min_floor_clearance_m));
+            assert!(same(a.min_self_clearance_m, v.min_self_clearance_m));
+            hits += a.collision as usize;
+        }
+        assert!(
+            hits > 0 && hits < 200,
+            "{hits} of 200 random states collide"
         );
     }
 }

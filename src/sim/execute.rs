@@ -1,13 +1,26 @@
 //! Executing a planned path: time-parameterize it ([`crate::trajectory`]), then either track
 //! it with the PD motors of the physics world (default) or take the trajectory itself
-//! (kinematic mode, for fast studies). The executed states go to the exact checker.
+//! (kinematic mode, for fast studies). The executed motion goes to the exact checker
+//! ([`check_execution`]): a physics execution as the straight joint-space motion through its
+//! states (the integrator's own model of a step), checked at every
+//! [`ExecutionSettings::check_stride`]-th state; a kinematic one along the trajectory itself,
+//! checked every [`ExecutionSettings::check_dt`] seconds. Either way the continuous check
+//! certifies the motion between the checked states, so a contact is found whatever the stride
+//! or period; they only trade the resolution of the reported minimum clearances for speed.
 
 use crate::math::Joints;
 use crate::robot::RobotModel;
 use crate::scene::Obstacle;
+use crate::sim::check::{ExactChecker, Verdict};
 use crate::sim::physics::{PhysicsConfig, PhysicsWorld};
 use crate::trajectory::{Limits, Trajectory};
 use serde::{Deserialize, Serialize};
+
+/// Default [`ExecutionSettings::check_dt`], s.
+pub const DEFAULT_CHECK_DT: f64 = 0.05;
+
+/// Default [`ExecutionSettings::check_stride`].
+pub const DEFAULT_CHECK_STRIDE: usize = 8;
 
 /// How to execute.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -42,8 +55,18 @@ pub struct ExecutionSettings {
     pub velocity_scale: f64,
     /// Time simulated after the trajectory ends, s (lets the arm settle).
     pub settle_s: f64,
-    /// Sampling period of the kinematic mode, s (default: the physics time step).
+    /// Sampling period of the kinematic mode's executed states (what is logged and
+    /// returned), s (default: the physics time step). The check does not use them.
     pub kinematic_dt: Option<f64>,
+    /// Kinematic mode: period of the exact check's samples along the trajectory, s (default
+    /// [`DEFAULT_CHECK_DT`]). Between samples the certified continuous check bisects the
+    /// trajectory itself, so contacts are found whatever the period; the minimum clearances
+    /// are taken over the samples and bisection points.
+    pub check_dt: f64,
+    /// Physics mode: the exact check examines every `check_stride`-th state (default
+    /// [`DEFAULT_CHECK_STRIDE`]; 1 = every step) and the last; the certified continuous check
+    /// covers the states in between exactly.
+    pub check_stride: usize,
     /// The physics world (`[execution.physics]`).
     pub physics: PhysicsConfig,
 }
@@ -56,6 +79,8 @@ impl Default for ExecutionSettings {
             velocity_scale: 1.0,
             settle_s: 0.2,
             kinematic_dt: None,
+            check_dt: DEFAULT_CHECK_DT,
+            check_stride: DEFAULT_CHECK_STRIDE,
             physics: PhysicsConfig::default(),
         }
     }
@@ -73,6 +98,10 @@ impl crate::planner::params::CheckParams for ExecutionSettings {
         crate::planner::params::non_negative("settle_s", self.settle_s)?;
         if let Some(dt) = self.kinematic_dt {
             crate::planner::params::positive("kinematic_dt", dt)?;
+        }
+        crate::planner::params::positive("check_dt", self.check_dt)?;
+        if self.check_stride == 0 {
+            return Err(("check_stride".into(), "must be >= 1, got 0".into()));
         }
         self.physics
             .check()
@@ -133,6 +162,9 @@ pub struct Execution {
     pub trajectory_duration_s: f64,
     /// Simulated time, s.
     pub duration_s: f64,
+    /// The time-parameterized path: the reference the motors track (physics), or the motion
+    /// itself (kinematic).
+    pub trajectory: Trajectory,
 }
 
 /// Why an execution failed.
@@ -194,6 +226,7 @@ pub fn execute(
                 max_tracking_error_rad: 0.0,
                 trajectory_duration_s: t_traj,
                 duration_s: t_end,
+                trajectory: traj,
             })
         }
         Mode::Physics => {
@@ -219,7 +252,94 @@ pub fn execute(
                 max_tracking_error_rad: worst,
                 trajectory_duration_s: t_traj,
                 duration_s: n as f64 * dt,
+                trajectory: traj,
             })
         }
+    }
+}
+
+/// Check `exec` exactly with `checker`: a kinematic execution along its trajectory (samples
+/// every `settings.check_dt`, certified in between by bisecting the trajectory itself), a
+/// physics one along the straight joint-space motion through its states (every
+/// `settings.check_stride`-th state checked, the ones in between covered exactly by the
+/// continuous check).
+pub fn check_execution(
+    checker: &ExactChecker,
+    exec: &Execution,
+    settings: &ExecutionSettings,
+) -> Verdict {
+    match exec.mode {
+        Mode::Kinematic => {
+            checker.check_trajectory(&exec.trajectory, settings.check_dt, exec.duration_s)
+        }
+        Mode::Physics => {
+            let samples: Vec<(f64, Joints)> = exec.states.iter().map(|s| (s.t, s.q)).collect();
+            checker.check_strided(&samples, settings.check_stride)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> crate::Result<ExecutionSettings> {
+        let t: toml::Table = toml::from_str(text).unwrap();
+        let e = t.get("execution").and_then(|v| v.as_table());
+        ExecutionSettings::from_table(std::path::Path::new("s.toml"), e)
+    }
+
+    /// The `[execution]` block documented (commented out) in conveyor-sphere.toml parses and
+    /// states the defaults.
+    #[test]
+    fn the_documented_execution_block_states_the_defaults() {
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/scenarios/conveyor-sphere.toml"
+        ))
+        .unwrap();
+        let block: String = text
+            .lines()
+            .skip_while(|l| !l.starts_with("# [execution]"))
+            .take_while(|l| l.starts_with('#'))
+            .filter_map(|l| l.strip_prefix("# "))
+            .filter(|l| !l.starts_with(' '))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        assert!(
+            block.contains("check_dt") && block.contains("check_stride"),
+            "{block}"
+        );
+        let s = parse(&block).unwrap();
+        let d = ExecutionSettings::default();
+        assert_eq!(s.mode, d.mode);
+        assert_eq!(
+            (s.acceleration, s.velocity_scale, s.settle_s),
+            (d.acceleration, d.velocity_scale, d.settle_s)
+        );
+        assert_eq!((s.check_dt, s.check_stride), (d.check_dt, d.check_stride));
+        assert!((s.kinematic_dt.unwrap() - d.physics.dt).abs() < 1e-7);
+        assert!((s.physics.dt - d.physics.dt).abs() < 1e-7);
+        assert_eq!(
+            (s.physics.stiffness, s.physics.damping, s.physics.gravity),
+            (d.physics.stiffness, d.physics.damping, d.physics.gravity)
+        );
+        assert_eq!(s.physics.solver_iterations, d.physics.solver_iterations);
+    }
+
+    #[test]
+    fn bad_check_settings_name_their_key() {
+        for (text, key) in [
+            ("[execution]\ncheck_dt = 0.0", "execution.check_dt"),
+            ("[execution]\ncheck_dt = -1.0", "execution.check_dt"),
+            ("[execution]\ncheck_stride = 0", "execution.check_stride"),
+            ("[execution]\ncheck_stride = -2", "execution.check_stride"),
+            ("[execution]\ncheck_stride = 1.5", "execution.check_stride"),
+        ] {
+            let e = parse(text).unwrap_err().to_string();
+            assert!(e.contains(key) && e.contains("s.toml"), "{text}: {e}");
+        }
+        let s = parse("[execution]\ncheck_dt = 0.2\ncheck_stride = 1").unwrap();
+        assert_eq!((s.check_dt, s.check_stride), (0.2, 1));
     }
 }

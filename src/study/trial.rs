@@ -13,7 +13,7 @@ use crate::robot::ik::IkSolver;
 use crate::scenario::Scenario;
 use crate::scenario::sample::{Trial, sample_trial};
 use crate::sim::check::{CheckOptions, ExactChecker, RobotCollisionModel, Verdict};
-use crate::sim::execute::{ExecutionSettings, execute};
+use crate::sim::execute::{ExecutionSettings, check_execution, execute};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -381,8 +381,7 @@ impl StudyContext {
                 return r;
             }
         };
-        let samples: Vec<(f64, Joints)> = exec.states.iter().map(|s| (s.t, s.q)).collect();
-        let v: Verdict = checker.check(&samples);
+        let v: Verdict = check_execution(checker, &exec, &self.execution);
         r.collision = Some(v.collision);
         r.min_clearance_m = finite(v.min_clearance_m);
         r.min_floor_clearance_m = finite(v.min_floor_clearance_m);
