@@ -322,16 +322,8 @@ impl Planner for Genetic {
         let m = problem.model;
         let (start, goal) = (problem.start, problem.goal);
         let mut stats = PlanStats::default();
-        let finish = |status, path, mut stats: PlanStats, message| {
-            stats.wall_time = t0.elapsed();
-            PlanOutcome {
-                status,
-                path,
-                stats,
-                diagnostics: None,
-                message,
-            }
-            .guard_finite()
+        let finish = |status, path, stats, message| {
+            PlanOutcome::finished(t0, status, path, stats, None, message)
         };
         let mut scratch = super::field::FieldScratch::new(m);
         if let Some((status, msg)) = check_endpoints(problem, &mut scratch) {

@@ -281,16 +281,8 @@ impl Planner for ImprovedApf {
         let mut path = Vec::with_capacity((p.max_iterations + 2).min(4096));
         path.push(problem.start);
         let mut diags = problem.diagnostics.then(Vec::new);
-        let finish = |status, path, mut stats: PlanStats, diags, message| {
-            stats.wall_time = t0.elapsed();
-            PlanOutcome {
-                status,
-                path,
-                stats,
-                diagnostics: diags,
-                message,
-            }
-            .guard_finite()
+        let finish = |status, path, stats, diags, message| {
+            PlanOutcome::finished(t0, status, path, stats, diags, message)
         };
         if let Some((status, msg)) = check_endpoints(problem, &mut scratch) {
             return finish(status, path, stats, diags, Some(msg));

@@ -161,6 +161,27 @@ pub struct PlanOutcome {
 }
 
 impl PlanOutcome {
+    /// The outcome of a plan that started at `t0`: its wall time stamped, then
+    /// [`PlanOutcome::guard_finite`] applied. Every planner ends through this.
+    pub fn finished(
+        t0: std::time::Instant,
+        status: PlanStatus,
+        path: Vec<Joints>,
+        mut stats: PlanStats,
+        diagnostics: Option<Vec<IterationDiag>>,
+        message: Option<String>,
+    ) -> PlanOutcome {
+        stats.wall_time = t0.elapsed();
+        PlanOutcome {
+            status,
+            path,
+            stats,
+            diagnostics,
+            message,
+        }
+        .guard_finite()
+    }
+
     /// The numerical guard every planner's result passes through: when a waypoint holds a
     /// NaN or an infinity, the path is cut before it (every waypoint kept is finite) and the
     /// status becomes [`PlanStatus::NumericalError`], whatever the planner said. A finite

@@ -220,16 +220,8 @@ impl Planner for NumericalApf {
         let mut stats = PlanStats::default();
         let mut path = Vec::with_capacity((p.max_iterations + 2).min(4096));
         path.push(problem.start);
-        let finish = |status, path, mut stats: PlanStats, message| {
-            stats.wall_time = t0.elapsed();
-            PlanOutcome {
-                status,
-                path,
-                stats,
-                diagnostics: None,
-                message,
-            }
-            .guard_finite()
+        let finish = |status, path, stats, message| {
+            PlanOutcome::finished(t0, status, path, stats, None, message)
         };
         if let Some((status, msg)) = check_endpoints(problem, &mut scratch) {
             return finish(status, path, stats, Some(msg));
