@@ -6,6 +6,8 @@
 //!
 //! Timing: the planners are run round-robin (`repeat` rounds, each planner once per round),
 //! so that a noisy, shared machine slows them alike; the median of the rounds is reported.
+//! A planner faster than [`WARM_UP_BELOW_S`] runs once untimed before each timed run, so that
+//! its microseconds do not measure the caches the previous planner left cold.
 //! The timed runs collect no diagnostics; one extra run per planner does, for the plots and
 //! the MCAP log.
 
@@ -24,6 +26,10 @@ use crate::sim::execute::Execution;
 use crate::stats::Summary;
 use paper::PaperExperiment;
 use serde::Serialize;
+
+/// Planners whose last timed run was shorter than this (s) get one untimed run before each
+/// timed one.
+pub const WARM_UP_BELOW_S: f64 = 1e-3;
 
 /// The paper's experiments.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
@@ -308,6 +314,11 @@ pub fn run_experiment(
             repeat
         ));
         for (k, p) in planners.iter().enumerate() {
+            // a plan of microseconds would otherwise time the cache misses left by the
+            // planner before it: warm it up with one untimed run
+            if times[k].last().is_none_or(|t| *t < WARM_UP_BELOW_S) {
+                p.plan(&problem(false));
+            }
             let o = p.plan(&problem(false));
             times[k].push(o.stats.wall_time.as_secs_f64());
             timed[k].get_or_insert(o);
