@@ -114,11 +114,7 @@ impl Default for ImprovedApfParams {
 
 impl CheckParams for ImprovedApfParams {
     fn check(&self) -> Result<(), (String, String)> {
-        positive("mu", self.mu)?;
-        non_negative("k", self.k)?;
-        positive("d0", self.d0)?;
-        positive("d_min", self.d_min)?;
-        non_negative("goal_fade", self.goal_fade)?;
+        super::params::check_field(&self.field())?;
         positive_or_inf("f_att_max", self.f_att_max)?;
         positive_or_inf("f_rep_max", self.f_rep_max)?;
         positive("step_base", self.step_base)?;
@@ -129,12 +125,6 @@ impl CheckParams for ImprovedApfParams {
         non_negative("stall_progress", self.stall_progress)?;
         positive("virtual_k_factor", self.virtual_k_factor)?;
         positive("virtual_d0_factor", self.virtual_d0_factor)?;
-        if self.d_min >= self.d0 {
-            return Err((
-                "d_min".into(),
-                format!("must be below d0 ({}), got {}", self.d0, self.d_min),
-            ));
-        }
         if self.stall_window == 0 {
             return Err(("stall_window".into(), "must be >= 1".into()));
         }

@@ -104,11 +104,7 @@ impl Default for NumericalApfParams {
 impl CheckParams for NumericalApfParams {
     fn check(&self) -> Result<(), (String, String)> {
         positive("fd_step", self.fd_step)?;
-        positive("mu", self.mu)?;
-        non_negative("k", self.k)?;
-        positive("d0", self.d0)?;
-        positive("d_min", self.d_min)?;
-        non_negative("goal_fade", self.goal_fade)?;
+        super::params::check_field(&self.field())?;
         positive_or_inf("f_att_max", self.f_att_max)?;
         positive_or_inf("f_rep_max", self.f_rep_max)?;
         positive("step_base", self.step_base)?;
@@ -117,12 +113,6 @@ impl CheckParams for NumericalApfParams {
         positive("goal_tolerance", self.goal_tolerance)?;
         non_negative("local_min_ratio", self.local_min_ratio)?;
         non_negative("stall_progress", self.stall_progress)?;
-        if self.d_min >= self.d0 {
-            return Err((
-                "d_min".into(),
-                format!("must be below d0 ({}), got {}", self.d0, self.d_min),
-            ));
-        }
         if self.stall_window == 0 {
             return Err(("stall_window".into(), "must be >= 1".into()));
         }

@@ -66,3 +66,23 @@ pub fn positive_or_inf(key: &str, v: f64) -> std::result::Result<(), (String, St
         Err((key.into(), format!("must be > 0, got {v}")))
     }
 }
+
+/// The checks of the potential's own parameters ([`crate::planner::field::FieldParams`]),
+/// shared by every planner that evaluates it: `mu`, `d0`, `d_min` > 0, `k`, `goal_fade` >= 0,
+/// `d_min` < `d0`.
+pub fn check_field(
+    f: &crate::planner::field::FieldParams,
+) -> std::result::Result<(), (String, String)> {
+    positive("mu", f.mu)?;
+    non_negative("k", f.k)?;
+    positive("d0", f.d0)?;
+    positive("d_min", f.d_min)?;
+    non_negative("goal_fade", f.goal_fade)?;
+    if f.d_min >= f.d0 {
+        return Err((
+            "d_min".into(),
+            format!("must be below d0 ({}), got {}", f.d0, f.d_min),
+        ));
+    }
+    Ok(())
+}

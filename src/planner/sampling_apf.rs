@@ -21,7 +21,7 @@
 
 use super::field::{self, FieldParams, FieldScratch};
 use super::improved_apf::{ImprovedApfParams, check_endpoints, stall_status};
-use super::params::{CheckParams, non_negative, positive};
+use super::params::{CheckParams, positive};
 use super::{PlanOutcome, PlanStats, PlanStatus, Planner, Problem};
 use crate::math::{DOF, Joints};
 use serde::{Deserialize, Serialize};
@@ -72,17 +72,7 @@ impl CheckParams for SamplingApfParams {
     fn check(&self) -> Result<(), (String, String)> {
         positive("h", self.h)?;
         positive("goal_tolerance", self.goal_tolerance)?;
-        positive("mu", self.mu)?;
-        non_negative("k", self.k)?;
-        positive("d0", self.d0)?;
-        positive("d_min", self.d_min)?;
-        non_negative("goal_fade", self.goal_fade)?;
-        if self.d_min >= self.d0 {
-            return Err((
-                "d_min".into(),
-                format!("must be below d0 ({}), got {}", self.d0, self.d_min),
-            ));
-        }
+        super::params::check_field(&self.field())?;
         if self.max_iterations == 0 {
             return Err(("max_iterations".into(), "must be >= 1".into()));
         }
