@@ -75,7 +75,9 @@ struct Bars<'a> {
     values: Vec<Option<f64>>,
 }
 
-/// A grouped bar chart on `area`; log scale when `log` (non-positive values are left out).
+/// A grouped bar chart on `area`; log scale when `log` (non-positive values are left out):
+/// the bars are then drawn in log10 units, with the axis labelled in the values themselves.
+/// `value_label` writes the value above each bar (linear scale only).
 fn grouped_bars(
     area: &DrawingArea<BitMapBackend, Shift>,
     title: &str,
@@ -86,14 +88,24 @@ fn grouped_bars(
     value_label: fn(f64) -> String,
 ) -> PlotResult<()> {
     let n = groups.len().max(1);
+    let shown = |v: f64| v.is_finite() && (!log || v > 0.0);
+    let to_axis = |v: f64| if log { v.log10() } else { v };
     let vals: Vec<f64> = series
         .iter()
         .flat_map(|s| s.values.iter().flatten().copied())
-        .filter(|v| v.is_finite() && (!log || *v > 0.0))
+        .filter(|v| shown(*v))
+        .map(to_axis)
         .collect();
-    let vmax = vals.iter().copied().fold(f64::MIN, f64::max).max(1e-12);
+    let vmax = vals.iter().copied().fold(f64::MIN, f64::max);
     let vmin = vals.iter().copied().fold(f64::MAX, f64::min);
-    let x_range = -0.5..(n as f64 - 0.5);
+    // room above the bars for the legend: one decade (log) or 40% (linear)
+    let (lo, hi) = if vals.is_empty() {
+        (0.0, 1.0)
+    } else if log {
+        (vmin.floor() - 0.3, vmax.ceil() + 1.0)
+    } else {
+        (0.0, vmax.max(1e-12) * 1.4)
+    };
     let names = groups.to_vec();
     let fmt_x = move |x: &f64| {
         let i = x.round();
@@ -103,90 +115,63 @@ fn grouped_bars(
             String::new()
         }
     };
+    let fmt_y = move |y: &f64| {
+        if log {
+            format!("{:.0e}", 10f64.powf(*y))
+        } else {
+            format!("{y:.1}")
+        }
+    };
     let width = 0.8 / series.len().max(1) as f64;
     let bar_x = |g: usize, k: usize| {
         let x0 = g as f64 - 0.4 + k as f64 * width;
         (x0 + 0.1 * width, x0 + 0.9 * width)
     };
-    let mut builder = ChartBuilder::on(area);
-    builder
+    let mut chart = ChartBuilder::on(area)
         .caption(title, (FAMILY, 20))
         .margin(12)
         .x_label_area_size(40)
-        .y_label_area_size(80);
+        .y_label_area_size(80)
+        .build_cartesian_2d(-0.5..(n as f64 - 0.5), lo..hi)?;
+    let mut mesh = chart.configure_mesh();
+    mesh.disable_x_mesh()
+        .x_labels(n)
+        .x_label_formatter(&fmt_x)
+        .y_label_formatter(&fmt_y)
+        .y_desc(y_desc)
+        .label_style((FAMILY, 14));
     if log {
-        let lo = 10f64.powf((vmin.max(1e-12)).log10().floor() - 0.3);
-        let hi = 10f64.powf(vmax.log10().ceil() + 1.0); // room for the legend
-        let mut chart = builder.build_cartesian_2d(x_range, (lo..hi).log_scale())?;
+        // one label per decade
+        mesh.y_labels((hi - lo).ceil() as usize + 1);
+    }
+    mesh.draw()?;
+    for (k, s) in series.iter().enumerate() {
+        let c = s.color;
+        let bars = s.values.iter().enumerate().filter_map(|(g, v)| {
+            let v = v.filter(|v| shown(*v))?;
+            let (a, b) = bar_x(g, k);
+            Some(Rectangle::new([(a, lo), (b, to_axis(v))], c.filled()))
+        });
         chart
-            .configure_mesh()
-            .disable_x_mesh()
-            .x_labels(n)
-            .x_label_formatter(&fmt_x)
-            .y_desc(y_desc)
-            .y_label_formatter(&|y| format!("{y:.0e}"))
-            .label_style((FAMILY, 14))
-            .draw()?;
-        for (k, s) in series.iter().enumerate() {
-            let c = s.color;
-            chart
-                .draw_series(s.values.iter().enumerate().filter_map(|(g, v)| {
-                    let v = (*v)?;
-                    (v > 0.0 && v.is_finite()).then(|| {
-                        let (a, b) = bar_x(g, k);
-                        Rectangle::new([(a, lo), (b, v)], c.filled())
-                    })
-                }))?
-                .label(s.label)
-                .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], c.filled()));
-        }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font((FAMILY, 14))
-            .draw()?;
-    } else {
-        let hi = vmax * 1.4; // room for the legend
-        let mut chart = builder.build_cartesian_2d(x_range, 0.0..hi)?;
-        chart
-            .configure_mesh()
-            .disable_x_mesh()
-            .x_labels(n)
-            .x_label_formatter(&fmt_x)
-            .y_desc(y_desc)
-            .label_style((FAMILY, 14))
-            .draw()?;
-        for (k, s) in series.iter().enumerate() {
-            let c = s.color;
-            chart
-                .draw_series(s.values.iter().enumerate().filter_map(|(g, v)| {
-                    let v = (*v)?;
-                    v.is_finite().then(|| {
-                        let (a, b) = bar_x(g, k);
-                        Rectangle::new([(a, 0.0), (b, v)], c.filled())
-                    })
-                }))?
-                .label(s.label)
-                .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], c.filled()));
-            // the value above each bar
+            .draw_series(bars)?
+            .label(s.label)
+            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], c.filled()));
+        if !log {
             let style = TextStyle::from((FAMILY, 13)).pos(Pos::new(HPos::Center, VPos::Bottom));
             chart.draw_series(s.values.iter().enumerate().filter_map(|(g, v)| {
-                let v = (*v)?;
+                let v = v.filter(|v| shown(*v))?;
                 let (a, b) = bar_x(g, k);
-                v.is_finite()
-                    .then(|| Text::new(value_label(v), ((a + b) / 2.0, v), style.clone()))
+                Some(Text::new(value_label(v), ((a + b) / 2.0, v), style.clone()))
             }))?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font((FAMILY, 14))
-            .draw()?;
     }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font((FAMILY, 14))
+        .draw()?;
     Ok(())
 }
 
