@@ -46,6 +46,7 @@ use crate::robot::kinematics::forward_kinematics;
 use crate::robot::model::{LinkJoint, ShapeKind};
 use crate::robot::{KinematicsData, RobotModel};
 use crate::scene::{Obstacle, ObstacleShape, link_shape_to_parry};
+use crate::sim::mesh_query::{Solid, inside_closed_mesh, mesh_distance};
 use crate::trajectory::Trajectory;
 use parry3d_f64::shape::{HalfSpace, SharedShape};
 use rand::{RngExt, SeedableRng};
@@ -335,123 +336,6 @@ fn segment_distance(a: &[Vec3; 2], b: &[Vec3; 2]) -> f64 {
     (at(la, a0, a1) - at(lb, b0, b1)).length()
 }
 
-/// Distance from point `p` to the segment `s`.
-fn point_segment_distance(
-    p: &parry3d_f64::math::Vector,
-    s: &[parry3d_f64::math::Vector; 2],
-) -> f64 {
-    let d = s[1] - s[0];
-    let l2 = d.length_squared();
-    let t = if l2 > 0.0 {
-        ((p - s[0]).dot(d) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (p - (s[0] + d * t)).length()
-}
-
-/// Distance between two segments given by their end points.
-fn segments_distance(a: [parry3d_f64::math::Vector; 2], b: [parry3d_f64::math::Vector; 2]) -> f64 {
-    use parry3d_f64::shape::SegmentPointLocation;
-    let (la, lb) = parry3d_f64::query::details::closest_points_segment_segment_with_locations_nD(
-        (&a[0], &a[1]),
-        (&b[0], &b[1]),
-    );
-    let at = |l: SegmentPointLocation, s: [parry3d_f64::math::Vector; 2]| match l {
-        SegmentPointLocation::OnVertex(0) => s[0],
-        SegmentPointLocation::OnVertex(_) => s[1],
-        SegmentPointLocation::OnEdge([u, w]) => s[0] * u + s[1] * w,
-    };
-    (at(la, a) - at(lb, b)).length()
-}
-
-/// Distance between a segment and a triangle (m). When they do not cross, a closest pair of
-/// points has one on a triangle edge or at a segment end, so the distance is the smallest of
-/// the segment's distances to the three edges and its end points' distances to the triangle
-/// (each a distance between points of both, so none is below the true one).
-fn segment_triangle_distance(
-    seg: &[parry3d_f64::math::Vector; 2],
-    tri: &parry3d_f64::shape::Triangle,
-) -> f64 {
-    use parry3d_f64::query::PointQuery;
-    let n = tri.scaled_normal();
-    let (sa, sb) = ((seg[0] - tri.a).dot(n), (seg[1] - tri.a).dot(n));
-    if sa * sb <= 0.0 && sa != sb {
-        // the segment meets the plane: inside the triangle means crossing it
-        let x = seg[0] + (seg[1] - seg[0]) * (sa / (sa - sb));
-        if tri.distance_to_local_point(x, true) <= 1e-12 {
-            return 0.0;
-        }
-    }
-    let ends = tri
-        .distance_to_local_point(seg[0], true)
-        .min(tri.distance_to_local_point(seg[1], true));
-    [[tri.a, tri.b], [tri.b, tri.c], [tri.c, tri.a]]
-        .into_iter()
-        .map(|e| segments_distance(*seg, e))
-        .fold(ends, f64::min)
-}
-
-/// Exact distance between a convex shape at `x_shape` and a triangle mesh at `x_mesh` (m; 0
-/// when touching): the smallest of parry's triangle-shape distances, like parry's own query,
-/// but its best-first walk of the mesh's BVH prunes with tighter bounds than the Minkowski
-/// sum of bounding boxes alone (loose for a long tilted link): the distance from a node's
-/// bounding sphere to the shape's bounding capsule `seg_world` + `radius`, and a triangle's
-/// distance to that capsule before its exact (GJK) distance to the shape. Every bound is a
-/// lower bound, so no triangle that could be nearest is skipped. With a finite `below`, a
-/// shape no nearer than that gets `below` (a lower bound) instead of its distance.
-fn mesh_distance(
-    mesh: &parry3d_f64::shape::TriMesh,
-    x_mesh: &Iso3,
-    shape: &dyn parry3d_f64::shape::Shape,
-    x_shape: &Iso3,
-    seg_world: &[Vec3; 2],
-    radius: f64,
-    below: f64,
-) -> f64 {
-    use parry3d_f64::bounding_volume::Aabb;
-    let inv = x_mesh.inverse();
-    let pose12 = to_pose(&(inv * x_shape));
-    let seg = seg_world.map(|p| to_glam(&(inv * nalgebra::Point3::from(p)).coords));
-    let aabb2 = shape.compute_aabb(&pose12);
-    let node_bound = |node: &parry3d_f64::partitioning::BvhNode, _: f64| {
-        let msum = Aabb {
-            mins: node.mins() - aabb2.maxs,
-            maxs: node.maxs() - aabb2.mins,
-        };
-        let half = 0.5 * (node.maxs() - node.mins()).length();
-        let sphere = point_segment_distance(&node.center(), &seg) - half - radius;
-        msum.distance_to_origin().max(sphere)
-    };
-    let exact = |i: u32| {
-        parry3d_f64::query::distance(
-            &parry3d_f64::math::Pose::IDENTITY,
-            &mesh.triangle(i),
-            &pose12,
-            shape,
-        )
-        .map_or(f64::INFINITY, |d| d.distance)
-    };
-    // First the triangle nearest to the bounding capsule (cheap distances only): its exact
-    // distance bounds the answer from above. None nearer than `below`: so is the shape.
-    let Some((near, _)) = mesh.bvh().find_best(below, node_bound, |i, _| {
-        Some(segment_triangle_distance(&seg, &mesh.triangle(i)) - radius)
-    }) else {
-        return below;
-    };
-    let upper = exact(near);
-    // Then every triangle whose capsule distance lies below the best so far.
-    let best = mesh.bvh().find_best(upper, node_bound, |i, best: f64| {
-        if i == near || segment_triangle_distance(&seg, &mesh.triangle(i)) - radius >= best {
-            return None;
-        }
-        Some(exact(i))
-    });
-    best.map_or(upper, |(_, d)| d.min(upper))
-}
-
-pub static MESH_LEAVES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-pub static MESH_NODES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 /// What a pair is between.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Other {
@@ -1047,7 +931,7 @@ impl ExactChecker {
     /// a lower bound on its distance, instead (cheap culling; never for a link inside).
     fn exact_below(&self, g: &StateGeom, a: usize, other: Other, below: f64) -> f64 {
         let sa = &self.robot.shapes[a];
-        let (sb, xb, mesh) = match other {
+        let (sb, xb, may_be_inside) = match other {
             Other::Obstacle(o) => {
                 let ob = &self.obstacles[o];
                 let c = &g.c[a];
@@ -1057,21 +941,35 @@ impl ExactChecker {
             Other::Floor => return g.low[a].max(0.0),
             Other::Shape(b) => (&self.robot.shapes[b].shape, g.x[b], false),
         };
-        let inside = mesh && sb.as_ref().contains_point(&to_pose(&xb), to_glam(&g.c[a]));
-        let d = match sb.as_trimesh() {
-            Some(tri) => mesh_distance(
+        let Some(tri) = sb.as_trimesh() else {
+            return crate::scene::shape_distance(&sa.shape, &g.x[a], sb, &xb);
+        };
+        let distance = |below| {
+            mesh_distance(
                 tri,
                 &xb,
                 sa.shape.as_ref(),
+                Solid::of(&sa.kind.0),
                 &g.x[a],
                 &g.seg[a],
                 sa.capsule.1,
-                if inside { f64::INFINITY } else { below },
-            ),
-            None => crate::scene::shape_distance(&sa.shape, &g.x[a], sb, &xb),
+                below,
+            )
         };
-        if inside && d > 0.0 {
-            return -d;
+        let d = distance(below);
+        // Clear of the surface: wholly outside or wholly inside, as its centre is.
+        if may_be_inside
+            && d > 0.0
+            && inside_closed_mesh(
+                tri,
+                to_glam(&(xb.inverse() * nalgebra::Point3::from(g.c[a])).coords),
+            )
+        {
+            return -(if d < below {
+                d
+            } else {
+                distance(f64::INFINITY)
+            });
         }
         d
     }
@@ -1810,85 +1708,6 @@ mod tests {
         assert!(
             hits > 0 && hits < 200,
             "{hits} of 200 random states collide"
-        );
-    }
-}
-
-#[cfg(test)]
-mod mesh_tests {
-    use super::*;
-    use rand_chacha::ChaCha8Rng;
-
-    /// The pruned mesh distance equals the smallest per-triangle distance (the same GJK
-    /// queries, all of them), for every link at random configurations around the fixture.
-    #[test]
-    fn mesh_distance_is_the_smallest_triangle_distance() {
-        let s = crate::scenario::Scenario::load(std::path::Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/scenarios/fixture.toml"
-        )))
-        .unwrap();
-        let rm = RobotCollisionModel::new(s.robot.clone());
-        let (mshape, mpose) = s.obstacles[0].shape.to_parry().unwrap();
-        let tri = mshape.as_trimesh().unwrap();
-        let mut rng = ChaCha8Rng::seed_from_u64(21);
-        let mut kin = KinematicsData::new(&rm.robot);
-        let (lo, hi) = (rm.robot.lower_limits(), rm.robot.upper_limits());
-        let (mut near, mut touching) = (0, 0);
-        for k in 0..60 {
-            // around the task's start, goal and between, with some spread
-            let w = k as f64 / 59.0;
-            let q = (s.start.q * (1.0 - w) + s.goal.q * w)
-                .zip_map(&lo.zip_map(&hi, |l, h| (l, h)), |q, (l, h)| {
-                    (q + rng.random_range(-0.3..0.3)).clamp(l, h)
-                });
-            forward_kinematics(&rm.robot, &mut kin, &q);
-            for sh in rm.shapes.iter().filter(|sh| sh.joints > 0) {
-                let x = kin.x_wl[sh.link] * sh.x_ls;
-                let seg = sh
-                    .capsule
-                    .0
-                    .map(|p| (kin.x_wl[sh.link] * nalgebra::Point3::from(p)).coords);
-                let fast = mesh_distance(
-                    tri,
-                    &mpose,
-                    sh.shape.as_ref(),
-                    &x,
-                    &seg,
-                    sh.capsule.1,
-                    f64::INFINITY,
-                );
-                let culled =
-                    mesh_distance(tri, &mpose, sh.shape.as_ref(), &x, &seg, sh.capsule.1, 0.03);
-                assert!(
-                    culled == fast || (culled == 0.03 && fast >= 0.03),
-                    "{culled} {fast}"
-                );
-                let p12 = to_pose(&(mpose.inverse() * x));
-                let brute = (0..tri.num_triangles() as u32)
-                    .map(|i| {
-                        parry3d_f64::query::distance(
-                            &parry3d_f64::math::Pose::IDENTITY,
-                            &tri.triangle(i),
-                            &p12,
-                            sh.shape.as_ref(),
-                        )
-                        .unwrap()
-                        .distance
-                    })
-                    .fold(f64::INFINITY, f64::min);
-                assert!(
-                    (fast - brute).abs() <= 1e-12,
-                    "{}: {fast} vs {brute}",
-                    sh.name
-                );
-                near += (brute < 0.05) as usize;
-                touching += (brute == 0.0) as usize;
-            }
-        }
-        assert!(
-            near > 20 && touching > 0,
-            "near {near}, touching {touching}"
         );
     }
 }

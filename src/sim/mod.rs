@@ -3,4 +3,5 @@
 
 pub mod check;
 pub mod execute;
+pub mod mesh_query;
 pub mod physics;

@@ -1,0 +1,693 @@
+//! Exact distances between a link's convex collision shape and a triangle mesh (parry3d-f64),
+//! faster than parry's own query: closed-form capsule and cylinder distances to triangles
+//! where they are exact, cheap lower bounds that prune the mesh's BVH, and parry's GJK
+//! only for the triangles left; and an inside test for closed meshes (a parry `TriMesh` is
+//! hollow). Algorithms only: no I/O. Units: metres.
+
+use crate::math::{Iso3, Vec3, to_glam, to_pose};
+use crate::robot::model::ShapeKind;
+
+type V = parry3d_f64::math::Vector;
+
+/// Distance from point `p` to the segment `s`.
+pub fn point_segment_distance(p: &V, s: &[V; 2]) -> f64 {
+    let d = s[1] - s[0];
+    let l2 = d.length_squared();
+    let t = if l2 > 0.0 {
+        ((p - s[0]).dot(d) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p - (s[0] + d * t)).length()
+}
+
+/// Distance between a segment and a triangle (m). When they do not cross, a closest pair of
+/// points has one on a triangle edge or at a segment end, so the distance is the smallest of
+/// the segment's distances to the three edges and its end points' distances to the triangle
+/// (each a distance between points of both, so none is below the true one).
+pub fn segment_triangle_distance(seg: &[V; 2], tri: &parry3d_f64::shape::Triangle) -> f64 {
+    use parry3d_f64::query::PointQuery;
+    let n = tri.scaled_normal();
+    let (sa, sb) = ((seg[0] - tri.a).dot(n), (seg[1] - tri.a).dot(n));
+    if sa * sb <= 0.0 && sa != sb {
+        // the segment meets the plane: inside the triangle means crossing it
+        let x = seg[0] + (seg[1] - seg[0]) * (sa / (sa - sb));
+        if tri.distance_to_local_point(x, true) <= 1e-12 {
+            return 0.0;
+        }
+    }
+    let ends = tri
+        .distance_to_local_point(seg[0], true)
+        .min(tri.distance_to_local_point(seg[1], true));
+    [[tri.a, tri.b], [tri.b, tri.c], [tri.c, tri.a]]
+        .into_iter()
+        .map(|e| segment_segment_distance(seg, &e))
+        .fold(ends, f64::min)
+}
+
+/// Distance between two segments.
+fn segment_segment_distance(a: &[V; 2], b: &[V; 2]) -> f64 {
+    use parry3d_f64::shape::SegmentPointLocation;
+    let (la, lb) = parry3d_f64::query::details::closest_points_segment_segment_with_locations_nD(
+        (&a[0], &a[1]),
+        (&b[0], &b[1]),
+    );
+    let at = |l: SegmentPointLocation, s: &[V; 2]| match l {
+        SegmentPointLocation::OnVertex(0) => s[0],
+        SegmentPointLocation::OnVertex(_) => s[1],
+        SegmentPointLocation::OnEdge([u, w]) => s[0] * u + s[1] * w,
+    };
+    (at(la, a) - at(lb, b)).length()
+}
+
+/// A solid cylinder: its axis runs from `a` along the unit vector `u` for `len` (> 0), and its
+/// radius is `r`.
+#[derive(Debug, Clone, Copy)]
+pub struct AxisCylinder {
+    pub a: V,
+    pub u: V,
+    pub len: f64,
+    pub r: f64,
+}
+
+impl AxisCylinder {
+    /// The cylinder of axis `seg` and radius `r` (none for a zero-length axis).
+    pub fn new(seg: &[V; 2], r: f64) -> Option<Self> {
+        let axis = seg[1] - seg[0];
+        let len = axis.length();
+        (len > 0.0).then(|| AxisCylinder {
+            a: seg[0],
+            u: axis / len,
+            len,
+            r,
+        })
+    }
+
+    /// The distance from `q` to the cylinder (0 inside) and its gradient: the unit vector from
+    /// `q`'s nearest point of the cylinder to `q` (zero inside). In closed form: clamp the
+    /// axial coordinate to the axis and the radial distance to the radius.
+    pub fn distance_and_gradient(&self, q: V) -> (f64, V) {
+        let v = q - self.a;
+        let h = v.dot(self.u);
+        let w = v - self.u * h;
+        let rho = w.length();
+        let nearest = self.a
+            + self.u * h.clamp(0.0, self.len)
+            + if rho > self.r { w * (self.r / rho) } else { w };
+        let gap = q - nearest;
+        let d = gap.length();
+        if d == 0.0 {
+            (0.0, V::ZERO)
+        } else {
+            (d, gap / d)
+        }
+    }
+
+    /// A lower bound on the distance to the points of the box of centre `c` and half extents
+    /// `half`: the distance to a convex set is convex, so above its tangent plane at `c`,
+    /// whose least value over the box is at a corner (0 if `c` is in the cylinder).
+    pub fn box_bound(&self, c: V, half: V) -> f64 {
+        let (phi, g) = self.distance_and_gradient(c);
+        phi - g.abs().dot(half)
+    }
+
+    /// A lower bound on the distance to triangle `tri` from the tangent plane at a point `c`
+    /// (see [`Self::box_bound`]): least at a vertex.
+    pub fn triangle_bound(&self, c: V, tri: &parry3d_f64::shape::Triangle) -> f64 {
+        let (phi, g) = self.distance_and_gradient(c);
+        phi + g.dot(tri.a - c).min(g.dot(tri.b - c)).min(g.dot(tri.c - c))
+    }
+
+    /// A point of the cylinder farthest along `w` (largest `x . w`).
+    fn support(&self, w: V) -> V {
+        let wu = w.dot(self.u);
+        let end = if wu >= 0.0 {
+            self.a + self.u * self.len
+        } else {
+            self.a
+        };
+        let perp = w - self.u * wu;
+        let l = perp.length();
+        if l > 0.0 {
+            end + perp * (self.r / l)
+        } else {
+            end
+        }
+    }
+
+    /// The least distance to the segment from `p0` (distance `f0`, slope `g0 < 0` along
+    /// `p1 - p0`) to `p1` (`f1`, slope `g1 > 0`), and its parameter, unless it is surely no
+    /// less than `cutoff` (then `None`). The distance is convex along the segment and
+    /// continuously differentiable where positive, so its minimum is where the slope vanishes
+    /// and lies above both end tangents: their crossing bounds it from below. False position
+    /// (Illinois) on the slope narrows the bracket until the best value found is within
+    /// 1e-12 m of that bound, or the bracket is below 1e-10 m long (the value then exceeds the
+    /// minimum by less than the slope times the bracket).
+    fn edge_minimum(
+        &self,
+        p0: V,
+        p1: V,
+        (f0, g0): (f64, f64),
+        (f1, g1): (f64, f64),
+        cutoff: f64,
+    ) -> Option<(f64, f64)> {
+        let d = p1 - p0;
+        let length = d.length();
+        // tangents f0 + g0 s and f1 + g1 (s - 1) cross at s = (f1 - g1 - f0) / (g0 - g1)
+        let floor = |(l, fl, gl): (f64, f64, f64), (h, fh, gh): (f64, f64, f64)| {
+            let s = ((fh - gh * h) - (fl - gl * l)) / (gl - gh);
+            fl + gl * (s - l)
+        };
+        let (mut lo, mut hi) = ((0.0, f0, g0), (1.0, f1, g1));
+        let mut best = if f0 <= f1 { (f0, 0.0) } else { (f1, 1.0) };
+        // Illinois: the slopes used for the next guess, halved at a bracket end kept twice
+        let (mut glo, mut ghi) = (g0, g1);
+        let mut last = 0i8;
+        for _ in 0..100 {
+            let bound = floor(lo, hi);
+            if bound >= cutoff {
+                return None;
+            }
+            if best.0 - bound <= 1e-12 || (hi.0 - lo.0) * length <= 1e-10 {
+                break;
+            }
+            let s = (lo.0 * ghi - hi.0 * glo) / (ghi - glo);
+            let s = if s > lo.0 && s < hi.0 {
+                s
+            } else {
+                0.5 * (lo.0 + hi.0)
+            };
+            let (fs, g) = self.distance_and_gradient(p0 + d * s);
+            let gs = g.dot(d);
+            if fs < best.0 {
+                best = (fs, s);
+            }
+            if fs == 0.0 || gs == 0.0 {
+                break;
+            }
+            if gs < 0.0 {
+                lo = (s, fs, gs);
+                glo = gs;
+                if last < 0 {
+                    ghi *= 0.5;
+                }
+                last = -1;
+            } else {
+                hi = (s, fs, gs);
+                ghi = gs;
+                if last > 0 {
+                    glo *= 0.5;
+                }
+                last = 1;
+            }
+        }
+        Some(best)
+    }
+
+    /// Distance to a triangle (m; 0 when they meet), and a point of the triangle at that
+    /// distance from the cylinder, unless the triangle is no nearer than `cutoff` (then
+    /// possibly a value no less than `cutoff` instead). A closest pair of points has the
+    /// triangle's point inside the triangle or on its boundary. Inside: the pair is then
+    /// normal to the triangle's plane, which holds the cylinder on one side, and the
+    /// cylinder's point nearest to that plane projects into the triangle (or, if it does not,
+    /// so does a point of one of its edges, for a face or line of the cylinder parallel to the
+    /// plane, found on the edges). When the cylinder crosses the plane, the point where the
+    /// segment between its two extreme points crosses it is in both if inside the triangle;
+    /// otherwise the crossing region either meets an edge or misses the triangle. Then the
+    /// boundary decides: the vertices, and each edge along which the distance falls away from
+    /// both ends ([`Self::edge_minimum`]).
+    pub fn triangle_distance(&self, tri: &parry3d_f64::shape::Triangle, cutoff: f64) -> (f64, V) {
+        let n = tri.scaled_normal();
+        let nl = n.length();
+        if nl > 0.0 {
+            let nh = n / nl;
+            let inside = |x: V| {
+                [[tri.a, tri.b], [tri.b, tri.c], [tri.c, tri.a]]
+                    .into_iter()
+                    .all(|[e0, e1]| (e1 - e0).cross(x - e0).dot(n) >= 0.0)
+            };
+            let (top, bottom) = (self.support(nh), self.support(-nh));
+            let (st, sb) = ((top - tri.a).dot(nh), (bottom - tri.a).dot(nh));
+            if sb > 0.0 {
+                let x = bottom - nh * sb;
+                if inside(x) {
+                    return (sb, x);
+                }
+            } else if st < 0.0 {
+                let x = top - nh * st;
+                if inside(x) {
+                    return (-st, x);
+                }
+            } else {
+                let x = bottom + (top - bottom) * (sb / (sb - st));
+                if inside(x) {
+                    return (0.0, x);
+                }
+            }
+        }
+        let v = [tri.a, tri.b, tri.c];
+        let at = v.map(|p| self.distance_and_gradient(p));
+        let mut best = (0..3)
+            .map(|i| (at[i].0, v[i]))
+            .fold((f64::INFINITY, tri.a), |b, e| if e.0 < b.0 { e } else { b });
+        if best.0 == 0.0 {
+            return best;
+        }
+        for (i, j) in [(0, 1), (1, 2), (2, 0)] {
+            let d = v[j] - v[i];
+            let (gi, gj) = (at[i].1.dot(d), at[j].1.dot(d));
+            if gi >= 0.0 || gj <= 0.0 {
+                continue; // least at an end: a vertex
+            }
+            if let Some((f, s)) =
+                self.edge_minimum(v[i], v[j], (at[i].0, gi), (at[j].0, gj), cutoff.min(best.0))
+                && f < best.0
+            {
+                best = (f, v[i] + d * s);
+            }
+        }
+        best
+    }
+}
+
+/// What a link shape is, for [`mesh_distance`]: how its bounding capsule relates to it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Solid {
+    /// A capsule or a ball: the shape is its capsule, so the capsule's distance to a triangle
+    /// (its segment's, minus the radius) is the shape's.
+    Rounded,
+    /// A cylinder: the capsule's segment is its axis and its radius the cylinder's
+    /// ([`AxisCylinder`]).
+    Cylinder,
+    /// A box: the capsule holds it, so its distance bounds the shape's from below; parry's
+    /// GJK gives the distance.
+    Other,
+}
+
+impl Solid {
+    pub fn of(kind: &ShapeKind) -> Self {
+        match kind {
+            ShapeKind::Capsule { .. } | ShapeKind::Sphere { .. } => Solid::Rounded,
+            ShapeKind::Cylinder { .. } => Solid::Cylinder,
+            ShapeKind::Box { .. } => Solid::Other,
+        }
+    }
+}
+
+/// Exact distance between a convex link shape at `x_shape` and a triangle mesh at `x_mesh`
+/// (m; 0 when touching): the smallest of its triangle distances, like parry's own query, by a
+/// best-first walk of the mesh's BVH, but with tighter bounds than the Minkowski sum of
+/// bounding boxes alone (loose for a long tilted link) and closed-form distances:
+/// - a node counts when the distance from its bounding sphere to the shape's bounding capsule
+///   (`seg_world`, `radius`), and for a cylinder its tangent-plane bound
+///   ([`AxisCylinder::box_bound`]), lie below the best distance so far;
+/// - so does a triangle, by its bounding sphere, then the cylinder's tangent-plane bound
+///   ([`AxisCylinder::triangle_bound`]) or the capsule's distance;
+/// - its distance is then the closed form for cylinders ([`AxisCylinder::triangle_distance`])
+///   and capsules or balls (the capsule's distance), parry's GJK for boxes.
+///
+/// Every bound is a lower bound, so no triangle that could be nearest is skipped. With a
+/// finite `below`, a shape no nearer than that gets `below` (a lower bound) instead of its
+/// distance.
+#[allow(clippy::too_many_arguments)]
+pub fn mesh_distance(
+    mesh: &parry3d_f64::shape::TriMesh,
+    x_mesh: &Iso3,
+    shape: &dyn parry3d_f64::shape::Shape,
+    solid: Solid,
+    x_shape: &Iso3,
+    seg_world: &[Vec3; 2],
+    radius: f64,
+    below: f64,
+) -> f64 {
+    use parry3d_f64::bounding_volume::Aabb;
+    let inv = x_mesh.inverse();
+    let pose12 = to_pose(&(inv * x_shape));
+    let seg = seg_world.map(|p| to_glam(&(inv * nalgebra::Point3::from(p)).coords));
+    let aabb2 = shape.compute_aabb(&pose12);
+    let cylinder = match solid {
+        Solid::Cylinder => AxisCylinder::new(&seg, radius),
+        _ => None,
+    };
+    let node_bound = |node: &parry3d_f64::partitioning::BvhNode, _: f64| {
+        let msum = Aabb {
+            mins: node.mins() - aabb2.maxs,
+            maxs: node.maxs() - aabb2.mins,
+        };
+        let centre = node.center();
+        let half = 0.5 * (node.maxs() - node.mins());
+        let sphere = point_segment_distance(&centre, &seg) - half.length() - radius;
+        let b = msum.distance_to_origin().max(sphere);
+        match cylinder {
+            Some(c) => b.max(c.box_bound(centre, half)),
+            None => b,
+        }
+    };
+    let gjk = |i: u32| {
+        parry3d_f64::query::distance(
+            &parry3d_f64::math::Pose::IDENTITY,
+            &mesh.triangle(i),
+            &pose12,
+            shape,
+        )
+        .map_or(f64::INFINITY, |d| d.distance)
+    };
+    let best = mesh.bvh().find_best(below, node_bound, |i, best: f64| {
+        let tri = mesh.triangle(i);
+        let centre = (tri.a + tri.b + tri.c) / 3.0;
+        let size = (tri.a - centre)
+            .length()
+            .max((tri.b - centre).length())
+            .max((tri.c - centre).length());
+        if point_segment_distance(&centre, &seg) - size - radius >= best {
+            return None;
+        }
+        if let Some(c) = cylinder {
+            return (c.triangle_bound(centre, &tri) < best)
+                .then(|| c.triangle_distance(&tri, best).0);
+        }
+        let capsule = (segment_triangle_distance(&seg, &tri) - radius).max(0.0);
+        match solid {
+            _ if capsule >= best => None,
+            Solid::Rounded => Some(capsule),
+            _ => Some(gjk(i)),
+        }
+    });
+    best.map_or(below, |(_, d)| d)
+}
+
+/// Whether the point `p` (mesh frame) lies inside the solid bounded by `mesh`, a closed
+/// triangle mesh whose triangles face outwards (parry's [`TriMeshFlags::ORIENTED`]
+/// convention), by a ray cast: the first surface crossing of a ray from `p` is an exit when
+/// the ray leaves through the triangle's front. A crossing is trusted only through a
+/// triangle's interior, away from its edges, and not grazing; otherwise the next of a few
+/// fixed directions is tried, and parry's projection test (which settles every case with the
+/// mesh's pseudo-normals, at a few times the cost) decides if none serves. A ray that meets
+/// nothing leaves from outside.
+///
+/// [`TriMeshFlags::ORIENTED`]: parry3d_f64::shape::TriMeshFlags::ORIENTED
+pub fn inside_closed_mesh(
+    mesh: &parry3d_f64::shape::TriMesh,
+    p: parry3d_f64::math::Vector,
+) -> bool {
+    use parry3d_f64::math::Vector;
+    use parry3d_f64::query::{PointQuery, Ray, RayCast};
+    // unit directions in general position (no axis, no symmetry plane of a lathed part)
+    const DIRS: [[f64; 3]; 4] = [
+        [
+            0.267_261_241_912_424_4,
+            0.534_522_483_824_848_8,
+            0.801_783_725_737_273_2,
+        ],
+        [
+            -0.620_173_672_946_042_4,
+            0.248_069_469_178_417,
+            0.744_208_407_535_250_9,
+        ],
+        [
+            0.455_842_305_838_552_3,
+            -0.683_763_458_757_828_4,
+            0.569_802_882_298_190_3,
+        ],
+        [
+            0.381_000_381_000_571_5,
+            0.127_000_127_000_190_5,
+            -0.915_000_915_001_372_5,
+        ],
+    ];
+    for d in DIRS {
+        let dir = Vector::new(d[0], d[1], d[2]);
+        let ray = Ray::new(p, dir);
+        let Some(hit) = mesh.cast_local_ray_and_get_normal(&ray, f64::MAX, false) else {
+            return false;
+        };
+        let tri = mesh.triangle(hit.subshape);
+        let n = tri.scaled_normal();
+        let area2 = n.length();
+        if area2 == 0.0 {
+            continue;
+        }
+        let cos = dir.dot(n) / area2;
+        let x = ray.point_at(hit.time_of_impact);
+        // the hit's distance to each edge, relative to the triangle's size
+        let size = (tri.b - tri.a)
+            .length()
+            .max((tri.c - tri.b).length())
+            .max((tri.a - tri.c).length());
+        let interior = [[tri.a, tri.b], [tri.b, tri.c], [tri.c, tri.a]]
+            .into_iter()
+            .all(|[e0, e1]| {
+                let e = e1 - e0;
+                (e.cross(x - e0)).dot(n) / (area2 * e.length()) > 1e-6 * size
+            });
+        if interior && cos.abs() > 1e-3 {
+            return cos > 0.0;
+        }
+    }
+    mesh.contains_local_point(p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::to_pose;
+    use crate::robot::KinematicsData;
+    use crate::robot::kinematics::forward_kinematics;
+    use crate::sim::check::RobotCollisionModel;
+    use parry3d_f64::math::Vector;
+    use parry3d_f64::query::PointQuery;
+    use parry3d_f64::shape::{Cylinder, Triangle};
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// Whether `d` is no farther than parry's GJK distance `gjk`, which is the distance of a
+    /// pair of points it found, and near it. GJK stops on a relative gap between its bounds
+    /// (`sqrt(10 eps)`, about 5e-8), but against a cylinder's flat end it can stop early:
+    /// seen up to 2.3e-3 (relative) above the closed form, e.g. 0.0432123 m against
+    /// 0.0432020 m, where sampling the triangle finely found a pair of points at the closed
+    /// form's distance.
+    fn agrees_with_gjk(d: f64, gjk: f64) -> bool {
+        d <= gjk + 1e-10 && d >= gjk * (1.0 - 1e-2) - 1e-10
+    }
+
+    /// The closed-form cylinder-triangle distance is the distance of a pair of points (a
+    /// point of the triangle at that distance from the cylinder), no farther than parry's GJK
+    /// pair and near it, 0 exactly when parry finds them intersecting; with a cutoff it is the
+    /// same or no less than the cutoff; and the tangent-plane bounds (of the triangle, of its
+    /// bounding box) and the capsule's distance never exceed it. Over random cylinders and
+    /// triangles, near and far, crossing and not: each way out (a face, an edge, a vertex)
+    /// is taken often.
+    #[test]
+    fn cylinder_triangle_distance_is_exact_and_bounded() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let mut v = |s: f64| {
+            Vector::new(
+                rng.random_range(-s..s),
+                rng.random_range(-s..s),
+                rng.random_range(-s..s),
+            )
+        };
+        let (mut face, mut boundary, mut touching) = (0, 0, 0);
+        for _ in 0..20_000 {
+            let (half, radius) = (0.01 + v(0.1).x.abs(), 0.01 + v(0.05).x.abs());
+            let axis = v(1.0).normalize();
+            let centre = v(0.1);
+            let seg = [centre - axis * half, centre + axis * half];
+            let tri = Triangle::new(v(0.2), v(0.2), v(0.2));
+            // parry's cylinder is along y: turn y onto the axis
+            let pose = parry3d_f64::math::Pose::from_parts(
+                centre,
+                parry3d_f64::math::Rotation::from_rotation_arc(Vector::Y, axis),
+            );
+            let parry_cylinder = Cylinder::new(half, radius);
+            let id = parry3d_f64::math::Pose::IDENTITY;
+            let gjk = parry3d_f64::query::distance(&id, &tri, &pose, &parry_cylinder)
+                .unwrap()
+                .distance;
+            let cylinder = AxisCylinder::new(&seg, radius).unwrap();
+            let (closed, witness) = cylinder.triangle_distance(&tri, f64::INFINITY);
+            // no nearer than the truth: a point of the triangle at that distance (rounding
+            // aside) ...
+            let on_triangle = tri.distance_to_local_point(witness, true);
+            let at = cylinder.distance_and_gradient(witness).0;
+            assert!(
+                on_triangle <= 1e-12 && (at - closed).abs() <= 1e-12,
+                "{on_triangle} {at} {closed}"
+            );
+            // ... and no farther than GJK's pair of points
+            assert!(
+                agrees_with_gjk(closed, gjk),
+                "closed form {closed} vs {gjk}"
+            );
+            let meet = parry3d_f64::query::intersection_test(&id, &tri, &pose, &parry_cylinder)
+                .unwrap()
+                .intersecting;
+            // meeting within rounding: 0 or a few ulps of the shapes' size
+            assert!(
+                if meet { closed <= 1e-12 } else { closed > 0.0 },
+                "closed form {closed}, intersecting {meet}"
+            );
+            let cutoff = gjk * 0.9 + 0.001;
+            let cut = cylinder.triangle_distance(&tri, cutoff).0;
+            assert!(
+                cut == closed || (cut >= cutoff && closed >= cutoff - 1e-12),
+                "{cut} {closed}"
+            );
+            let c = (tri.a + tri.b + tri.c) / 3.0;
+            let half_box = (tri.a.max(tri.b).max(tri.c) - tri.a.min(tri.b).min(tri.c)) * 0.5;
+            let box_centre = (tri.a.max(tri.b).max(tri.c) + tri.a.min(tri.b).min(tri.c)) * 0.5;
+            for (name, bound) in [
+                ("triangle tangent", cylinder.triangle_bound(c, &tri)),
+                ("box tangent", cylinder.box_bound(box_centre, half_box)),
+                ("capsule", segment_triangle_distance(&seg, &tri) - radius),
+            ] {
+                assert!(
+                    bound <= closed + 1e-12,
+                    "{name} bound {bound} above {closed}"
+                );
+            }
+            // where the closest point of the triangle lies
+            if closed > 0.0 {
+                let interior = [[tri.a, tri.b], [tri.b, tri.c], [tri.c, tri.a]]
+                    .into_iter()
+                    .all(|[e0, e1]| {
+                        segment_segment_distance(&[witness, witness], &[e0, e1]) > 1e-9
+                    });
+                if interior { face += 1 } else { boundary += 1 }
+            } else {
+                touching += 1;
+            }
+        }
+        assert!(
+            face > 1000 && boundary > 5000 && touching > 500,
+            "{face} {boundary} {touching}"
+        );
+    }
+
+    /// The ray-cast inside test agrees with parry's projection test (pseudo-normals) on points
+    /// in and around the fixture, many of them inside and near its surface.
+    #[test]
+    fn inside_test_agrees_with_parrys_projection() {
+        let s = crate::scenario::Scenario::load(std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/scenarios/fixture.toml"
+        )))
+        .unwrap();
+        let (shape, _) = s.obstacles[0].shape.to_parry().unwrap();
+        let mesh = shape.as_trimesh().unwrap();
+        let (lo, hi) = s.obstacles[0].shape.aabb();
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let (mut inside, mut near) = (0, 0);
+        for _ in 0..20_000 {
+            let p = Vector::new(
+                rng.random_range(lo.x - 0.01..hi.x + 0.01),
+                rng.random_range(lo.y - 0.01..hi.y + 0.01),
+                rng.random_range(lo.z - 0.01..hi.z + 0.01),
+            );
+            let expected = mesh.contains_local_point(p);
+            assert_eq!(inside_closed_mesh(mesh, p), expected, "at {p:?}");
+            inside += expected as usize;
+            near += (mesh.distance_to_local_point(p, false) < 1e-3) as usize;
+        }
+        assert!(inside > 2000 && near > 200, "inside {inside}, near {near}");
+    }
+
+    /// The pruned mesh distance equals the smallest closed-form distance over all triangles,
+    /// and agrees with the smallest per-triangle GJK distance, for every link at random
+    /// configurations around the fixture.
+    #[test]
+    fn mesh_distance_is_the_smallest_triangle_distance() {
+        let s = crate::scenario::Scenario::load(std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/scenarios/fixture.toml"
+        )))
+        .unwrap();
+        let rm = RobotCollisionModel::new(s.robot.clone());
+        let (mshape, mpose) = s.obstacles[0].shape.to_parry().unwrap();
+        let tri = mshape.as_trimesh().unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        let mut kin = KinematicsData::new(&rm.robot);
+        let (lo, hi) = (rm.robot.lower_limits(), rm.robot.upper_limits());
+        let (mut near, mut touching) = (0, 0);
+        for k in 0..60 {
+            // around the task's start, goal and between, with some spread
+            let w = k as f64 / 59.0;
+            let q = (s.start.q * (1.0 - w) + s.goal.q * w)
+                .zip_map(&lo.zip_map(&hi, |l, h| (l, h)), |q, (l, h)| {
+                    (q + rng.random_range(-0.3..0.3)).clamp(l, h)
+                });
+            forward_kinematics(&rm.robot, &mut kin, &q);
+            for sh in rm.shapes.iter().filter(|sh| sh.joints > 0) {
+                let x = kin.x_wl[sh.link] * sh.x_ls;
+                let seg = sh
+                    .capsule
+                    .0
+                    .map(|p| (kin.x_wl[sh.link] * nalgebra::Point3::from(p)).coords);
+                let fast = mesh_distance(
+                    tri,
+                    &mpose,
+                    sh.shape.as_ref(),
+                    Solid::of(&sh.kind.0),
+                    &x,
+                    &seg,
+                    sh.capsule.1,
+                    f64::INFINITY,
+                );
+                let culled = mesh_distance(
+                    tri,
+                    &mpose,
+                    sh.shape.as_ref(),
+                    Solid::of(&sh.kind.0),
+                    &x,
+                    &seg,
+                    sh.capsule.1,
+                    0.03,
+                );
+                assert!(
+                    culled == fast || (culled == 0.03 && fast >= 0.03),
+                    "{culled} {fast}"
+                );
+                let p12 = to_pose(&(mpose.inverse() * x));
+                let brute = (0..tri.num_triangles() as u32)
+                    .map(|i| {
+                        parry3d_f64::query::distance(
+                            &parry3d_f64::math::Pose::IDENTITY,
+                            &tri.triangle(i),
+                            &p12,
+                            sh.shape.as_ref(),
+                        )
+                        .unwrap()
+                        .distance
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    agrees_with_gjk(fast, brute),
+                    "{}: {fast} vs {brute}",
+                    sh.name
+                );
+                // the robot's shapes are cylinders: the same closed form on every triangle
+                let local =
+                    seg.map(|p| to_glam(&(mpose.inverse() * nalgebra::Point3::from(p)).coords));
+                let cylinder = AxisCylinder::new(&local, sh.capsule.1).unwrap();
+                let closed = (0..tri.num_triangles() as u32)
+                    .map(|i| {
+                        cylinder
+                            .triangle_distance(&tri.triangle(i), f64::INFINITY)
+                            .0
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    (fast - closed).abs() <= 1e-12,
+                    "{}: {fast} vs every triangle's {closed}",
+                    sh.name
+                );
+                near += (brute < 0.05) as usize;
+                touching += (brute == 0.0) as usize;
+            }
+        }
+        assert!(
+            near > 20 && touching > 0,
+            "near {near}, touching {touching}"
+        );
+    }
+}
