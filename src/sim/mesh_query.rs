@@ -118,6 +118,18 @@ impl AxisCylinder {
         phi + g.dot(tri.a - c).min(g.dot(tri.b - c)).min(g.dot(tri.c - c))
     }
 
+    /// The cylinder's axis-aligned bounding box: the axis's, grown by `r sqrt(1 - u_i^2)`
+    /// along each axis `i` (the end disks' extent).
+    pub fn aabb(&self) -> parry3d_f64::bounding_volume::Aabb {
+        let b = self.a + self.u * self.len;
+        let grow = V::new(
+            (1.0 - self.u.x * self.u.x).max(0.0).sqrt(),
+            (1.0 - self.u.y * self.u.y).max(0.0).sqrt(),
+            (1.0 - self.u.z * self.u.z).max(0.0).sqrt(),
+        ) * self.r;
+        parry3d_f64::bounding_volume::Aabb::new(self.a.min(b) - grow, self.a.max(b) + grow)
+    }
+
     /// A point of the cylinder farthest along `w` (largest `x . w`).
     fn support(&self, w: V) -> V {
         let wu = w.dot(self.u);
@@ -324,23 +336,30 @@ pub fn mesh_distance(
     let inv = x_mesh.inverse();
     let pose12 = to_pose(&(inv * x_shape));
     let seg = seg_world.map(|p| to_glam(&(inv * nalgebra::Point3::from(p)).coords));
-    let aabb2 = shape.compute_aabb(&pose12);
     let cylinder = match solid {
         Solid::Cylinder => AxisCylinder::new(&seg, radius),
         _ => None,
     };
-    let node_bound = |node: &parry3d_f64::partitioning::BvhNode, _: f64| {
+    let aabb2 = match cylinder {
+        Some(c) => c.aabb(),
+        None => shape.compute_aabb(&pose12),
+    };
+    // cheapest first: a bound already at the best so far settles the node
+    let node_bound = |node: &parry3d_f64::partitioning::BvhNode, best: f64| {
         let msum = Aabb {
             mins: node.mins() - aabb2.maxs,
             maxs: node.maxs() - aabb2.mins,
-        };
+        }
+        .distance_to_origin();
+        if msum >= best {
+            return msum;
+        }
         let centre = node.center();
         let half = 0.5 * (node.maxs() - node.mins());
-        let sphere = point_segment_distance(&centre, &seg) - half.length() - radius;
-        let b = msum.distance_to_origin().max(sphere);
         match cylinder {
-            Some(c) => b.max(c.box_bound(centre, half)),
-            None => b,
+            // above the bounding spheres' distance (the gradient is a unit vector)
+            Some(c) => msum.max(c.box_bound(centre, half)),
+            None => msum.max(point_segment_distance(&centre, &seg) - half.length() - radius),
         }
     };
     let gjk = |i: u32| {
@@ -355,16 +374,17 @@ pub fn mesh_distance(
     let best = mesh.bvh().find_best(below, node_bound, |i, best: f64| {
         let tri = mesh.triangle(i);
         let centre = (tri.a + tri.b + tri.c) / 3.0;
+        if let Some(c) = cylinder {
+            // above the bounding sphere's distance too (the gradient is a unit vector)
+            return (c.triangle_bound(centre, &tri) < best)
+                .then(|| c.triangle_distance(&tri, best).0);
+        }
         let size = (tri.a - centre)
             .length()
             .max((tri.b - centre).length())
             .max((tri.c - centre).length());
         if point_segment_distance(&centre, &seg) - size - radius >= best {
             return None;
-        }
-        if let Some(c) = cylinder {
-            return (c.triangle_bound(centre, &tri) < best)
-                .then(|| c.triangle_distance(&tri, best).0);
         }
         let capsule = (segment_triangle_distance(&seg, &tri) - radius).max(0.0);
         match solid {
@@ -456,7 +476,7 @@ mod tests {
     use crate::sim::check::RobotCollisionModel;
     use parry3d_f64::math::Vector;
     use parry3d_f64::query::PointQuery;
-    use parry3d_f64::shape::{Cylinder, Triangle};
+    use parry3d_f64::shape::{Cylinder, Shape, Triangle};
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -474,7 +494,8 @@ mod tests {
     /// point of the triangle at that distance from the cylinder), no farther than parry's GJK
     /// pair and near it, 0 exactly when parry finds them intersecting; with a cutoff it is the
     /// same or no less than the cutoff; and the tangent-plane bounds (of the triangle, of its
-    /// bounding box) and the capsule's distance never exceed it. Over random cylinders and
+    /// bounding box) and the capsule's distance never exceed it; its bounding box is parry's.
+    /// Over random cylinders and
     /// triangles, near and far, crossing and not: each way out (a face, an edge, a vertex)
     /// is taken often.
     #[test]
@@ -505,6 +526,12 @@ mod tests {
                 .unwrap()
                 .distance;
             let cylinder = AxisCylinder::new(&seg, radius).unwrap();
+            let (ours, parrys) = (cylinder.aabb(), parry_cylinder.compute_aabb(&pose));
+            assert!(
+                (ours.mins - parrys.mins).abs().max_element() <= 1e-12
+                    && (ours.maxs - parrys.maxs).abs().max_element() <= 1e-12,
+                "{ours:?} vs {parrys:?}"
+            );
             let (closed, witness) = cylinder.triangle_distance(&tri, f64::INFINITY);
             // no nearer than the truth: a point of the triangle at that distance (rounding
             // aside) ...
