@@ -46,7 +46,9 @@ use crate::robot::kinematics::forward_kinematics;
 use crate::robot::model::{LinkJoint, ShapeKind};
 use crate::robot::{KinematicsData, RobotModel};
 use crate::scene::{Obstacle, ObstacleShape, link_shape_to_parry};
-use crate::sim::mesh_query::{Solid, inside_closed_mesh, mesh_distance};
+use crate::sim::exact_distance::{
+    AxisCylinder, Solid, cylinder_pair_distance, inside_closed_mesh, mesh_distance,
+};
 use crate::trajectory::Trajectory;
 use parry3d_f64::shape::{HalfSpace, SharedShape};
 use rand::{RngExt, SeedableRng};
@@ -927,6 +929,15 @@ impl ExactChecker {
         self.exact_below(g, a, other, f64::INFINITY)
     }
 
+    /// Shape `i` at `g` as an [`AxisCylinder`] (world frame), if it is a cylinder.
+    fn cylinder(&self, g: &StateGeom, i: usize) -> Option<AxisCylinder> {
+        let s = &self.robot.shapes[i];
+        match Solid::of(&s.kind.0) {
+            Solid::Cylinder => AxisCylinder::new(&g.seg[i].map(|p| to_glam(&p)), s.capsule.1),
+            _ => None,
+        }
+    }
+
     /// [`Self::exact`], except that a mesh pair no nearer than `below` (> 0) may get `below`,
     /// a lower bound on its distance, instead (cheap culling; never for a link inside).
     fn exact_below(&self, g: &StateGeom, a: usize, other: Other, below: f64) -> f64 {
@@ -942,6 +953,25 @@ impl ExactChecker {
             Other::Shape(b) => (&self.robot.shapes[b].shape, g.x[b], false),
         };
         let Some(tri) = sb.as_trimesh() else {
+            // closed forms for a cylinder against a ball and against another cylinder's side
+            if let Some(ca) = self.cylinder(g, a) {
+                match other {
+                    Other::Obstacle(_) if sb.as_ball().is_some() => {
+                        let r = sb.as_ball().map_or(0.0, |b| b.radius);
+                        let c = to_glam(&xb.translation.vector);
+                        return (ca.distance_and_gradient(c).0 - r).max(0.0);
+                    }
+                    Other::Shape(b) => {
+                        if let Some(d) = self
+                            .cylinder(g, b)
+                            .and_then(|cb| cylinder_pair_distance(&ca, &cb))
+                        {
+                            return d;
+                        }
+                    }
+                    _ => {}
+                }
+            }
             return crate::scene::shape_distance(&sa.shape, &g.x[a], sb, &xb);
         };
         let distance = |below| {

@@ -2,6 +2,6 @@
 //! exact collision check of the executed motion ([`check`]).
 
 pub mod check;
+pub mod exact_distance;
 pub mod execute;
-pub mod mesh_query;
 pub mod physics;

@@ -1,8 +1,11 @@
-//! Exact distances between a link's convex collision shape and a triangle mesh (parry3d-f64),
-//! faster than parry's own query: closed-form capsule and cylinder distances to triangles
-//! where they are exact, cheap lower bounds that prune the mesh's BVH, and parry's GJK
-//! only for the triangles left; and an inside test for closed meshes (a parry `TriMesh` is
-//! hollow). Algorithms only: no I/O. Units: metres.
+//! Exact distances of the links' collision shapes (parry3d-f64) to triangle meshes, balls and
+//! each other, in closed form where the shapes allow it, faster and more precise than parry's
+//! GJK (which against a cylinder's flat end can stop 2e-3 above the distance): cylinders
+//! ([`AxisCylinder`]) and capsules against triangles, with tangent-plane bounds that prune a
+//! mesh's BVH ([`mesh_distance`]); cylinders against balls and against each other where the
+//! nearest points are on their sides ([`cylinder_pair_distance`]); and an inside test for
+//! closed meshes (a parry `TriMesh` is hollow). GJK serves what is left (boxes, the ends of two
+//! cylinders). Algorithms only: no I/O. Units: metres.
 
 use crate::math::{Iso3, Vec3, to_glam, to_pose};
 use crate::robot::model::ShapeKind;
@@ -90,17 +93,18 @@ impl AxisCylinder {
         let v = q - self.a;
         let h = v.dot(self.u);
         let w = v - self.u * h;
+        // the gap from the nearest point: axially beyond an end, radially beyond the side
+        let axial = h - h.clamp(0.0, self.len);
         let rho = w.length();
-        let nearest = self.a
-            + self.u * h.clamp(0.0, self.len)
-            + if rho > self.r { w * (self.r / rho) } else { w };
-        let gap = q - nearest;
-        let d = gap.length();
+        let radial = (rho - self.r).max(0.0);
+        let d = (axial * axial + radial * radial).sqrt();
         if d == 0.0 {
-            (0.0, V::ZERO)
-        } else {
-            (d, gap / d)
+            return (0.0, V::ZERO);
         }
+        let inv = 1.0 / d;
+        // radial > 0 implies rho > 0
+        let side = if radial > 0.0 { radial * inv / rho } else { 0.0 };
+        (d, self.u * (axial * inv) + w * side)
     }
 
     /// A lower bound on the distance to the points of the box of centre `c` and half extents
@@ -279,6 +283,28 @@ impl AxisCylinder {
             }
         }
         best
+    }
+}
+
+/// Distance between two cylinders when a closest pair of points of their axes lies inside
+/// both axes (not at an end): the pair is then perpendicular to both axes, so the side points
+/// `radius` from each along it are `d - ra - rb` apart (0 if that is not positive: the sides
+/// overlap). None otherwise (an end is involved: use GJK).
+pub fn cylinder_pair_distance(a: &AxisCylinder, b: &AxisCylinder) -> Option<f64> {
+    use parry3d_f64::shape::SegmentPointLocation;
+    let (sa, sb) = ([a.a, a.a + a.u * a.len], [b.a, b.a + b.u * b.len]);
+    let (la, lb) = parry3d_f64::query::details::closest_points_segment_segment_with_locations_nD(
+        (&sa[0], &sa[1]),
+        (&sb[0], &sb[1]),
+    );
+    match (la, lb) {
+        (SegmentPointLocation::OnEdge([ua, wa]), SegmentPointLocation::OnEdge([ub, wb]))
+            if wa > 0.0 && wa < 1.0 && wb > 0.0 && wb < 1.0 =>
+        {
+            let d = (sa[0] * ua + sa[1] * wa - (sb[0] * ub + sb[1] * wb)).length();
+            Some((d - a.r - b.r).max(0.0))
+        }
+        _ => None,
     }
 }
 
@@ -588,6 +614,58 @@ mod tests {
         assert!(
             face > 1000 && boundary > 5000 && touching > 500,
             "{face} {boundary} {touching}"
+        );
+    }
+
+    /// Where it applies, the closed-form distance of two cylinders agrees with parry's GJK,
+    /// and the point-cylinder distance of a ball's centre minus its radius too; over random
+    /// pairs, the closed form applying often, touching or not.
+    #[test]
+    fn cylinder_pairs_and_balls_agree_with_gjk() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut v = |s: f64| {
+            Vector::new(
+                rng.random_range(-s..s),
+                rng.random_range(-s..s),
+                rng.random_range(-s..s),
+            )
+        };
+        let id = parry3d_f64::math::Pose::IDENTITY;
+        let (mut closed, mut touching) = (0, 0);
+        for _ in 0..20_000 {
+            let mut cylinder = || {
+                let (half, radius) = (0.01 + v(0.1).x.abs(), 0.01 + v(0.05).x.abs());
+                let axis = v(1.0).normalize();
+                let centre = v(0.15);
+                let pose = parry3d_f64::math::Pose::from_parts(
+                    centre,
+                    parry3d_f64::math::Rotation::from_rotation_arc(Vector::Y, axis),
+                );
+                let ours = AxisCylinder::new(&[centre - axis * half, centre + axis * half], radius);
+                (ours.unwrap(), Cylinder::new(half, radius), pose)
+            };
+            let (a, pa, xa) = cylinder();
+            let (b, pb, xb) = cylinder();
+            let gjk = parry3d_f64::query::distance(&xa, &pa, &xb, &pb)
+                .unwrap()
+                .distance;
+            if let Some(d) = cylinder_pair_distance(&a, &b) {
+                assert!(agrees_with_gjk(d, gjk), "cylinders: {d} vs {gjk}");
+                closed += 1;
+                touching += (d == 0.0) as usize;
+            }
+            let (centre, radius) = (v(0.2), 0.01 + v(0.05).x.abs());
+            let ball = parry3d_f64::shape::Ball::new(radius);
+            let xball = parry3d_f64::math::Pose::from_translation(centre);
+            let gjk = parry3d_f64::query::distance(&xa, &pa, &xball, &ball)
+                .unwrap()
+                .distance;
+            let d = (a.distance_and_gradient(centre).0 - radius).max(0.0);
+            assert!(agrees_with_gjk(d, gjk), "ball: {d} vs {gjk}");
+        }
+        assert!(
+            closed > 1000 && touching > 300,
+            "closed {closed}, touching {touching}"
         );
     }
 
