@@ -630,7 +630,6 @@ mod tests {
                 rng.random_range(-s..s),
             )
         };
-        let id = parry3d_f64::math::Pose::IDENTITY;
         let (mut closed, mut touching) = (0, 0);
         for _ in 0..20_000 {
             let mut cylinder = || {
