@@ -45,7 +45,8 @@ fn physics_step(c: &mut Criterion) {
 /// comparison, the paper's ball), the floor and the other links (`all`), and against the
 /// obstacle alone (`obstacle_only`), at the state of the planned (improved APF) motion
 /// nearest to the obstacle. Also the whole kinematic check of that motion (throughput in
-/// checked samples: the per-state cost of the continuous check).
+/// checked samples: the per-state cost of the continuous check), and building the checker
+/// (done once per trial: a mesh's parry `TriMesh` with its BVH and pseudo-normals).
 fn check_one_state(c: &mut Criterion) {
     for name in ["fixture", "conveyor-mesh", "sphere"] {
         let s = scenario(name);
@@ -89,6 +90,11 @@ fn check_one_state(c: &mut Criterion) {
                 b.iter(|| ck.check_state(black_box(&q), &mut scratch))
             });
         }
+        c.bench_function(&format!("checker_new_{name}"), |b| {
+            b.iter(|| {
+                ExactChecker::new(rm.clone(), black_box(&s.obstacles), CheckOptions::default())
+            })
+        });
         let ck = ExactChecker::new(rm.clone(), &s.obstacles, CheckOptions::default()).unwrap();
         let samples = ck
             .check_trajectory(&x.trajectory, settings.check_dt, x.duration_s)

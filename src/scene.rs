@@ -36,7 +36,40 @@ pub enum ObstacleShape {
         file: PathBuf,
         /// The pose the scenario gave it (for viewers that draw the mesh in its own frame).
         pose: Iso3,
+        /// Its parry `TriMesh`, built once from the vertices as loaded.
+        collider: MeshCollider,
+        /// Where the collider is now: the rigid motion from the mesh as loaded to `mesh`
+        /// (identity until a study moves the obstacle).
+        placement: Iso3,
     },
+}
+
+/// A mesh's parry `TriMesh` ([`TriMeshFlags::ORIENTED`], so that inside tests work: a parry
+/// `TriMesh` is hollow), with its BVH and pseudo-normals: built once when the scenario is
+/// loaded and shared by every copy of the obstacle, moved or not (a study's trials move the
+/// obstacle, not its collider).
+#[derive(Clone)]
+pub struct MeshCollider(SharedShape);
+
+impl MeshCollider {
+    /// Build from vertices and triangles.
+    pub fn new(mesh: &TriMeshData) -> Result<Self, String> {
+        let verts = mesh.vertices.iter().map(to_glam).collect();
+        let tri = parry3d_f64::shape::TriMesh::with_flags(
+            verts,
+            mesh.triangles.clone(),
+            TriMeshFlags::ORIENTED,
+        )
+        .map_err(|e| format!("cannot build the triangle mesh: {e:?}"))?;
+        Ok(MeshCollider(SharedShape::new(tri)))
+    }
+}
+
+impl std::fmt::Debug for MeshCollider {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let n = self.0.as_trimesh().map_or(0, |t| t.num_triangles());
+        write!(f, "MeshCollider({n} triangles)")
+    }
 }
 
 /// A true obstacle with its planning envelope.
@@ -51,8 +84,20 @@ pub struct Obstacle {
 }
 
 impl ObstacleShape {
-    /// A parry shape and its pose in the world. Meshes are built with
-    /// [`TriMeshFlags::ORIENTED`] so that inside tests work (a parry `TriMesh` is hollow).
+    /// A mesh obstacle from its world vertices (building its collider).
+    pub fn mesh(mesh: Arc<TriMeshData>, file: PathBuf, pose: Iso3) -> Result<Self, String> {
+        let collider = MeshCollider::new(&mesh)?;
+        Ok(ObstacleShape::Mesh {
+            mesh,
+            file,
+            pose,
+            collider,
+            placement: Iso3::identity(),
+        })
+    }
+
+    /// A parry shape and its pose in the world (a mesh's shared collider: see
+    /// [`MeshCollider`]).
     pub fn to_parry(&self) -> Result<(SharedShape, Iso3), String> {
         Ok(match self {
             ObstacleShape::Ball { center, radius } => (
@@ -62,16 +107,11 @@ impl ObstacleShape {
             ObstacleShape::Cuboid { pose, half_extents } => {
                 (SharedShape::new(Cuboid::new(to_glam(half_extents))), *pose)
             }
-            ObstacleShape::Mesh { mesh, .. } => {
-                let verts = mesh.vertices.iter().map(to_glam).collect();
-                let tri = parry3d_f64::shape::TriMesh::with_flags(
-                    verts,
-                    mesh.triangles.clone(),
-                    TriMeshFlags::ORIENTED,
-                )
-                .map_err(|e| format!("cannot build the triangle mesh: {e:?}"))?;
-                (SharedShape::new(tri), Iso3::identity())
-            }
+            ObstacleShape::Mesh {
+                collider,
+                placement,
+                ..
+            } => (collider.0.clone(), *placement),
         })
     }
 

@@ -206,11 +206,7 @@ fn a_link_inside_a_closed_mesh_is_a_collision() {
     let world = cube.transformed(&Vec3::repeat(0.045), &pose);
     let o = Obstacle {
         name: "box-mesh".into(),
-        shape: ObstacleShape::Mesh {
-            mesh: Arc::new(world),
-            file: "cube.obj".into(),
-            pose,
-        },
+        shape: ObstacleShape::mesh(Arc::new(world), "cube.obj".into(), pose).unwrap(),
         envelope: vec![],
     };
     let v = checker(&robot, &[o]).check(&[(0.0, q)]);

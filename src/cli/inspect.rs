@@ -53,7 +53,9 @@ pub fn obstacles_json(s: &Scenario) -> Vec<Value> {
                     "size": (half_extents * 2.0).as_slice(),
                     "rpy": rpy_from_rot(&pose.rotation),
                 }),
-                ObstacleShape::Mesh { mesh, file, pose } => json!({
+                ObstacleShape::Mesh {
+                    mesh, file, pose, ..
+                } => json!({
                     "file": file.display().to_string(),
                     "position": pose.translation.vector.as_slice(),
                     "rpy": rpy_from_rot(&pose.rotation),

@@ -917,11 +917,8 @@ fn resolve_obstacle(
             let world = mesh.transformed(&scale, &pose);
             let spheres = envelope::points_envelope(&world.vertices);
             (
-                ObstacleShape::Mesh {
-                    mesh: Arc::new(world),
-                    file,
-                    pose,
-                },
+                ObstacleShape::mesh(Arc::new(world), file, pose)
+                    .map_err(|e| ck.err(&k("file"), e))?,
                 spheres,
             )
         }

@@ -172,11 +172,19 @@ fn jitter(o: &Obstacle, r: &Randomization, rng: &mut ChaCha8Rng) -> Obstacle {
             ),
             half_extents: *half_extents,
         },
-        ObstacleShape::Mesh { mesh, file, pose } => {
+        ObstacleShape::Mesh {
+            mesh,
+            file,
+            pose,
+            collider,
+            placement,
+        } => {
             let mut m = (**mesh).clone();
             for v in &mut m.vertices {
                 *v = moved(v);
             }
+            // the same motion as a rigid transform: turn about the pivot, then move
+            let motion = Iso3::from_parts(nalgebra::Translation3::from(moved(&Vec3::zeros())), rot);
             ObstacleShape::Mesh {
                 mesh: Arc::new(m),
                 file: file.clone(),
@@ -184,6 +192,8 @@ fn jitter(o: &Obstacle, r: &Randomization, rng: &mut ChaCha8Rng) -> Obstacle {
                     nalgebra::Translation3::from(moved(&pose.translation.vector)),
                     rot * pose.rotation,
                 ),
+                collider: collider.clone(),
+                placement: motion * placement,
             }
         }
     };
@@ -199,5 +209,56 @@ fn jitter(o: &Obstacle, r: &Randomization, rng: &mut ChaCha8Rng) -> Obstacle {
         name: o.name.clone(),
         shape,
         envelope,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::{to_glam, to_pose};
+
+    /// A moved mesh keeps the collider built at load and moves its placement: distances and
+    /// inside tests against it equal those against a collider built from the moved vertices.
+    #[test]
+    fn a_moved_mesh_collider_is_the_mesh_moved() {
+        let s = Scenario::load(std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/scenarios/conveyor-mesh.toml"
+        )))
+        .unwrap();
+        let mut r = s.randomize.clone().unwrap();
+        r.obstacle_yaw_jitter = 0.5;
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let o = &s.obstacles[0];
+        let mut inside = 0;
+        for _ in 0..5 {
+            let moved = jitter(o, &r, &mut rng);
+            let ObstacleShape::Mesh {
+                mesh,
+                file,
+                pose,
+                placement,
+                ..
+            } = &moved.shape
+            else {
+                panic!("a mesh")
+            };
+            assert_ne!(*placement, Iso3::identity());
+            let rebuilt = ObstacleShape::mesh(mesh.clone(), file.clone(), *pose).unwrap();
+            let ((a, xa), (b, xb)) = (moved.shape.to_parry().unwrap(), rebuilt.to_parry().unwrap());
+            let (lo, hi) = moved.shape.aabb();
+            for _ in 0..200 {
+                let p = Vec3::from_fn(|i, _| rng.random_range(lo[i] - 0.05..hi[i] + 0.05));
+                let (pa, pb) = (
+                    a.distance_to_point(&to_pose(&xa), to_glam(&p), true),
+                    b.distance_to_point(&to_pose(&xb), to_glam(&p), true),
+                );
+                assert!((pa - pb).abs() <= 1e-12, "{pa} vs {pb}");
+                let ia = a.contains_point(&to_pose(&xa), to_glam(&p));
+                assert_eq!(ia, b.contains_point(&to_pose(&xb), to_glam(&p)));
+                inside += ia as usize;
+            }
+        }
+        assert!(inside > 20, "{inside} points inside");
     }
 }

@@ -103,7 +103,11 @@ impl AxisCylinder {
         }
         let inv = 1.0 / d;
         // radial > 0 implies rho > 0
-        let side = if radial > 0.0 { radial * inv / rho } else { 0.0 };
+        let side = if radial > 0.0 {
+            radial * inv / rho
+        } else {
+            0.0
+        };
         (d, self.u * (axial * inv) + w * side)
     }
 
