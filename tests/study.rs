@@ -665,8 +665,10 @@ fn an_interrupted_study_resumes_to_the_same_study_without_redoing_trials() {
         "{k} of {TRIALS} trials in the journal"
     );
 
+    // Resumed from elsewhere: the scenario was given relative to the first working directory.
     let mut c = bin();
-    c.args(["study", "--resume"])
+    c.current_dir(env!("CARGO_TARGET_TMPDIR"))
+        .args(["study", "--resume"])
         .arg(&d)
         .args(["--threads", "2", "--quiet"]);
     let o = ok(c);

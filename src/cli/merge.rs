@@ -59,6 +59,7 @@ pub fn run(a: MergeArgs) -> Result<Outcome> {
             StudySettings {
                 shard: None,
                 scenario: Default::default(),
+                scenario_absolute: None,
                 ..s.clone()
             },
             StudyMeta {

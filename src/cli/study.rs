@@ -81,6 +81,10 @@ pub struct StudyArgs {
 pub struct StudySettings {
     /// Scenario file (as given; resolved against the working directory).
     pub scenario: PathBuf,
+    /// The scenario file as an absolute path when the study started: `--resume` falls back
+    /// to it when `scenario` does not resolve from the working directory.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scenario_absolute: Option<PathBuf>,
     /// SHA-256 of the scenario file when the study started.
     pub scenario_hash: String,
     /// Trials (all shards).
@@ -124,10 +128,14 @@ pub fn shard_indices(trials: u64, shard: Option<(u64, u64)>) -> Vec<u64> {
 
 /// Build the study context: scenario, planners, IK, the robot's collision model.
 pub fn context(settings: &StudySettings) -> Result<StudyContext> {
-    let scenario = Scenario::load(&settings.scenario)?;
+    let path = match &settings.scenario_absolute {
+        Some(abs) if !settings.scenario.exists() && abs.exists() => abs,
+        _ => &settings.scenario,
+    };
+    let scenario = Scenario::load(path)?;
     if scenario.hash != settings.scenario_hash {
         return Err(Error::file(
-            &settings.scenario,
+            path,
             "the scenario file changed since the study started; resume or merge needs the same file",
         ));
     }
@@ -223,6 +231,7 @@ pub fn run(a: StudyArgs) -> Result<Outcome> {
             let shard = a.shard.as_deref().map(parse_shard).transpose()?;
             let hash = Scenario::load(&scenario)?.hash;
             let s = StudySettings {
+                scenario_absolute: std::path::absolute(&scenario).ok(),
                 scenario,
                 scenario_hash: hash,
                 trials: a.trials.unwrap_or(1),
