@@ -510,6 +510,15 @@ mod tests {
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
+    /// A vector with coordinates uniform in `(-s, s)`.
+    fn random_vector(rng: &mut ChaCha8Rng, s: f64) -> Vector {
+        Vector::new(
+            rng.random_range(-s..s),
+            rng.random_range(-s..s),
+            rng.random_range(-s..s),
+        )
+    }
+
     /// Whether `d` is no farther than parry's GJK distance `gjk`, which is the distance of a
     /// pair of points it found, and near it. GJK stops on a relative gap between its bounds
     /// (`sqrt(10 eps)`, about 5e-8), but against a cylinder's flat end it can stop early:
@@ -525,19 +534,12 @@ mod tests {
     /// pair and near it, 0 exactly when parry finds them intersecting; with a cutoff it is the
     /// same or no less than the cutoff; and the tangent-plane bounds (of the triangle, of its
     /// bounding box) and the capsule's distance never exceed it; its bounding box is parry's.
-    /// Over random cylinders and
-    /// triangles, near and far, crossing and not: each way out (a face, an edge, a vertex)
-    /// is taken often.
+    /// Over random cylinders and triangles, near and far, crossing and not: the nearest point
+    /// is inside the triangle, on its boundary, or they touch, each often.
     #[test]
     fn cylinder_triangle_distance_is_exact_and_bounded() {
         let mut rng = ChaCha8Rng::seed_from_u64(7);
-        let mut v = |s: f64| {
-            Vector::new(
-                rng.random_range(-s..s),
-                rng.random_range(-s..s),
-                rng.random_range(-s..s),
-            )
-        };
+        let mut v = |s: f64| random_vector(&mut rng, s);
         let (mut face, mut boundary, mut touching) = (0, 0, 0);
         for _ in 0..20_000 {
             let (half, radius) = (0.01 + v(0.1).x.abs(), 0.01 + v(0.05).x.abs());
@@ -627,13 +629,7 @@ mod tests {
     #[test]
     fn cylinder_pairs_and_balls_agree_with_gjk() {
         let mut rng = ChaCha8Rng::seed_from_u64(11);
-        let mut v = |s: f64| {
-            Vector::new(
-                rng.random_range(-s..s),
-                rng.random_range(-s..s),
-                rng.random_range(-s..s),
-            )
-        };
+        let mut v = |s: f64| random_vector(&mut rng, s);
         let (mut closed, mut touching) = (0, 0);
         for _ in 0..20_000 {
             let mut cylinder = || {
@@ -731,26 +727,19 @@ mod tests {
                     .capsule
                     .0
                     .map(|p| (kin.x_wl[sh.link] * nalgebra::Point3::from(p)).coords);
-                let fast = mesh_distance(
-                    tri,
-                    &mpose,
-                    sh.shape.as_ref(),
-                    Solid::of(&sh.kind.0),
-                    &x,
-                    &seg,
-                    sh.capsule.1,
-                    f64::INFINITY,
-                );
-                let culled = mesh_distance(
-                    tri,
-                    &mpose,
-                    sh.shape.as_ref(),
-                    Solid::of(&sh.kind.0),
-                    &x,
-                    &seg,
-                    sh.capsule.1,
-                    0.03,
-                );
+                let distance = |below| {
+                    mesh_distance(
+                        tri,
+                        &mpose,
+                        sh.shape.as_ref(),
+                        Solid::of(&sh.kind.0),
+                        &x,
+                        &seg,
+                        sh.capsule.1,
+                        below,
+                    )
+                };
+                let (fast, culled) = (distance(f64::INFINITY), distance(0.03));
                 assert!(
                     culled == fast || (culled == 0.03 && fast >= 0.03),
                     "{culled} {fast}"
