@@ -48,6 +48,7 @@ use crate::robot::{KinematicsData, RobotModel};
 use crate::scene::{Obstacle, ObstacleShape, link_shape_to_parry};
 use crate::sim::exact_distance::{
     AxisCylinder, Solid, cylinder_pair_distance, inside_closed_mesh, mesh_distance,
+    segment_segment_distance,
 };
 use crate::trajectory::Trajectory;
 use parry3d_f64::shape::{HalfSpace, SharedShape};
@@ -324,18 +325,7 @@ fn box_capsule(h: &Vec3, x: &Iso3) -> ([Vec3; 2], f64) {
 
 /// Distance between two segments (m).
 fn segment_distance(a: &[Vec3; 2], b: &[Vec3; 2]) -> f64 {
-    use parry3d_f64::shape::SegmentPointLocation;
-    let [a0, a1, b0, b1] = [a[0], a[1], b[0], b[1]].map(|p| to_glam(&p));
-    let (la, lb) = parry3d_f64::query::details::closest_points_segment_segment_with_locations_nD(
-        (&a0, &a1),
-        (&b0, &b1),
-    );
-    let at = |l: SegmentPointLocation, p0: parry3d_f64::math::Vector, p1| match l {
-        SegmentPointLocation::OnVertex(0) => p0,
-        SegmentPointLocation::OnVertex(_) => p1,
-        SegmentPointLocation::OnEdge([u, w]) => p0 * u + p1 * w,
-    };
-    (at(la, a0, a1) - at(lb, b0, b1)).length()
+    segment_segment_distance(&a.map(|p| to_glam(&p)), &b.map(|p| to_glam(&p)))
 }
 
 /// What a pair is between.

@@ -49,7 +49,7 @@ pub fn segment_triangle_distance(seg: &[V; 2], tri: &parry3d_f64::shape::Triangl
 }
 
 /// Distance between two segments.
-fn segment_segment_distance(a: &[V; 2], b: &[V; 2]) -> f64 {
+pub fn segment_segment_distance(a: &[V; 2], b: &[V; 2]) -> f64 {
     use parry3d_f64::shape::SegmentPointLocation;
     let (la, lb) = parry3d_f64::query::details::closest_points_segment_segment_with_locations_nD(
         (&a[0], &a[1]),
