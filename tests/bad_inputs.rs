@@ -8,7 +8,7 @@
 //! case's one change is what the binary refuses.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 /// A valid scenario (the paper's sphere task given as joints, with a conveyor study table);
 /// every scenario case changes one thing in it.
@@ -100,13 +100,8 @@ impl Drop for Case {
     }
 }
 
-fn run_in(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_apf-arm"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run apf-arm")
-}
+mod common;
+use common::run_in;
 
 fn refuses_in(dir: &Path, args: &[&str], needles: &[&str]) -> String {
     let o = run_in(dir, args);

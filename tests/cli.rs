@@ -1,15 +1,9 @@
 //! The command line as a user runs it: JSON shapes, exit codes, error lines.
 
 use serde_json::Value;
-use std::process::{Command, Output};
 
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_apf-arm"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("run apf-arm")
-}
+mod common;
+use common::run;
 
 fn json(args: &[&str]) -> Value {
     let o = run(args);

@@ -22,11 +22,8 @@ const SEED: &str = "11";
 /// RRT-Connect draws from its per-(trial, planner) stream.
 const PLANNERS: [&str; 2] = ["improved-apf", "rrt-connect"];
 
-fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_apf-arm"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
+mod common;
+use common::apf_arm as bin;
 
 /// A fresh scratch directory under the target directory.
 fn scratch(name: &str) -> PathBuf {
