@@ -535,15 +535,7 @@ fn two_shards_merged_equal_the_unsharded_study() {
         assert!(!trials.is_empty() && trials.iter().all(|t| t % 2 == parity));
     }
     // an incomplete set of shards is refused
-    let o = bin()
-        .arg("merge")
-        .arg(&s2)
-        .arg("--out")
-        .arg(&m)
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&o.stderr);
+    let err = merge_refused(&[&s2], &m);
     assert!(err.contains("incomplete set of shards"), "{err}");
     assert!(!m.join("summary.json").exists());
 
@@ -565,16 +557,7 @@ fn two_shards_merged_equal_the_unsharded_study() {
     .args(["--shard", "2/2", "--out"])
     .arg(&other);
     ok(c);
-    let o = bin()
-        .arg("merge")
-        .arg(&s1)
-        .arg(&other)
-        .arg("--out")
-        .arg(&m)
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&o.stderr);
+    let err = merge_refused(&[&s1, &other], &m);
     assert!(err.contains("not a shard of the same study"), "{err}");
     assert!(err.contains("shard-other"), "{err}");
 
@@ -601,6 +584,19 @@ fn two_shards_merged_equal_the_unsharded_study() {
     for d in [s1, s2, m, other] {
         let _ = std::fs::remove_dir_all(d);
     }
+}
+
+/// `apf-arm merge DIRS --out OUT`, which must fail with exit code 2: its error output.
+fn merge_refused(dirs: &[&Path], out: &Path) -> String {
+    let o = bin()
+        .arg("merge")
+        .args(dirs)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 /// Complete lines of the journal.
