@@ -111,16 +111,30 @@ impl AxisCylinder {
         (d, self.u * (axial * inv) + w * side)
     }
 
-    /// A lower bound on the distance to the points of the box of centre `c` and half extents
-    /// `half`: the distance to a convex set is convex, so above its tangent plane at `c`,
-    /// whose least value over the box is at a corner (0 if `c` is in the cylinder).
-    pub fn box_bound(&self, c: V, half: V) -> f64 {
-        let (phi, g) = self.distance_and_gradient(c);
-        phi - g.abs().dot(half)
+    /// A lower bound on the squared distance to the points of the box of centre `c` and half
+    /// extents `half`, with one square root and no division. A point's squared distance is
+    /// its axial gap squared plus its radial gap squared, so over the box it is at least the
+    /// sum of their least values: the axial coordinate spans `c`'s plus or minus
+    /// `|u| . half`, which gives the least axial gap exactly; the squared distance to the axis
+    /// is a convex quadratic, above its tangent plane at `c`, which gives a least radial
+    /// distance `sqrt(|w|^2 - 2 |w| . half)` (`w`: `c`'s offset from the axis).
+    pub fn box_bound_squared(&self, c: V, half: V) -> f64 {
+        let v = c - self.a;
+        let h = v.dot(self.u);
+        let w = v - self.u * h;
+        let e = self.u.abs().dot(half);
+        let axial = (h - e - self.len).max(-(h + e)).max(0.0);
+        // the distance to the axis is above its tangent plane at c: rho - |w| . half / rho,
+        // which squared is m^2 / rho^2 with m = rho^2 - |w| . half
+        let q = w.length_squared();
+        let m = (q - w.abs().dot(half)).max(0.0);
+        let radial = ((m * m / q.max(f64::MIN_POSITIVE)).sqrt() - self.r).max(0.0);
+        axial * axial + radial * radial
     }
 
     /// A lower bound on the distance to triangle `tri` from the tangent plane at a point `c`
-    /// (see [`Self::box_bound`]): least at a vertex.
+    /// (the distance to a convex set is convex, so above its tangent plane at `c`): least at a
+    /// vertex.
     pub fn triangle_bound(&self, c: V, tri: &parry3d_f64::shape::Triangle) -> f64 {
         let (phi, g) = self.distance_and_gradient(c);
         phi + g.dot(tri.a - c).min(g.dot(tri.b - c)).min(g.dot(tri.c - c))
@@ -342,7 +356,7 @@ impl Solid {
 /// bounding boxes alone (loose for a long tilted link) and closed-form distances:
 /// - a node counts when the distance from its bounding sphere to the shape's bounding capsule
 ///   (`seg_world`, `radius`), and for a cylinder its tangent-plane bound
-///   ([`AxisCylinder::box_bound`]), lie below the best distance so far;
+///   ([`AxisCylinder::box_bound_squared`]), lie below the best distance so far;
 /// - so does a triangle, by its bounding sphere, then the cylinder's tangent-plane bound
 ///   ([`AxisCylinder::triangle_bound`]) or the capsule's distance;
 /// - its distance is then the closed form for cylinders ([`AxisCylinder::triangle_distance`])
@@ -362,7 +376,6 @@ pub fn mesh_distance(
     radius: f64,
     below: f64,
 ) -> f64 {
-    use parry3d_f64::bounding_volume::Aabb;
     let inv = x_mesh.inverse();
     let pose12 = to_pose(&(inv * x_shape));
     let seg = seg_world.map(|p| to_glam(&(inv * nalgebra::Point3::from(p)).coords));
@@ -374,23 +387,24 @@ pub fn mesh_distance(
         Some(c) => c.aabb(),
         None => shape.compute_aabb(&pose12),
     };
-    // cheapest first: a bound already at the best so far settles the node
-    let node_bound = |node: &parry3d_f64::partitioning::BvhNode, best: f64| {
-        let msum = Aabb {
-            mins: node.mins() - aabb2.maxs,
-            maxs: node.maxs() - aabb2.mins,
-        }
-        .distance_to_origin();
-        if msum >= best {
-            return msum;
-        }
+    // The walk's costs are squared distances (the same order, fewer square roots). A node's
+    // bound is the larger of the boxes' (the Minkowski difference's distance to the origin)
+    // and the shape's own, computed without branches so that a node's two children overlap.
+    let node_bound = |node: &parry3d_f64::partitioning::BvhNode, _best: f64| {
+        let gap = (node.mins() - aabb2.maxs)
+            .max(aabb2.mins - node.maxs())
+            .max(V::ZERO);
+        let boxes = gap.length_squared();
         let centre = node.center();
         let half = 0.5 * (node.maxs() - node.mins());
-        match cylinder {
-            // above the bounding spheres' distance (the gradient is a unit vector)
-            Some(c) => msum.max(c.box_bound(centre, half)),
-            None => msum.max(point_segment_distance(&centre, &seg) - half.length() - radius),
-        }
+        let shape = match cylinder {
+            Some(c) => c.box_bound_squared(centre, half),
+            // above the bounding spheres' distance
+            None => (point_segment_distance(&centre, &seg) - half.length() - radius)
+                .max(0.0)
+                .powi(2),
+        };
+        boxes.max(shape)
     };
     let gjk = |i: u32| {
         parry3d_f64::query::distance(
@@ -401,29 +415,34 @@ pub fn mesh_distance(
         )
         .map_or(f64::INFINITY, |d| d.distance)
     };
-    let best = mesh.bvh().find_best(below, node_bound, |i, best: f64| {
-        let tri = mesh.triangle(i);
-        let centre = (tri.a + tri.b + tri.c) / 3.0;
-        if let Some(c) = cylinder {
-            // above the bounding sphere's distance too (the gradient is a unit vector)
-            return (c.triangle_bound(centre, &tri) < best)
-                .then(|| c.triangle_distance(&tri, best).0);
-        }
-        let size = (tri.a - centre)
-            .length()
-            .max((tri.b - centre).length())
-            .max((tri.c - centre).length());
-        if point_segment_distance(&centre, &seg) - size - radius >= best {
-            return None;
-        }
-        let capsule = (segment_triangle_distance(&seg, &tri) - radius).max(0.0);
-        match solid {
-            _ if capsule >= best => None,
-            Solid::Rounded => Some(capsule),
-            _ => Some(gjk(i)),
-        }
-    });
-    best.map_or(below, |(_, d)| d)
+    let below_squared = below * below;
+    let best = mesh
+        .bvh()
+        .find_best(below_squared, node_bound, |i, best2: f64| {
+            let tri = mesh.triangle(i);
+            let centre = (tri.a + tri.b + tri.c) / 3.0;
+            if let Some(c) = cylinder {
+                // above the bounding sphere's distance too (the gradient is a unit vector)
+                let bound = c.triangle_bound(centre, &tri).max(0.0);
+                return (bound * bound < best2)
+                    .then(|| c.triangle_distance(&tri, best2.sqrt()).0.powi(2));
+            }
+            let best = best2.sqrt();
+            let size = (tri.a - centre)
+                .length()
+                .max((tri.b - centre).length())
+                .max((tri.c - centre).length());
+            if point_segment_distance(&centre, &seg) - size - radius >= best {
+                return None;
+            }
+            let capsule = (segment_triangle_distance(&seg, &tri) - radius).max(0.0);
+            match solid {
+                _ if capsule >= best => None,
+                Solid::Rounded => Some(capsule * capsule),
+                _ => Some(gjk(i).powi(2)),
+            }
+        });
+    best.map_or(below, |(_, d2)| d2.sqrt())
 }
 
 /// Whether the point `p` (mesh frame) lies inside the solid bounded by `mesh`, a closed
@@ -597,7 +616,10 @@ mod tests {
             let box_centre = (tri.a.max(tri.b).max(tri.c) + tri.a.min(tri.b).min(tri.c)) * 0.5;
             for (name, bound) in [
                 ("triangle tangent", cylinder.triangle_bound(c, &tri)),
-                ("box tangent", cylinder.box_bound(box_centre, half_box)),
+                (
+                    "box",
+                    cylinder.box_bound_squared(box_centre, half_box).sqrt(),
+                ),
                 ("capsule", segment_triangle_distance(&seg, &tri) - radius),
             ] {
                 assert!(
@@ -621,6 +643,56 @@ mod tests {
             face > 1000 && boundary > 5000 && touching > 500,
             "{face} {boundary} {touching}"
         );
+    }
+
+    /// The squared box bound never exceeds the squared distance of any point of the box (its
+    /// corners, centre and random points inside), over random cylinders and boxes of every
+    /// size, inside, beside and beyond the ends, and it is not vacuous: far boxes get a
+    /// bound within their size of the truth.
+    #[test]
+    fn box_bound_lies_below_every_point_of_the_box() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let (mut positive, mut tight) = (0, 0);
+        for _ in 0..20_000 {
+            let axis = random_vector(&mut rng, 1.0).normalize();
+            let a = random_vector(&mut rng, 0.1);
+            let len = rng.random_range(0.01..0.3);
+            let r = rng.random_range(0.005..0.08);
+            let cylinder = AxisCylinder::new(&[a, a + axis * len], r).unwrap();
+            let centre = random_vector(&mut rng, 0.4);
+            let half = random_vector(&mut rng, 0.1).abs() * rng.random_range(0.01..1.0);
+            let bound = cylinder.box_bound_squared(centre, half);
+            let mut least = f64::INFINITY;
+            let corners = (0..8).map(|k| {
+                let s = |b: usize| if k & b == 0 { -1.0 } else { 1.0 };
+                centre + half * Vector::new(s(1), s(2), s(4))
+            });
+            let inside: Vec<Vector> = (0..16)
+                .map(|_| {
+                    centre
+                        + half
+                            * Vector::new(
+                                rng.random_range(-1.0..1.0),
+                                rng.random_range(-1.0..1.0),
+                                rng.random_range(-1.0..1.0),
+                            )
+                })
+                .collect();
+            for p in corners.chain([centre]).chain(inside) {
+                let d = cylinder.distance_and_gradient(p).0;
+                least = least.min(d);
+                assert!(
+                    bound <= d * d + 1e-12,
+                    "bound {bound} above {} at {p:?}",
+                    d * d
+                );
+            }
+            if bound > 0.0 {
+                positive += 1;
+                tight += (bound.sqrt() >= least - 2.0 * half.length()) as usize;
+            }
+        }
+        assert!(positive > 5_000 && tight == positive, "{positive} {tight}");
     }
 
     /// Where it applies, the closed-form distance of two cylinders agrees with parry's GJK,
