@@ -96,6 +96,8 @@ impl AxisCylinder {
         // the gap from the nearest point: axially beyond an end, radially beyond the side
         let axial = h - h.clamp(0.0, self.len);
         let rho = w.length();
+        // (divided while the distance's square root runs)
+        let per_rho = 1.0 / rho;
         let radial = (rho - self.r).max(0.0);
         let d = (axial * axial + radial * radial).sqrt();
         if d == 0.0 {
@@ -104,7 +106,7 @@ impl AxisCylinder {
         let inv = 1.0 / d;
         // radial > 0 implies rho > 0
         let side = if radial > 0.0 {
-            radial * inv / rho
+            radial * per_rho * inv
         } else {
             0.0
         };
@@ -125,19 +127,41 @@ impl AxisCylinder {
         let e = self.u.abs().dot(half);
         let axial = (h - e - self.len).max(-(h + e)).max(0.0);
         // the distance to the axis is above its tangent plane at c: rho - |w| . half / rho,
-        // which squared is m^2 / rho^2 with m = rho^2 - |w| . half
+        // that is m / rho with m = rho^2 - |w| . half (the root runs while m is summed)
         let q = w.length_squared();
+        let rho = q.sqrt().max(f64::MIN_POSITIVE);
         let m = (q - w.abs().dot(half)).max(0.0);
-        let radial = ((m * m / q.max(f64::MIN_POSITIVE)).sqrt() - self.r).max(0.0);
+        let radial = (m / rho - self.r).max(0.0);
         axial * axial + radial * radial
     }
 
-    /// A lower bound on the distance to triangle `tri` from the tangent plane at a point `c`
-    /// (the distance to a convex set is convex, so above its tangent plane at `c`): least at a
-    /// vertex.
-    pub fn triangle_bound(&self, c: V, tri: &parry3d_f64::shape::Triangle) -> f64 {
-        let (phi, g) = self.distance_and_gradient(c);
-        phi + g.dot(tri.a - c).min(g.dot(tri.b - c)).min(g.dot(tri.c - c))
+    /// The distance and gradient ([`Self::distance_and_gradient`]) at each of `v`.
+    pub fn at_vertices(&self, v: &[V; 3]) -> [(f64, V); 3] {
+        v.map(|p| self.distance_and_gradient(p))
+    }
+
+    /// A lower bound on the distance to the triangle of vertices `v`, given the distance and
+    /// gradient at each (`at`): the distance is convex, so above its tangent plane at every
+    /// vertex, whose least value over the triangle is at a vertex. When the plane at a vertex
+    /// rises toward both others, that vertex is the triangle's nearest point, and its index
+    /// comes too (the bound is then the distance).
+    pub fn vertex_bound(v: &[V; 3], at: &[(f64, V); 3]) -> (f64, Option<usize>) {
+        let mut bound = 0.0_f64;
+        let mut nearest = None;
+        for k in 0..3 {
+            let (phi, g) = at[k];
+            let rise = g
+                .dot(v[(k + 1) % 3] - v[k])
+                .min(g.dot(v[(k + 2) % 3] - v[k]));
+            bound = bound.max(phi + rise.min(0.0));
+            if rise >= 0.0 && nearest.is_none_or(|n: usize| phi < at[n].0) {
+                nearest = Some(k);
+            }
+        }
+        match nearest {
+            Some(k) => (at[k].0, Some(k)),
+            None => (bound, None),
+        }
     }
 
     /// The cylinder's axis-aligned bounding box: the axis's, grown by `r sqrt(1 - u_i^2)`
@@ -240,7 +264,9 @@ impl AxisCylinder {
 
     /// Distance to a triangle (m; 0 when they meet), and a point of the triangle at that
     /// distance from the cylinder, unless the triangle is no nearer than `cutoff` (then
-    /// possibly a value no less than `cutoff` instead). A closest pair of points has the
+    /// possibly a value no less than `cutoff` instead), given the distances and gradients at
+    /// its vertices (`at`, [`Self::at_vertices`]). A vertex whose tangent plane rises toward
+    /// both others is the nearest point ([`Self::vertex_bound`]). Otherwise, a closest pair of points has the
     /// triangle's point inside the triangle or on its boundary. Inside: the pair is then
     /// normal to the triangle's plane, which holds the cylinder on one side, and the
     /// cylinder's point nearest to that plane projects into the triangle (or, if it does not,
@@ -250,7 +276,16 @@ impl AxisCylinder {
     /// otherwise the crossing region either meets an edge or misses the triangle. Then the
     /// boundary decides: the vertices, and each edge along which the distance falls away from
     /// both ends ([`Self::edge_minimum`]).
-    pub fn triangle_distance(&self, tri: &parry3d_f64::shape::Triangle, cutoff: f64) -> (f64, V) {
+    pub fn triangle_distance(
+        &self,
+        tri: &parry3d_f64::shape::Triangle,
+        at: &[(f64, V); 3],
+        cutoff: f64,
+    ) -> (f64, V) {
+        let v = [tri.a, tri.b, tri.c];
+        if let (d, Some(k)) = Self::vertex_bound(&v, at) {
+            return (d, v[k]);
+        }
         let n = tri.scaled_normal();
         let nl = n.length();
         if nl > 0.0 {
@@ -279,8 +314,6 @@ impl AxisCylinder {
                 }
             }
         }
-        let v = [tri.a, tri.b, tri.c];
-        let at = v.map(|p| self.distance_and_gradient(p));
         let mut best = (0..3)
             .map(|i| (at[i].0, v[i]))
             .fold((f64::INFINITY, tri.a), |b, e| if e.0 < b.0 { e } else { b });
@@ -357,8 +390,9 @@ impl Solid {
 /// - a node counts when the distance from its bounding sphere to the shape's bounding capsule
 ///   (`seg_world`, `radius`), and for a cylinder its tangent-plane bound
 ///   ([`AxisCylinder::box_bound_squared`]), lie below the best distance so far;
-/// - so does a triangle, by its bounding sphere, then the cylinder's tangent-plane bound
-///   ([`AxisCylinder::triangle_bound`]) or the capsule's distance;
+/// - so does a triangle, by the cylinder's tangent planes at its vertices
+///   ([`AxisCylinder::vertex_bound`]; the vertices' distances are kept for the triangles
+///   around them), or by its bounding sphere, then the capsule's distance;
 /// - its distance is then the closed form for cylinders ([`AxisCylinder::triangle_distance`])
 ///   and capsules or balls (the capsule's distance), parry's GJK for boxes.
 ///
@@ -415,18 +449,32 @@ pub fn mesh_distance(
         )
         .map_or(f64::INFINITY, |d| d.distance)
     };
+    const VERTEX_CACHE: usize = 32;
+    let vertex_cache = [const { std::cell::Cell::new((u32::MAX, 0.0, V::ZERO)) }; VERTEX_CACHE];
     let below_squared = below * below;
     let best = mesh
         .bvh()
         .find_best(below_squared, node_bound, |i, best2: f64| {
             let tri = mesh.triangle(i);
-            let centre = (tri.a + tri.b + tri.c) / 3.0;
             if let Some(c) = cylinder {
-                // above the bounding sphere's distance too (the gradient is a unit vector)
-                let bound = c.triangle_bound(centre, &tri).max(0.0);
+                // the vertices' distances, shared by the triangles around them
+                let vertex = |k: u32| {
+                    let slot = &vertex_cache[k as usize % VERTEX_CACHE];
+                    let (key, phi, g) = slot.get();
+                    if key == k {
+                        return (phi, g);
+                    }
+                    let (phi, g) = c.distance_and_gradient(mesh.vertices()[k as usize]);
+                    slot.set((k, phi, g));
+                    (phi, g)
+                };
+                let [ia, ib, ic] = mesh.indices()[i as usize];
+                let at = [vertex(ia), vertex(ib), vertex(ic)];
+                let bound = AxisCylinder::vertex_bound(&[tri.a, tri.b, tri.c], &at).0;
                 return (bound * bound < best2)
-                    .then(|| c.triangle_distance(&tri, best2.sqrt()).0.powi(2));
+                    .then(|| c.triangle_distance(&tri, &at, best2.sqrt()).0.powi(2));
             }
+            let centre = (tri.a + tri.b + tri.c) / 3.0;
             let best = best2.sqrt();
             let size = (tri.a - centre)
                 .length()
@@ -551,15 +599,16 @@ mod tests {
     /// The closed-form cylinder-triangle distance is the distance of a pair of points (a
     /// point of the triangle at that distance from the cylinder), no farther than parry's GJK
     /// pair and near it, 0 exactly when parry finds them intersecting; with a cutoff it is the
-    /// same or no less than the cutoff; and the tangent-plane bounds (of the triangle, of its
-    /// bounding box) and the capsule's distance never exceed it; its bounding box is parry's.
+    /// same or no less than the cutoff; a vertex found nearest by its tangent plane is the
+    /// witness; and the bounds (the tangent planes at the vertices, the bounding box's) and
+    /// the capsule's distance never exceed it; its bounding box is parry's.
     /// Over random cylinders and triangles, near and far, crossing and not: the nearest point
     /// is inside the triangle, on its boundary, or they touch, each often.
     #[test]
     fn cylinder_triangle_distance_is_exact_and_bounded() {
         let mut rng = ChaCha8Rng::seed_from_u64(7);
         let mut v = |s: f64| random_vector(&mut rng, s);
-        let (mut face, mut boundary, mut touching) = (0, 0, 0);
+        let (mut face, mut boundary, mut touching, mut vertex_nearest) = (0, 0, 0, 0);
         for _ in 0..20_000 {
             let (half, radius) = (0.01 + v(0.1).x.abs(), 0.01 + v(0.05).x.abs());
             let axis = v(1.0).normalize();
@@ -583,7 +632,9 @@ mod tests {
                     && (ours.maxs - parrys.maxs).abs().max_element() <= 1e-12,
                 "{ours:?} vs {parrys:?}"
             );
-            let (closed, witness) = cylinder.triangle_distance(&tri, f64::INFINITY);
+            let v = [tri.a, tri.b, tri.c];
+            let at_vertices = cylinder.at_vertices(&v);
+            let (closed, witness) = cylinder.triangle_distance(&tri, &at_vertices, f64::INFINITY);
             // no nearer than the truth: a point of the triangle at that distance (rounding
             // aside) ...
             let on_triangle = tri.distance_to_local_point(witness, true);
@@ -606,16 +657,20 @@ mod tests {
                 "closed form {closed}, intersecting {meet}"
             );
             let cutoff = gjk * 0.9 + 0.001;
-            let cut = cylinder.triangle_distance(&tri, cutoff).0;
+            let cut = cylinder.triangle_distance(&tri, &at_vertices, cutoff).0;
             assert!(
                 cut == closed || (cut >= cutoff && closed >= cutoff - 1e-12),
                 "{cut} {closed}"
             );
-            let c = (tri.a + tri.b + tri.c) / 3.0;
+            let (vertex_bound, nearest) = AxisCylinder::vertex_bound(&v, &at_vertices);
+            if let Some(k) = nearest {
+                vertex_nearest += 1;
+                assert!(witness == v[k] && vertex_bound == closed, "vertex {k}");
+            }
             let half_box = (tri.a.max(tri.b).max(tri.c) - tri.a.min(tri.b).min(tri.c)) * 0.5;
             let box_centre = (tri.a.max(tri.b).max(tri.c) + tri.a.min(tri.b).min(tri.c)) * 0.5;
             for (name, bound) in [
-                ("triangle tangent", cylinder.triangle_bound(c, &tri)),
+                ("vertex tangents", vertex_bound),
                 (
                     "box",
                     cylinder.box_bound_squared(box_centre, half_box).sqrt(),
@@ -640,8 +695,8 @@ mod tests {
             }
         }
         assert!(
-            face > 1000 && boundary > 5000 && touching > 500,
-            "{face} {boundary} {touching}"
+            face > 1000 && boundary > 5000 && touching > 500 && vertex_nearest > 1000,
+            "{face} {boundary} {touching} {vertex_nearest}"
         );
     }
 
@@ -840,9 +895,9 @@ mod tests {
                 let cylinder = AxisCylinder::new(&local, sh.capsule.1).unwrap();
                 let closed = (0..tri.num_triangles() as u32)
                     .map(|i| {
-                        cylinder
-                            .triangle_distance(&tri.triangle(i), f64::INFINITY)
-                            .0
+                        let t = tri.triangle(i);
+                        let at = cylinder.at_vertices(&[t.a, t.b, t.c]);
+                        cylinder.triangle_distance(&t, &at, f64::INFINITY).0
                     })
                     .fold(f64::INFINITY, f64::min);
                 assert!(
