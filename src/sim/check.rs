@@ -869,30 +869,36 @@ impl ExactChecker {
         v
     }
 
+    /// Lower bound on the distance of a pair from bounding spheres alone (the floor's: exact).
+    fn sphere_bound(&self, g: &StateGeom, a: usize, other: Other) -> f64 {
+        let ra = self.robot.shapes[a].bound_radius;
+        match other {
+            Other::Obstacle(o) => {
+                let ob = &self.obstacles[o];
+                (g.c[a] - ob.bound_center).norm() - ra - ob.bound_radius
+            }
+            Other::Floor => g.low[a],
+            Other::Shape(b) => (g.c[a] - g.c[b]).norm() - ra - self.robot.shapes[b].bound_radius,
+        }
+    }
+
     /// Lower bound on the distance of a pair: bounding spheres first (cheapest), then, when
     /// those are close, bounding capsules (segment distances; tight for the cylinder links).
     /// Floor: exact support.
     fn lower_bound(&self, g: &StateGeom, a: usize, other: Other) -> f64 {
-        let sa = &self.robot.shapes[a];
-        let ra = sa.capsule.1;
+        let sphere = self.sphere_bound(g, a, other);
+        if sphere > 0.5 {
+            return sphere;
+        }
+        let ra = self.robot.shapes[a].capsule.1;
         match other {
             Other::Obstacle(o) => {
                 let ob = &self.obstacles[o];
-                let sphere = (g.c[a] - ob.bound_center).norm() - sa.bound_radius - ob.bound_radius;
-                if sphere > 0.5 {
-                    return sphere;
-                }
                 sphere.max(segment_distance(&g.seg[a], &ob.capsule.0) - ra - ob.capsule.1)
             }
-            Other::Floor => g.low[a],
-            Other::Shape(b) => {
-                let sb = &self.robot.shapes[b];
-                let sphere = (g.c[a] - g.c[b]).norm() - sa.bound_radius - sb.bound_radius;
-                if sphere > 0.5 {
-                    return sphere;
-                }
-                sphere.max(segment_distance(&g.seg[a], &g.seg[b]) - ra - sb.capsule.1)
-            }
+            Other::Floor => sphere,
+            Other::Shape(b) => sphere
+                .max(segment_distance(&g.seg[a], &g.seg[b]) - ra - self.robot.shapes[b].capsule.1),
         }
     }
 
@@ -1073,14 +1079,17 @@ impl ExactChecker {
     pub fn check_state(&self, q: &Joints, scratch: &mut CheckScratch) -> StateClearance {
         let CheckScratch { kin, g, order } = scratch;
         self.geom(q, kin, g);
-        // nearest-looking pairs first, so that the best distances drop early and cull more
+        // Nearest-looking pairs first, so that the best distances drop early and cull more.
+        // The many self pairs are ordered by their spheres, and their capsules are measured
+        // only for those the spheres do not cull.
         order.clear();
-        order.extend(
-            self.pairs
-                .iter()
-                .enumerate()
-                .map(|(i, p)| (self.lower_bound(g, p.a, p.other), i)),
-        );
+        order.extend(self.pairs.iter().enumerate().map(|(i, p)| {
+            let bound = match p.other {
+                Other::Shape(_) => self.sphere_bound(g, p.a, p.other),
+                _ => self.lower_bound(g, p.a, p.other),
+            };
+            (bound, i)
+        }));
         order.sort_unstable_by(|x, y| x.0.total_cmp(&y.0));
         let mut c = StateClearance {
             collision: false,
@@ -1096,7 +1105,10 @@ impl ExactChecker {
                 Other::Floor => &mut c.min_floor_clearance_m,
                 Other::Shape(_) => &mut c.min_self_clearance_m,
             };
-            if lb > 0.0 && lb >= *best {
+            let culled = |lb: f64| lb > 0.0 && lb >= *best;
+            if culled(lb)
+                || matches!(p.other, Other::Shape(_)) && culled(self.lower_bound(g, p.a, p.other))
+            {
                 continue;
             }
             let d = self.exact_below(g, p.a, p.other, *best);
