@@ -47,8 +47,8 @@ use crate::robot::model::{LinkJoint, ShapeKind};
 use crate::robot::{KinematicsData, RobotModel};
 use crate::scene::{Obstacle, ObstacleShape, link_shape_to_parry};
 use crate::sim::exact_distance::{
-    AxisCylinder, Solid, cylinder_pair_distance, inside_closed_mesh, mesh_distance,
-    segment_segment_distance,
+    AxisCylinder, Solid, cylinder_box_distance, cylinder_pair_distance, inside_closed_mesh,
+    mesh_distance, segment_segment_distance,
 };
 use crate::trajectory::Trajectory;
 use parry3d_f64::shape::{HalfSpace, SharedShape};
@@ -949,13 +949,24 @@ impl ExactChecker {
             Other::Shape(b) => (&self.robot.shapes[b].shape, g.x[b], false),
         };
         let Some(tri) = sb.as_trimesh() else {
-            // closed forms for a cylinder against a ball and against another cylinder's side
+            // closed forms for a cylinder against a ball, a box and another cylinder's side
             if let Some(ca) = self.cylinder(g, a) {
                 match other {
                     Other::Obstacle(_) if sb.as_ball().is_some() => {
                         let r = sb.as_ball().map_or(0.0, |b| b.radius);
                         let c = to_glam(&xb.translation.vector);
                         return (ca.distance_and_gradient(c).0 - r).max(0.0);
+                    }
+                    Other::Obstacle(_) if sb.as_cuboid().is_some() => {
+                        let half = sb
+                            .as_cuboid()
+                            .map_or(Default::default(), |b| b.half_extents);
+                        let inv = xb.inverse();
+                        let seg =
+                            g.seg[a].map(|p| to_glam(&(inv * nalgebra::Point3::from(p)).coords));
+                        if let Some(local) = AxisCylinder::new(&seg, ca.r) {
+                            return cylinder_box_distance(&local, half);
+                        }
                     }
                     Other::Shape(b) => {
                         if let Some(d) = self

@@ -2,10 +2,10 @@
 //! each other, in closed form where the shapes allow it, faster and more precise than parry's
 //! GJK (which against a cylinder's flat end can stop 2e-3 above the distance): cylinders
 //! ([`AxisCylinder`]) and capsules against triangles, with tangent-plane bounds that prune a
-//! mesh's BVH ([`mesh_distance`]); cylinders against balls and against each other where the
-//! nearest points are on their sides ([`cylinder_pair_distance`]); and an inside test for
-//! closed meshes (a parry `TriMesh` is hollow). GJK serves what is left (boxes, the ends of two
-//! cylinders). Algorithms only: no I/O. Units: metres.
+//! mesh's BVH ([`mesh_distance`]); cylinders against boxes ([`cylinder_box_distance`]), balls,
+//! and each other where the nearest points are on their sides ([`cylinder_pair_distance`]);
+//! and an inside test for closed meshes (a parry `TriMesh` is hollow). GJK serves what is left
+//! (box-shaped links, the ends of two cylinders). Algorithms only: no I/O. Units: metres.
 
 use crate::math::{Iso3, Vec3, to_glam, to_pose};
 use crate::robot::model::ShapeKind;
@@ -136,7 +136,7 @@ impl AxisCylinder {
     }
 
     /// The distance and gradient ([`Self::distance_and_gradient`]) at each of `v`.
-    pub fn at_vertices(&self, v: &[V; 3]) -> [(f64, V); 3] {
+    pub fn at_points<const N: usize>(&self, v: &[V; N]) -> [(f64, V); N] {
         v.map(|p| self.distance_and_gradient(p))
     }
 
@@ -265,7 +265,7 @@ impl AxisCylinder {
     /// Distance to a triangle (m; 0 when they meet), and a point of the triangle at that
     /// distance from the cylinder, unless the triangle is no nearer than `cutoff` (then
     /// possibly a value no less than `cutoff` instead), given the distances and gradients at
-    /// its vertices (`at`, [`Self::at_vertices`]). A vertex whose tangent plane rises toward
+    /// its vertices (`at`, [`Self::at_points`]). A vertex whose tangent plane rises toward
     /// both others is the nearest point ([`Self::vertex_bound`]). Otherwise, a closest pair of points has the
     /// triangle's point inside the triangle or on its boundary. Inside: the pair is then
     /// normal to the triangle's plane, which holds the cylinder on one side, and the
@@ -357,6 +357,47 @@ pub fn cylinder_pair_distance(a: &AxisCylinder, b: &AxisCylinder) -> Option<f64>
         }
         _ => None,
     }
+}
+
+/// Distance between a cylinder and the solid box of half extents `half` centred at the origin
+/// along the axes (the box's frame) (m; 0 when they meet). When they are apart, a nearest
+/// point of the box is on its surface, so the distance is the least over the surface's 12
+/// triangles ([`AxisCylinder::triangle_distance`]; the corners' distances are shared, and the
+/// tangent planes there cull most triangles). When they meet, the cylinder crosses the
+/// surface (a triangle at 0), holds the box (its corners at 0), or lies inside it (the start
+/// of its axis in the box).
+pub fn cylinder_box_distance(c: &AxisCylinder, half: V) -> f64 {
+    if c.a.abs().cmple(half).all() {
+        return 0.0;
+    }
+    let sign = |k: usize, bit: usize| if k & bit == 0 { -1.0 } else { 1.0 };
+    let corners: [V; 8] =
+        std::array::from_fn(|k| half * V::new(sign(k, 1), sign(k, 2), sign(k, 4)));
+    let at = c.at_points(&corners);
+    // each face's corners around it: x-, x+, y-, y+, z-, z+ (bit 1: x, 2: y, 4: z)
+    const FACES: [[usize; 4]; 6] = [
+        [0, 2, 6, 4],
+        [1, 3, 7, 5],
+        [0, 1, 5, 4],
+        [2, 3, 7, 6],
+        [0, 1, 3, 2],
+        [4, 5, 7, 6],
+    ];
+    let mut best = f64::INFINITY;
+    for f in FACES {
+        for t in [[f[0], f[1], f[2]], [f[0], f[2], f[3]]] {
+            let (v, at) = (t.map(|k| corners[k]), t.map(|k| at[k]));
+            if AxisCylinder::vertex_bound(&v, &at).0 >= best {
+                continue;
+            }
+            let tri = parry3d_f64::shape::Triangle::new(v[0], v[1], v[2]);
+            best = best.min(c.triangle_distance(&tri, &at, best).0);
+            if best == 0.0 {
+                return 0.0;
+            }
+        }
+    }
+    best
 }
 
 /// What a link shape is, for [`mesh_distance`]: how its bounding capsule relates to it.
@@ -633,7 +674,7 @@ mod tests {
                 "{ours:?} vs {parrys:?}"
             );
             let v = [tri.a, tri.b, tri.c];
-            let at_vertices = cylinder.at_vertices(&v);
+            let at_vertices = cylinder.at_points(&v);
             let (closed, witness) = cylinder.triangle_distance(&tri, &at_vertices, f64::INFINITY);
             // no nearer than the truth: a point of the triangle at that distance (rounding
             // aside) ...
@@ -748,6 +789,83 @@ mod tests {
             }
         }
         assert!(positive > 5_000 && tight == positive, "{positive} {tight}");
+    }
+
+    /// The cylinder-box distance agrees with parry's GJK (never above it) and is 0 exactly
+    /// when parry finds them intersecting, over random cylinders and boxes: apart, crossing,
+    /// the cylinder inside the box and the box inside the cylinder, each often.
+    #[test]
+    fn cylinder_box_distance_agrees_with_gjk() {
+        use parry3d_f64::shape::Cuboid;
+        let mut rng = ChaCha8Rng::seed_from_u64(13);
+        let (mut apart, mut meeting, mut inside, mut holding) = (0, 0, 0, 0);
+        for i in 0..20_000 {
+            let (half, radius): (f64, f64) =
+                (rng.random_range(0.005..0.15), rng.random_range(0.005..0.1));
+            let axis = random_vector(&mut rng, 1.0).normalize();
+            // one case in ten a small box about the cylinder's centre, one a big box about it
+            let (half_box, centre) = match i % 10 {
+                0 => (
+                    Vector::splat(0.3 * half.min(radius)),
+                    random_vector(&mut rng, 0.1 * half.min(radius)),
+                ),
+                1 => (
+                    Vector::splat(0.2) + random_vector(&mut rng, 0.1).abs(),
+                    random_vector(&mut rng, 0.05),
+                ),
+                _ => (
+                    random_vector(&mut rng, 0.2).abs() + Vector::splat(0.005),
+                    random_vector(&mut rng, 0.35),
+                ),
+            };
+            let seg = [centre - axis * half, centre + axis * half];
+            let cylinder = AxisCylinder::new(&seg, radius).unwrap();
+            let pose = parry3d_f64::math::Pose::from_parts(
+                centre,
+                parry3d_f64::math::Rotation::from_rotation_arc(Vector::Y, axis),
+            );
+            let id = parry3d_f64::math::Pose::IDENTITY;
+            let (cuboid, parry_cylinder) = (Cuboid::new(half_box), Cylinder::new(half, radius));
+            let gjk = parry3d_f64::query::distance(&id, &cuboid, &pose, &parry_cylinder)
+                .unwrap()
+                .distance;
+            let meet = parry3d_f64::query::intersection_test(&id, &cuboid, &pose, &parry_cylinder)
+                .unwrap()
+                .intersecting;
+            let closed = cylinder_box_distance(&cylinder, half_box);
+            assert!(
+                agrees_with_gjk(closed, gjk),
+                "closed form {closed} vs {gjk}"
+            );
+            assert!(
+                if meet { closed <= 1e-12 } else { closed > 0.0 },
+                "closed form {closed}, intersecting {meet}"
+            );
+            let in_box = |p: Vector| p.abs().cmple(half_box).all();
+            if !meet {
+                apart += 1;
+            } else if in_box(seg[0] - Vector::splat(radius))
+                && in_box(seg[0] + Vector::splat(radius))
+                && in_box(seg[1] - Vector::splat(radius))
+                && in_box(seg[1] + Vector::splat(radius))
+            {
+                inside += 1;
+            } else if (0..8).all(|k| {
+                let s = |b: usize| if k & b == 0 { -1.0 } else { 1.0 };
+                cylinder
+                    .distance_and_gradient(half_box * Vector::new(s(1), s(2), s(4)))
+                    .0
+                    == 0.0
+            }) {
+                holding += 1;
+            } else {
+                meeting += 1;
+            }
+        }
+        assert!(
+            apart > 5_000 && meeting > 1_000 && inside > 500 && holding > 500,
+            "{apart} {meeting} {inside} {holding}"
+        );
     }
 
     /// Where it applies, the closed-form distance of two cylinders agrees with parry's GJK,
@@ -896,7 +1014,7 @@ mod tests {
                 let closed = (0..tri.num_triangles() as u32)
                     .map(|i| {
                         let t = tri.triangle(i);
-                        let at = cylinder.at_vertices(&[t.a, t.b, t.c]);
+                        let at = cylinder.at_points(&[t.a, t.b, t.c]);
                         cylinder.triangle_distance(&t, &at, f64::INFINITY).0
                     })
                     .fold(f64::INFINITY, f64::min);
