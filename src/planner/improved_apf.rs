@@ -252,6 +252,129 @@ fn diag(
     }
 }
 
+/// One cycle's field at `q`, as Algorithm 1's loop ([`descend`]) takes it.
+pub(super) struct CycleField {
+    /// `F_att`, before the loop's clamp.
+    pub f_att: Joints,
+    /// `F_rep`, before the loop's clamp of the total (each point's clamped already where the
+    /// source can tell the points apart).
+    pub f_rep: Joints,
+    /// A repulsive term acts (the condition of Eq. 15).
+    pub active: bool,
+    /// The nearest point-sphere distance for the step rule (m), if there are obstacles.
+    pub nearest: Option<f64>,
+    /// Potential evaluations it took.
+    pub evaluations: usize,
+    /// The evaluation at `q` itself, for the diagnostics (an analytic source's).
+    pub eval: Option<field::FieldEval>,
+}
+
+/// Algorithm 1's loop with the parameters `p` (the module's steps 1-5), each cycle's field
+/// from `field_at`; per-iteration diagnostics with `diagnostics` (from the cycles that carry
+/// their evaluation). The virtual obstacle's force comes from the scratch of the last
+/// evaluation at `q`.
+pub(super) fn descend(
+    problem: &Problem,
+    p: &ImprovedApfParams,
+    diagnostics: bool,
+    mut field_at: impl FnMut(&Joints, &mut FieldScratch) -> CycleField,
+) -> PlanOutcome {
+    let t0 = Instant::now();
+    let m = problem.model;
+    let mut scratch = FieldScratch::new(m);
+    let mut stats = PlanStats::default();
+    let mut path = Vec::with_capacity((p.max_iterations + 2).min(4096));
+    path.push(problem.start);
+    let mut diags = diagnostics.then(Vec::new);
+    let finish = |status, path, stats, diags, message| {
+        PlanOutcome::finished(t0, status, path, stats, diags, message)
+    };
+    if let Some((status, msg)) = check_endpoints(problem, &mut scratch) {
+        return finish(status, path, stats, diags, Some(msg));
+    }
+    let goal = problem.goal;
+    let mut q = problem.start;
+    let mut watch = ProgressWatch::default();
+    let mut virtual_left = 0usize;
+    let (k_v, d0_v) = (p.k * p.virtual_k_factor, p.d0 * p.virtual_d0_factor);
+    let mut status = PlanStatus::IterationLimit;
+    let mut message = None;
+    for it in 0..p.max_iterations {
+        let goal_dist = (q - goal).norm();
+        if goal_dist <= p.goal_tolerance {
+            status = PlanStatus::Reached;
+            break;
+        }
+        let cycle = field_at(&q, &mut scratch);
+        stats.field_evaluations += cycle.evaluations;
+        stats.iterations += 1;
+        let mut f_att = cycle.f_att;
+        clamp_norm(&mut f_att, p.f_att_max);
+        let mut f_rep = cycle.f_rep;
+        clamp_norm(&mut f_rep, p.f_rep_max);
+        let f = f_att + f_rep;
+        watch.update(it, goal_dist, p.stall_progress);
+        let stalled = (cycle.active && f.norm() < p.local_min_ratio * f_att.norm())
+            || watch.stalled(it, p.stall_window);
+        let mut record = |f_vir: &Joints, lambda, virtual_on, scratch: &FieldScratch| {
+            if let (Some(d), Some(eval)) = (diags.as_mut(), cycle.eval.as_ref()) {
+                d.push(diag(
+                    it, eval, &f_att, &f_rep, f_vir, lambda, goal_dist, virtual_on, &q, scratch,
+                ));
+            }
+        };
+        if virtual_left == 0 && stalled {
+            if p.virtual_obstacle
+                && stats.virtual_activations < p.max_virtual
+                && !m.obstacles.is_empty()
+            {
+                virtual_left = p.virtual_hold.max(1);
+                stats.virtual_activations += 1;
+                watch.reset(it, goal_dist);
+            } else {
+                record(&Joints::zeros(), 0.0, false, &scratch);
+                (status, message) = stall_status(problem, &q, PlanStatus::LocalMinimum);
+                break;
+            }
+        }
+        let mut f_vir = Joints::zeros();
+        let virtual_on = virtual_left > 0;
+        if virtual_on {
+            f_vir = field::virtual_force(m, &mut scratch, k_v, d0_v, p.d_min, p.f_rep_max);
+            clamp_norm(&mut f_vir, p.f_rep_max);
+            virtual_left -= 1;
+        }
+        let lambda = step_size(
+            p.step_base,
+            p.step_goal,
+            p.step_obstacle,
+            goal_dist,
+            cycle.nearest,
+            p.d0,
+        );
+        let push = f_rep + f_vir;
+        let next = limited_step(m, &q, lambda, &f_att, &push, p.joint_limit_scaling);
+        if !crate::math::all_finite(next.as_slice()) {
+            status = PlanStatus::NumericalError;
+            message = Some(format!("non-finite configuration at iteration {it}"));
+            break;
+        }
+        record(&f_vir, lambda, virtual_on, &scratch);
+        q = next;
+        path.push(q);
+    }
+    if status == PlanStatus::IterationLimit && (q - goal).norm() <= p.goal_tolerance {
+        status = PlanStatus::Reached;
+    }
+    if status == PlanStatus::IterationLimit {
+        (status, message) = stall_status(problem, &q, PlanStatus::IterationLimit);
+    }
+    if status == PlanStatus::Reached && q != goal {
+        path.push(goal);
+    }
+    finish(status, path, stats, diags, message)
+}
+
 impl Planner for ImprovedApf {
     fn name(&self) -> &'static str {
         "improved-apf"
@@ -261,104 +384,29 @@ impl Planner for ImprovedApf {
         serde_json::to_value(self.params).unwrap_or_default()
     }
 
+    /// One analytic field evaluation per cycle ([`field::evaluate`], each point's repulsion
+    /// clamped to `f_rep_max`).
     fn plan(&self, problem: &Problem) -> PlanOutcome {
-        let t0 = Instant::now();
         let p = &self.params;
-        let m = problem.model;
         let fp = p.field();
-        let mut scratch = FieldScratch::new(m);
-        let mut stats = PlanStats::default();
-        let mut path = Vec::with_capacity((p.max_iterations + 2).min(4096));
-        path.push(problem.start);
-        let mut diags = problem.diagnostics.then(Vec::new);
-        let finish = |status, path, stats, diags, message| {
-            PlanOutcome::finished(t0, status, path, stats, diags, message)
-        };
-        if let Some((status, msg)) = check_endpoints(problem, &mut scratch) {
-            return finish(status, path, stats, diags, Some(msg));
-        }
-        let goal = problem.goal;
-        let mut q = problem.start;
-        let mut watch = ProgressWatch::default();
-        let mut virtual_left = 0usize;
-        let (k_v, d0_v) = (p.k * p.virtual_k_factor, p.d0 * p.virtual_d0_factor);
-        let mut status = PlanStatus::IterationLimit;
-        let mut message = None;
-        for it in 0..p.max_iterations {
-            let goal_dist = (q - goal).norm();
-            if goal_dist <= p.goal_tolerance {
-                status = PlanStatus::Reached;
-                break;
-            }
-            let eval = field::evaluate(m, &fp, &q, &goal, &mut scratch, true, p.f_rep_max);
-            stats.field_evaluations += 1;
-            stats.iterations += 1;
-            let mut f_att = eval.f_att;
-            clamp_norm(&mut f_att, p.f_att_max);
-            let mut f_rep = eval.f_rep;
-            clamp_norm(&mut f_rep, p.f_rep_max);
-            let f = f_att + f_rep;
-            watch.update(it, goal_dist, p.stall_progress);
-            let stalled = (eval.active_terms > 0 && f.norm() < p.local_min_ratio * f_att.norm())
-                || watch.stalled(it, p.stall_window);
-            if virtual_left == 0 && stalled {
-                if p.virtual_obstacle
-                    && stats.virtual_activations < p.max_virtual
-                    && !m.obstacles.is_empty()
-                {
-                    virtual_left = p.virtual_hold.max(1);
-                    stats.virtual_activations += 1;
-                    watch.reset(it, goal_dist);
-                } else {
-                    if let Some(d) = diags.as_mut() {
-                        let zero = Joints::zeros();
-                        d.push(diag(
-                            it, &eval, &f_att, &f_rep, &zero, 0.0, goal_dist, false, &q, &scratch,
-                        ));
-                    }
-                    (status, message) = stall_status(problem, &q, PlanStatus::LocalMinimum);
-                    break;
-                }
-            }
-            let mut f_vir = Joints::zeros();
-            let virtual_on = virtual_left > 0;
-            if virtual_on {
-                f_vir = field::virtual_force(m, &mut scratch, k_v, d0_v, p.d_min, p.f_rep_max);
-                clamp_norm(&mut f_vir, p.f_rep_max);
-                virtual_left -= 1;
-            }
-            let lambda = step_size(
-                p.step_base,
-                p.step_goal,
-                p.step_obstacle,
-                goal_dist,
-                eval.nearest.map(|n| n.distance),
-                p.d0,
+        descend(problem, p, problem.diagnostics, |q, scratch| {
+            let e = field::evaluate(
+                problem.model,
+                &fp,
+                q,
+                &problem.goal,
+                scratch,
+                true,
+                p.f_rep_max,
             );
-            let push = f_rep + f_vir;
-            let next = limited_step(m, &q, lambda, &f_att, &push, p.joint_limit_scaling);
-            if !crate::math::all_finite(next.as_slice()) {
-                status = PlanStatus::NumericalError;
-                message = Some(format!("non-finite configuration at iteration {it}"));
-                break;
+            CycleField {
+                f_att: e.f_att,
+                f_rep: e.f_rep,
+                active: e.active_terms > 0,
+                nearest: e.nearest.map(|n| n.distance),
+                evaluations: 1,
+                eval: Some(e),
             }
-            if let Some(d) = diags.as_mut() {
-                d.push(diag(
-                    it, &eval, &f_att, &f_rep, &f_vir, lambda, goal_dist, virtual_on, &q, &scratch,
-                ));
-            }
-            q = next;
-            path.push(q);
-        }
-        if status == PlanStatus::IterationLimit && (q - goal).norm() <= p.goal_tolerance {
-            status = PlanStatus::Reached;
-        }
-        if status == PlanStatus::IterationLimit {
-            (status, message) = stall_status(problem, &q, PlanStatus::IterationLimit);
-        }
-        if status == PlanStatus::Reached && q != goal {
-            path.push(goal);
-        }
-        finish(status, path, stats, diags, message)
+        })
     }
 }

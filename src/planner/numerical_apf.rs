@@ -1,7 +1,7 @@
 //! APF by numerical gradient: Chen et al. 2023, Eq. 18-19 (their reference 23), a baseline.
 //!
-//! The improved APF's loop (Algorithm 1: the same clamps, the same step-size rule of Eq. 12,
-//! the same joint-limit handling, the same stopping rules; see
+//! The improved APF's loop itself (its `descend`, Algorithm 1: the same clamps, the same
+//! step-size rule of Eq. 12, the same joint-limit handling, the same stopping rules; see
 //! [`improved_apf`](super::improved_apf)), but the gradient of the potential is taken by
 //! central differences instead of the analytic `J^T (p - c) / |p - c|` of Eq. 14:
 //!
@@ -26,14 +26,12 @@
 //! Configurations `q +- eps e_i` may lie up to `eps` outside the joint limits: they are only
 //! evaluated, never added to the path. Units: rad, m, `k` in m^2.
 
-use super::common::{ProgressWatch, limited_step, step_size};
-use super::field::{self, FieldParams, FieldScratch, clamp_norm};
-use super::improved_apf::{ImprovedApfParams, check_endpoints, stall_status};
+use super::field::{self, FieldParams, FieldScratch};
+use super::improved_apf::{CycleField, ImprovedApfParams, descend};
 use super::params::{CheckParams, non_negative, positive, positive_or_inf};
-use super::{PlanOutcome, PlanStats, PlanStatus, Planner, Problem};
+use super::{PlanOutcome, Planner, Problem};
 use crate::math::{DOF, Joints};
 use serde::{Deserialize, Serialize};
-use std::time::Instant;
 
 /// Parameters of [`NumericalApf`]: `[planner.numerical-apf]`. All optional; SI units. The
 /// defaults of the keys shared with `[planner.improved-apf]` are the improved APF's.
@@ -123,19 +121,6 @@ impl CheckParams for NumericalApfParams {
     }
 }
 
-impl NumericalApfParams {
-    /// The potential's own parameters.
-    pub fn field(&self) -> FieldParams {
-        FieldParams {
-            mu: self.mu,
-            k: self.k,
-            d0: self.d0,
-            d_min: self.d_min,
-            goal_fade: self.goal_fade,
-        }
-    }
-}
-
 /// The numerical-gradient APF planner.
 #[derive(Debug, Clone, Default)]
 pub struct NumericalApf {
@@ -143,31 +128,55 @@ pub struct NumericalApf {
     pub params: NumericalApfParams,
 }
 
-/// The central-difference gradient at `q`, from `2n` potential evaluations.
-struct NumericalGradient {
-    /// `-grad U_att`.
-    f_att: Joints,
-    /// `-grad U_rep`.
-    f_rep: Joints,
-    /// Mean nearest point-sphere distance over the evaluations (m), if there are obstacles.
-    nearest: Option<f64>,
-    /// Some evaluation had a repulsive term inside the influence distance.
-    active: bool,
+impl NumericalApfParams {
+    /// The potential's own parameters.
+    pub fn field(&self) -> FieldParams {
+        self.descent().field()
+    }
+
+    /// The loop's parameters: the improved APF's, with these values and no virtual obstacle.
+    fn descent(&self) -> ImprovedApfParams {
+        ImprovedApfParams {
+            mu: self.mu,
+            k: self.k,
+            d0: self.d0,
+            d_min: self.d_min,
+            goal_fade: self.goal_fade,
+            f_att_max: self.f_att_max,
+            f_rep_max: self.f_rep_max,
+            step_base: self.step_base,
+            step_goal: self.step_goal,
+            step_obstacle: self.step_obstacle,
+            goal_tolerance: self.goal_tolerance,
+            local_min_ratio: self.local_min_ratio,
+            stall_window: self.stall_window,
+            stall_progress: self.stall_progress,
+            virtual_obstacle: false,
+            joint_limit_scaling: self.joint_limit_scaling,
+            max_iterations: self.max_iterations,
+            ..ImprovedApfParams::default()
+        }
+    }
 }
 
+/// The central-difference gradient at `q`, from `2n` potential evaluations: `-grad U_att`
+/// and `-grad U_rep`, the mean nearest point-sphere distance over the evaluations (m, if
+/// there are obstacles), and whether any had a repulsive term inside the influence distance.
 fn numerical_gradient(
     problem: &Problem,
     fp: &FieldParams,
     eps: f64,
     q: &Joints,
     scratch: &mut FieldScratch,
-) -> NumericalGradient {
+) -> CycleField {
     let (m, goal) = (problem.model, &problem.goal);
-    let mut g = NumericalGradient {
+    let mut g = CycleField {
         f_att: Joints::zeros(),
         f_rep: Joints::zeros(),
-        nearest: None,
         active: false,
+        nearest: None,
+        evaluations: 2 * DOF,
+        eval: None,
     };
     let mut near_sum = 0.0;
     let mut near_n = 0usize;
@@ -202,72 +211,10 @@ impl Planner for NumericalApf {
     }
 
     fn plan(&self, problem: &Problem) -> PlanOutcome {
-        let t0 = Instant::now();
         let p = &self.params;
-        let m = problem.model;
         let fp = p.field();
-        let mut scratch = FieldScratch::new(m);
-        let mut stats = PlanStats::default();
-        let mut path = Vec::with_capacity((p.max_iterations + 2).min(4096));
-        path.push(problem.start);
-        let finish = |status, path, stats, message| {
-            PlanOutcome::finished(t0, status, path, stats, None, message)
-        };
-        if let Some((status, msg)) = check_endpoints(problem, &mut scratch) {
-            return finish(status, path, stats, Some(msg));
-        }
-        let goal = problem.goal;
-        let mut q = problem.start;
-        let mut watch = ProgressWatch::default();
-        let mut status = PlanStatus::IterationLimit;
-        let mut message = None;
-        for it in 0..p.max_iterations {
-            let goal_dist = (q - goal).norm();
-            if goal_dist <= p.goal_tolerance {
-                status = PlanStatus::Reached;
-                break;
-            }
-            let g = numerical_gradient(problem, &fp, p.fd_step, &q, &mut scratch);
-            stats.field_evaluations += 2 * DOF;
-            stats.iterations += 1;
-            let mut f_att = g.f_att;
-            clamp_norm(&mut f_att, p.f_att_max);
-            let mut f_rep = g.f_rep;
-            clamp_norm(&mut f_rep, p.f_rep_max);
-            let f = f_att + f_rep;
-            watch.update(it, goal_dist, p.stall_progress);
-            if (g.active && f.norm() < p.local_min_ratio * f_att.norm())
-                || watch.stalled(it, p.stall_window)
-            {
-                (status, message) = stall_status(problem, &q, PlanStatus::LocalMinimum);
-                break;
-            }
-            let lambda = step_size(
-                p.step_base,
-                p.step_goal,
-                p.step_obstacle,
-                goal_dist,
-                g.nearest,
-                p.d0,
-            );
-            let next = limited_step(m, &q, lambda, &f_att, &f_rep, p.joint_limit_scaling);
-            if !crate::math::all_finite(next.as_slice()) {
-                status = PlanStatus::NumericalError;
-                message = Some(format!("non-finite configuration at iteration {it}"));
-                break;
-            }
-            q = next;
-            path.push(q);
-        }
-        if status == PlanStatus::IterationLimit && (q - goal).norm() <= p.goal_tolerance {
-            status = PlanStatus::Reached;
-        }
-        if status == PlanStatus::IterationLimit {
-            (status, message) = stall_status(problem, &q, PlanStatus::IterationLimit);
-        }
-        if status == PlanStatus::Reached && q != goal {
-            path.push(goal);
-        }
-        finish(status, path, stats, message)
+        descend(problem, &p.descent(), false, |q, scratch| {
+            numerical_gradient(problem, &fp, p.fd_step, q, scratch)
+        })
     }
 }
