@@ -214,6 +214,30 @@ pub fn stall_status(
     }
 }
 
+/// The end of a loop that stopped at `q` with `ended` (status, message), ending `path`:
+/// within `tolerance` of the goal counts as reached even after the last cycle; an iteration
+/// limit with a joint at its limit is `JointLimit`; a reached path ends exactly at the goal.
+pub fn conclude(
+    problem: &Problem,
+    q: &Joints,
+    tolerance: f64,
+    ended: (PlanStatus, Option<String>),
+    path: &mut Vec<Joints>,
+) -> (PlanStatus, Option<String>) {
+    let goal = problem.goal;
+    let (mut status, mut message) = ended;
+    if status == PlanStatus::IterationLimit && (q - goal).norm() <= tolerance {
+        status = PlanStatus::Reached;
+    }
+    if status == PlanStatus::IterationLimit {
+        (status, message) = stall_status(problem, q, PlanStatus::IterationLimit);
+    }
+    if status == PlanStatus::Reached && *q != goal {
+        path.push(goal);
+    }
+    (status, message)
+}
+
 /// One iteration's diagnostics record.
 #[allow(clippy::too_many_arguments)]
 fn diag(
@@ -363,15 +387,7 @@ pub(super) fn descend(
         q = next;
         path.push(q);
     }
-    if status == PlanStatus::IterationLimit && (q - goal).norm() <= p.goal_tolerance {
-        status = PlanStatus::Reached;
-    }
-    if status == PlanStatus::IterationLimit {
-        (status, message) = stall_status(problem, &q, PlanStatus::IterationLimit);
-    }
-    if status == PlanStatus::Reached && q != goal {
-        path.push(goal);
-    }
+    let (status, message) = conclude(problem, &q, p.goal_tolerance, (status, message), &mut path);
     finish(status, path, stats, diags, message)
 }
 

@@ -20,7 +20,7 @@
 //! that the two planners descend the identical field.
 
 use super::field::{self, FieldParams, FieldScratch};
-use super::improved_apf::{ImprovedApfParams, check_endpoints, stall_status};
+use super::improved_apf::{ImprovedApfParams, check_endpoints, conclude, stall_status};
 use super::params::{CheckParams, positive};
 use super::{PlanOutcome, PlanStats, PlanStatus, Planner, Problem};
 use crate::math::{DOF, Joints};
@@ -178,15 +178,8 @@ impl Planner for SamplingApf {
             path.push(q);
         }
         stats.iterations = cycles;
-        if status == PlanStatus::IterationLimit && (q - goal).norm() <= p.goal_tolerance {
-            status = PlanStatus::Reached;
-        }
-        if status == PlanStatus::IterationLimit {
-            (status, message) = stall_status(problem, &q, PlanStatus::IterationLimit);
-        }
-        if status == PlanStatus::Reached && q != goal {
-            path.push(goal);
-        }
+        let (status, message) =
+            conclude(problem, &q, p.goal_tolerance, (status, message), &mut path);
         finish(status, path, stats, message)
     }
 }
