@@ -514,10 +514,14 @@ fn sphere_run_reads_back_with_schemas_metadata_and_attachments() {
     );
 }
 
-fn temp_path(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("apf-arm-record-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+/// A path `name` in a fresh temporary directory, removed when the returned guard drops.
+fn temp_path(name: &str) -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::Builder::new()
+        .prefix("apf-arm-record-")
+        .tempdir()
+        .unwrap();
+    let path = dir.path().join(name);
+    (dir, path)
 }
 
 fn tmp_of(path: &Path) -> PathBuf {
@@ -529,7 +533,7 @@ fn tmp_of(path: &Path) -> PathBuf {
 #[test]
 fn dropped_recorder_leaves_no_file_and_finish_renames() {
     let run = sphere_run();
-    let path = temp_path("dropped.mcap");
+    let (_dir, path) = temp_path("dropped.mcap");
     {
         let mut rec = Recorder::create(&path, RecorderOptions::default()).unwrap();
         rec.log_setup(
@@ -559,7 +563,7 @@ fn dropped_recorder_leaves_no_file_and_finish_renames() {
     }
     assert!(!path.exists() && !tmp_of(&path).exists());
 
-    let path = temp_path("finished.mcap");
+    let (_dir, path) = temp_path("finished.mcap");
     let mut rec = Recorder::create(&path, RecorderOptions::default()).unwrap();
     let states = fake_execution(&run.outcome.path, 0.2, 100.0);
     record(&mut rec, &run, &states, 1);
@@ -608,7 +612,7 @@ fn misuse_is_an_error() {
     assert!(rec.log_executed_states(&run.model, &[], 0).is_err());
     let bytes = rec.finish_to_bytes().unwrap();
     assert!(mcap::Summary::read(&bytes).unwrap().is_some());
-    let path = temp_path("not-memory.mcap");
+    let (_dir, path) = temp_path("not-memory.mcap");
     let rec = Recorder::create(&path, RecorderOptions::default()).unwrap();
     assert!(rec.finish_to_bytes().is_err());
     assert!(!path.exists() && !tmp_of(&path).exists());
