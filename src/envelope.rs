@@ -279,6 +279,38 @@ pub fn cuboid_series(pose: &Iso3, half_extents: &Vec3, opts: &SeriesOptions) -> 
         .collect()
 }
 
+/// Envelopes a cylinder (a "regular" obstacle) by a series of spheres along its axis, the
+/// local z axis of `pose` (URDF convention), like [`cuboid_series`] along a box: the axis of
+/// length `L` is split into `n` equal slabs of length `s = L / n` (`n` from [`SeriesOptions`];
+/// automatic: `ceil(L / (2 radius))`, so the slabs are about as long as wide), and sphere `i`,
+/// centred at the centre of slab `i`, holds that slab of the cylinder lengthened to
+/// `s * (1 + overlap)`: `r = sqrt((s (1 + overlap) / 2)^2 + radius^2)`, enlarged by a
+/// relative `1e-12`. The spheres cover the cylinder; they are ordered along the axis from its
+/// negative end (neighbours adjacent).
+pub fn cylinder_series(pose: &Iso3, radius: f64, length: f64, opts: &SeriesOptions) -> Vec<Sphere> {
+    let half_len = 0.5 * length.abs();
+    let n = match opts.count {
+        Some(n) => n.max(1),
+        None => auto_count(half_len, radius.abs()),
+    };
+    let slab = 2.0 * half_len / n as f64;
+    let reach = 0.5 * slab * (1.0 + opts.overlap.max(0.0));
+    let r = reach.hypot(radius);
+    let r = r + SLACK_REL * r;
+    (0..n)
+        .map(|i| Sphere {
+            center: pose
+                .transform_point(&nalgebra::Point3::new(
+                    0.0,
+                    0.0,
+                    -half_len + (i as f64 + 0.5) * slab,
+                ))
+                .coords,
+            radius: r,
+        })
+        .collect()
+}
+
 /// `ceil(longest / second)` in `1..=MAX_AUTO_COUNT`, forgiving rounding (300 / 60 is 5).
 fn auto_count(longest: f64, second: f64) -> usize {
     if longest.is_nan() || longest <= 0.0 {
@@ -451,6 +483,66 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    /// The cylinder series covers the cylinder's surface (its rims, sides and end faces,
+    /// densely sampled; a sphere holding a closed convex surface holds the solid too), for
+    /// slender, squat and tilted cylinders and every count and overlap, ordered along the
+    /// axis; without overlap, shrunk by a millimetre it no longer does.
+    #[test]
+    fn cylinder_series_covers_the_cylinder_and_is_ordered() {
+        let tilted = iso_from_xyz_rpy([0.3, -0.2, 0.4], [0.3, -0.7, 1.1]);
+        for (radius, length) in [(0.03, 0.6), (0.1, 0.05), (0.05, 0.1)] {
+            let mut surface = Vec::new();
+            for i in 0..=24 {
+                let z = -0.5 * length + length * i as f64 / 24.0;
+                for j in 0..48 {
+                    let a = std::f64::consts::TAU * j as f64 / 48.0;
+                    for rho in [radius, 0.5 * radius] {
+                        let on_end = i == 0 || i == 24;
+                        if rho < radius && !on_end {
+                            continue;
+                        }
+                        let p = nalgebra::Point3::new(rho * a.cos(), rho * a.sin(), z);
+                        surface.push((tilted * p).coords);
+                    }
+                }
+            }
+            let dir = tilted.rotation * Vec3::z();
+            for count in std::iter::once(None).chain((1..=6).map(Some)) {
+                for overlap in [0.0, 0.5] {
+                    let opts = SeriesOptions { count, overlap };
+                    let s = cylinder_series(&tilted, radius, length, &opts);
+                    let ctx = format!("r {radius} l {length} {opts:?}");
+                    if let Some(n) = count {
+                        assert_eq!(s.len(), n, "{ctx}");
+                    }
+                    if let Some(p) = uncovered(&s, &surface, 0.0) {
+                        panic!("{ctx}: {p:?} not covered");
+                    }
+                    for w in s.windows(2) {
+                        assert!((w[1].center - w[0].center).dot(&dir) > 0.0, "{ctx}");
+                    }
+                    let shrunk: Vec<Sphere> = s
+                        .iter()
+                        .map(|sp| Sphere {
+                            radius: sp.radius - 1e-3,
+                            ..*sp
+                        })
+                        .collect();
+                    // (just covering without overlap: the rims at the slab ends are on the
+                    // spheres)
+                    if overlap == 0.0 {
+                        assert!(uncovered(&shrunk, &surface, 0.0).is_some(), "{ctx}");
+                    }
+                }
+            }
+            let auto = cylinder_series(&tilted, radius, length, &SeriesOptions::default());
+            assert_eq!(
+                auto.len(),
+                ((length / (2.0 * radius)) - 1e-9).ceil().max(1.0) as usize
+            );
         }
     }
 

@@ -28,6 +28,15 @@ pub enum ObstacleShape {
         /// Half extents along the box's own axes (m).
         half_extents: Vec3,
     },
+    /// A solid cylinder along its own z axis (URDF convention), centred at its pose.
+    Cylinder {
+        /// Pose of the cylinder's centre in the world; the axis is the local z.
+        pose: Iso3,
+        /// Radius (m).
+        radius: f64,
+        /// Length along the axis (m).
+        length: f64,
+    },
     /// A closed triangle mesh, already scaled and placed in the world frame.
     Mesh {
         /// Vertices in the world frame (m) and triangles.
@@ -107,6 +116,17 @@ impl ObstacleShape {
             ObstacleShape::Cuboid { pose, half_extents } => {
                 (SharedShape::new(Cuboid::new(to_glam(half_extents))), *pose)
             }
+            ObstacleShape::Cylinder {
+                pose,
+                radius,
+                length,
+            } => link_shape_to_parry(
+                &ShapeKind::Cylinder {
+                    radius: *radius,
+                    length: *length,
+                },
+                pose,
+            ),
             ObstacleShape::Mesh {
                 collider,
                 placement,
@@ -125,6 +145,17 @@ impl ObstacleShape {
                 let r = pose.rotation.matrix().abs() * half_extents;
                 (pose.translation.vector - r, pose.translation.vector + r)
             }
+            ObstacleShape::Cylinder {
+                pose,
+                radius,
+                length,
+            } => {
+                // the axis's extent, grown by the end disks' (r sqrt(1 - a_i^2))
+                let a = pose.rotation * Vec3::z();
+                let r =
+                    a.map(|ai| 0.5 * length * ai.abs() + radius * (1.0 - ai * ai).max(0.0).sqrt());
+                (pose.translation.vector - r, pose.translation.vector + r)
+            }
             ObstacleShape::Mesh { mesh, .. } => mesh.aabb(),
         }
     }
@@ -134,6 +165,7 @@ impl ObstacleShape {
         match self {
             ObstacleShape::Ball { .. } => "ball",
             ObstacleShape::Cuboid { .. } => "cuboid",
+            ObstacleShape::Cylinder { .. } => "cylinder",
             ObstacleShape::Mesh { .. } => "mesh",
         }
     }

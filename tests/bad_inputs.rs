@@ -365,6 +365,36 @@ fn zero_cuboid_size() {
 }
 
 #[test]
+fn cylinder_without_length() {
+    inspect(
+        "cylinder-no-length",
+        &base_with("shape = \"ball\"", "shape = \"cylinder\""),
+        &["s.toml: obstacles[0].length: missing (cylinder length)"],
+    );
+}
+
+#[test]
+fn zero_cylinder_radius() {
+    inspect(
+        "cylinder-zero-radius",
+        &base_with(
+            "shape = \"ball\"\ncenter = [250, -300, 112]\nradius = 75",
+            "shape = \"cylinder\"\ncenter = [250, -300, 112]\nradius = 0\nlength = 200",
+        ),
+        &["s.toml: obstacles[0].radius: must be > 0, got 0"],
+    );
+}
+
+#[test]
+fn length_on_a_ball() {
+    inspect(
+        "ball-with-length",
+        &base_with("radius = 75", "radius = 75\nlength = 200"),
+        &["s.toml: obstacles[0].length: not allowed for shape = \"ball\""],
+    );
+}
+
+#[test]
 fn unknown_units() {
     inspect(
         "unknown-units",

@@ -116,6 +116,51 @@ fn distances_match_analytic_ball_and_cuboid_cases() {
     assert!((c.depth_m - 0.005).abs() < 1e-6, "{}", c.depth_m);
 }
 
+fn cylinder(name: &str, c: Vec3, radius: f64, length: f64) -> Obstacle {
+    Obstacle {
+        name: name.into(),
+        shape: ObstacleShape::Cylinder {
+            pose: Iso3::from_parts(c.into(), Default::default()),
+            radius,
+            length,
+        },
+        envelope: vec![],
+    }
+}
+
+#[test]
+fn distances_match_analytic_cylinder_cases() {
+    let (robot, q) = start();
+    // A vertical post level with the flange (r 35 mm, z in [0.112, 0.132] around x = 0.590,
+    // y = -0.131), 10 mm beyond its rim: the sides face each other.
+    let post = cylinder(
+        "post",
+        Vec3::new(0.590 + 0.035 + 0.01 + 0.005, -0.131, 0.122),
+        0.005,
+        0.05,
+    );
+    let v = checker(&robot, &[post]).check(&[(0.0, q)]);
+    assert!(!v.collision);
+    assert!(
+        (v.min_clearance_m - 0.01).abs() < 1e-7,
+        "{}",
+        v.min_clearance_m
+    );
+    assert_eq!(v.min_clearance_at.unwrap().obstacle, "post");
+    // Moved 15 mm in, it cuts 5 mm into the flange's rim.
+    let post = cylinder(
+        "post",
+        Vec3::new(0.590 + 0.035 - 0.005 + 0.005, -0.131, 0.122),
+        0.005,
+        0.05,
+    );
+    let v = checker(&robot, &[post]).check(&[(0.5, q)]);
+    assert!(v.collision);
+    let c = v.first_contact.unwrap();
+    assert_eq!((c.t, c.obstacle.as_str()), (0.5, "post"));
+    assert!(c.depth_m > 0.004 && c.depth_m < 0.0051, "{}", c.depth_m);
+}
+
 /// A thin vertical rod through the forearm between its planning points: the sphere model (the
 /// points with their thickness against the rod's envelope spheres) says clear; the true forearm
 /// cylinder passes through the rod.

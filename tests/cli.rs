@@ -156,6 +156,48 @@ fn plan_reaches_on_sphere_and_beam() {
     );
 }
 
+/// A cylinder obstacle (a 150 mm post where the paper's ball stands, in a scenario written in
+/// millimetres) from the file to the executed, exactly checked and recorded run.
+#[test]
+fn a_cylinder_obstacle_is_planned_around_executed_checked_and_recorded() {
+    let sphere = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/sphere.toml"
+    ))
+    .unwrap();
+    let ball = "name = \"sphere\"\nshape = \"ball\"\ncenter = [250, -300, 112]\nradius = 75";
+    assert!(sphere.contains(ball));
+    let post = "name = \"post\"\nshape = \"cylinder\"\ncenter = [250, -300, 112]\nradius = 60\nlength = 150";
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("post.toml");
+    std::fs::write(&file, sphere.replace(ball, post)).unwrap();
+    let file = file.to_str().unwrap();
+    let v = json(&["inspect", file, "--json"]);
+    let obs = &v["obstacles"][0];
+    assert_eq!(obs["shape"], "cylinder");
+    assert!((obs["geometry"]["radius"].as_f64().unwrap() - 0.06).abs() < 1e-12);
+    assert!((obs["geometry"]["length"].as_f64().unwrap() - 0.15).abs() < 1e-12);
+    // two slabs of 75 mm along the axis
+    assert_eq!(obs["envelope"].as_array().unwrap().len(), 2);
+    let mcap = dir.path().join("post.mcap");
+    let v = json(&[
+        "plan",
+        file,
+        "--json",
+        "--execute",
+        "--mcap",
+        mcap.to_str().unwrap(),
+    ]);
+    assert_eq!(v["status"], "reached");
+    let e = &v["executed"];
+    assert_eq!(e["mode"], "physics");
+    assert_eq!(e["collision"], false);
+    assert_eq!(e["min_clearance_at"]["obstacle"], "post");
+    let clearance = e["min_clearance_m"].as_f64().unwrap();
+    assert!(clearance > 0.0 && clearance < 0.1, "{clearance}");
+    assert!(std::fs::metadata(&mcap).unwrap().len() > 0);
+}
+
 #[test]
 fn bad_input_is_one_line_with_exit_2() {
     let o = run(&["robot", "fk", "--joints", "1,2,3"]);

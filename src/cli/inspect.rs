@@ -53,6 +53,16 @@ pub fn obstacles_json(s: &Scenario) -> Vec<Value> {
                     "size": (half_extents * 2.0).as_slice(),
                     "rpy": rpy_from_rot(&pose.rotation),
                 }),
+                ObstacleShape::Cylinder {
+                    pose,
+                    radius,
+                    length,
+                } => json!({
+                    "center": pose.translation.vector.as_slice(),
+                    "radius": radius,
+                    "length": length,
+                    "rpy": rpy_from_rot(&pose.rotation),
+                }),
                 ObstacleShape::Mesh {
                     mesh, file, pose, ..
                 } => json!({
@@ -136,6 +146,14 @@ pub fn run(a: InspectArgs) -> Result<Outcome> {
                 "cuboid at {} size {}",
                 fmt_vec(pose.translation.vector.as_slice(), 4),
                 fmt_vec((half_extents * 2.0).as_slice(), 4)
+            ),
+            ObstacleShape::Cylinder {
+                pose,
+                radius,
+                length,
+            } => format!(
+                "cylinder at {} r {radius:.4} length {length:.4}",
+                fmt_vec(pose.translation.vector.as_slice(), 4)
             ),
             ObstacleShape::Mesh { mesh, file, .. } => {
                 format!(

@@ -172,6 +172,11 @@ pub fn add_obstacle(e: &mut SceneEntity, o: &Obstacle, c: Rgba) {
             size: Some(vector3(&(2.0 * half_extents))),
             color: color(c),
         }),
+        ObstacleShape::Cylinder {
+            pose: x,
+            radius,
+            length,
+        } => e.cylinders.push(cylinder(x, *radius, *length, c)),
         ObstacleShape::Mesh { mesh, file, .. } => {
             e.metadata.push(kv("file", file.display().to_string()));
             e.triangles.push(TriangleListPrimitive {

@@ -18,11 +18,11 @@
 //!
 //! [[obstacles]]
 //! name = "sphere"
-//! shape = "ball"                # "ball" | "cuboid" | "mesh"
+//! shape = "ball"                # "ball" | "cuboid" | "cylinder" | "mesh"
 //! center = [250, -300, 112]
 //! radius = 75
 //! # envelope = { spheres = [{ center = [..], radius = .. }] }   # explicit spheres
-//! # envelope = { count = 5, overlap = 0.25, margin = 5 }        # series (cuboid), margin
+//! # envelope = { count = 5, overlap = 0.25, margin = 5 }  # series (cuboid, cylinder), margin
 //!
 //! [planner.improved-apf]        # parameters per planner, always SI (m, rad), all optional
 //! ```
@@ -95,6 +95,8 @@ pub enum ShapeName {
     Ball,
     /// A box: `center`, `size`, optional `rpy`.
     Cuboid,
+    /// A solid cylinder along its own z axis: `center`, `radius`, `length`, optional `rpy`.
+    Cylinder,
     /// A triangle mesh: `file`, optional `scale`, `file_units`, `position`, `rpy`.
     Mesh,
 }
@@ -141,9 +143,11 @@ pub struct SphereSpec {
 pub struct EnvelopeSpec {
     /// Explicit spheres: they replace the automatic envelope.
     pub spheres: Option<Vec<SphereSpec>>,
-    /// Cuboids: number of spheres along the longest axis (default: slabs about as long as wide).
+    /// Cuboids and cylinders: number of spheres along the longest axis (a cylinder's: its
+    /// axis; default: slabs about as long as wide).
     pub count: Option<usize>,
-    /// Cuboids: extra length each sphere covers, as a fraction of its slab (default 0).
+    /// Cuboids and cylinders: extra length each sphere covers, as a fraction of its slab
+    /// (default 0).
     pub overlap: Option<f64>,
     /// Added to every automatic sphere's radius (file units, default 0).
     pub margin: Option<f64>,
@@ -155,15 +159,17 @@ pub struct EnvelopeSpec {
 pub struct ObstacleSpec {
     /// Name (default `obstacle<i>`).
     pub name: Option<String>,
-    /// `"ball"`, `"cuboid"` or `"mesh"`.
+    /// `"ball"`, `"cuboid"`, `"cylinder"` or `"mesh"`.
     pub shape: ShapeName,
-    /// Ball or cuboid centre (file units).
+    /// Ball, cuboid or cylinder centre (file units).
     pub center: Option<Vec<f64>>,
-    /// Ball radius (file units).
+    /// Ball or cylinder radius (file units).
     pub radius: Option<f64>,
     /// Cuboid full size along its own x, y, z (file units).
     pub size: Option<Vec<f64>>,
-    /// Cuboid or mesh orientation, URDF roll-pitch-yaw (rad).
+    /// Cylinder length along its own z axis (file units).
+    pub length: Option<f64>,
+    /// Cuboid, cylinder or mesh orientation, URDF roll-pitch-yaw (rad).
     pub rpy: Option<Vec<f64>>,
     /// Mesh file (OBJ or STL), relative to the scenario file.
     pub file: Option<PathBuf>,
@@ -771,6 +777,7 @@ fn resolve_obstacle(
     let what = match spec.shape {
         ShapeName::Ball => "for shape = \"ball\"",
         ShapeName::Cuboid => "for shape = \"cuboid\"",
+        ShapeName::Cylinder => "for shape = \"cylinder\"",
         ShapeName::Mesh => "for shape = \"mesh\"",
     };
     let env = spec.envelope.clone().unwrap_or_default();
@@ -784,22 +791,45 @@ fn resolve_obstacle(
         }
         None => 0.0,
     };
-    if spec.shape != ShapeName::Cuboid {
+    let series = matches!(spec.shape, ShapeName::Cuboid | ShapeName::Cylinder);
+    if !series {
         ck.forbid(
             &k("envelope.count"),
             env.count.is_some(),
-            "(a sphere series is for cuboids)",
+            "(a sphere series is for cuboids and cylinders)",
         )?;
         ck.forbid(
             &k("envelope.overlap"),
             env.overlap.is_some(),
-            "(a sphere series is for cuboids)",
+            "(a sphere series is for cuboids and cylinders)",
         )?;
     }
+    let count = match env.count {
+        Some(0) => return Err(ck.err(&k("envelope.count"), "must be >= 1")),
+        Some(c) if c > MAX_ENVELOPE_COUNT => {
+            return Err(ck.err(
+                &k("envelope.count"),
+                format!("must be at most {MAX_ENVELOPE_COUNT}, got {c}"),
+            ));
+        }
+        c => c,
+    };
+    let overlap = match env.overlap {
+        Some(o) => {
+            let o = ck.finite(&k("envelope.overlap"), o)?;
+            if o < 0.0 {
+                return Err(ck.err(&k("envelope.overlap"), format!("must be >= 0, got {o}")));
+            }
+            o
+        }
+        None => 0.0,
+    };
+    let series = SeriesOptions { count, overlap };
     let (shape, auto) = match spec.shape {
         ShapeName::Ball => {
             for (f, p) in [
                 ("size", spec.size.is_some()),
+                ("length", spec.length.is_some()),
                 ("rpy", spec.rpy.is_some()),
                 ("file", spec.file.is_some()),
                 ("scale", spec.scale.is_some()),
@@ -824,6 +854,7 @@ fn resolve_obstacle(
         ShapeName::Cuboid => {
             for (f, p) in [
                 ("radius", spec.radius.is_some()),
+                ("length", spec.length.is_some()),
                 ("file", spec.file.is_some()),
                 ("scale", spec.scale.is_some()),
                 ("file_units", spec.file_units.is_some()),
@@ -848,33 +879,47 @@ fn resolve_obstacle(
                 nalgebra::Translation3::from(center),
                 ck.rpy(&k("rpy"), spec.rpy.as_ref())?,
             );
-            let count = match env.count {
-                Some(0) => return Err(ck.err(&k("envelope.count"), "must be >= 1")),
-                Some(c) if c > MAX_ENVELOPE_COUNT => {
-                    return Err(ck.err(
-                        &k("envelope.count"),
-                        format!("must be at most {MAX_ENVELOPE_COUNT}, got {c}"),
-                    ));
-                }
-                c => c,
-            };
-            let overlap = match env.overlap {
-                Some(o) => {
-                    let o = ck.finite(&k("envelope.overlap"), o)?;
-                    if o < 0.0 {
-                        return Err(
-                            ck.err(&k("envelope.overlap"), format!("must be >= 0, got {o}"))
-                        );
-                    }
-                    o
-                }
-                None => 0.0,
-            };
-            let spheres = envelope::cuboid_series(&pose, &half, &SeriesOptions { count, overlap });
+            let spheres = envelope::cuboid_series(&pose, &half, &series);
             (
                 ObstacleShape::Cuboid {
                     pose,
                     half_extents: half,
+                },
+                spheres,
+            )
+        }
+        ShapeName::Cylinder => {
+            for (f, p) in [
+                ("size", spec.size.is_some()),
+                ("file", spec.file.is_some()),
+                ("scale", spec.scale.is_some()),
+                ("file_units", spec.file_units.is_some()),
+                ("position", spec.position.is_some()),
+            ] {
+                ck.forbid(&k(f), p, what)?;
+            }
+            let center = ck.point(
+                &k("center"),
+                ck.require(&k("center"), spec.center.as_ref(), "cylinder centre")?,
+            )?;
+            let radius = ck.positive(
+                &k("radius"),
+                *ck.require(&k("radius"), spec.radius.as_ref(), "cylinder radius")?,
+            )? * ck.scale;
+            let length = ck.positive(
+                &k("length"),
+                *ck.require(&k("length"), spec.length.as_ref(), "cylinder length")?,
+            )? * ck.scale;
+            let pose = Iso3::from_parts(
+                nalgebra::Translation3::from(center),
+                ck.rpy(&k("rpy"), spec.rpy.as_ref())?,
+            );
+            let spheres = envelope::cylinder_series(&pose, radius, length, &series);
+            (
+                ObstacleShape::Cylinder {
+                    pose,
+                    radius,
+                    length,
                 },
                 spheres,
             )
@@ -884,6 +929,7 @@ fn resolve_obstacle(
                 ("center", spec.center.is_some()),
                 ("radius", spec.radius.is_some()),
                 ("size", spec.size.is_some()),
+                ("length", spec.length.is_some()),
             ] {
                 ck.forbid(&k(f), p, what)?;
             }

@@ -154,23 +154,35 @@ fn jitter(o: &Obstacle, r: &Randomization, rng: &mut ChaCha8Rng) -> Obstacle {
     // Turn about the vertical through the obstacle's reference point, then move.
     let pivot = match &o.shape {
         ObstacleShape::Ball { center, .. } => *center,
-        ObstacleShape::Cuboid { pose, .. } | ObstacleShape::Mesh { pose, .. } => {
-            pose.translation.vector
-        }
+        ObstacleShape::Cuboid { pose, .. }
+        | ObstacleShape::Cylinder { pose, .. }
+        | ObstacleShape::Mesh { pose, .. } => pose.translation.vector,
     };
     let rot = Rot3::from_axis_angle(&Vec3::z_axis(), a);
     let moved = |p: &Vec3| pivot + rot * (p - pivot) + d;
+    let turned = |pose: &Iso3| {
+        Iso3::from_parts(
+            nalgebra::Translation3::from(moved(&pose.translation.vector)),
+            rot * pose.rotation,
+        )
+    };
     let shape = match &o.shape {
         ObstacleShape::Ball { center, radius } => ObstacleShape::Ball {
             center: moved(center),
             radius: *radius,
         },
         ObstacleShape::Cuboid { pose, half_extents } => ObstacleShape::Cuboid {
-            pose: Iso3::from_parts(
-                nalgebra::Translation3::from(moved(&pose.translation.vector)),
-                rot * pose.rotation,
-            ),
+            pose: turned(pose),
             half_extents: *half_extents,
+        },
+        ObstacleShape::Cylinder {
+            pose,
+            radius,
+            length,
+        } => ObstacleShape::Cylinder {
+            pose: turned(pose),
+            radius: *radius,
+            length: *length,
         },
         ObstacleShape::Mesh {
             mesh,
@@ -188,10 +200,7 @@ fn jitter(o: &Obstacle, r: &Randomization, rng: &mut ChaCha8Rng) -> Obstacle {
             ObstacleShape::Mesh {
                 mesh: Arc::new(m),
                 file: file.clone(),
-                pose: Iso3::from_parts(
-                    nalgebra::Translation3::from(moved(&pose.translation.vector)),
-                    rot * pose.rotation,
-                ),
+                pose: turned(pose),
                 collider: collider.clone(),
                 placement: motion * placement,
             }

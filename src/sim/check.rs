@@ -686,6 +686,7 @@ impl ExactChecker {
             let r = match &o.shape {
                 ObstacleShape::Ball { radius, .. } => *radius,
                 ObstacleShape::Cuboid { half_extents, .. } => half_extents.norm(),
+                ObstacleShape::Cylinder { radius, length, .. } => radius.hypot(0.5 * length),
                 ObstacleShape::Mesh { mesh, .. } => mesh
                     .vertices
                     .iter()
@@ -694,11 +695,31 @@ impl ExactChecker {
             };
             let c = match &o.shape {
                 ObstacleShape::Ball { center, .. } => *center,
-                ObstacleShape::Cuboid { pose, .. } => pose.translation.vector,
+                ObstacleShape::Cuboid { pose, .. } | ObstacleShape::Cylinder { pose, .. } => {
+                    pose.translation.vector
+                }
                 ObstacleShape::Mesh { .. } => c,
             };
-            let capsule = match &o.shape {
-                ObstacleShape::Cuboid { pose, half_extents } => box_capsule(half_extents, pose),
+            // a cylinder's: its axis and radius
+            let cylinder = match &o.shape {
+                ObstacleShape::Cylinder {
+                    pose,
+                    radius,
+                    length,
+                } => Some((
+                    ShapeKind::Cylinder {
+                        radius: *radius,
+                        length: *length,
+                    },
+                    *pose,
+                )),
+                _ => None,
+            };
+            let capsule = match (&o.shape, &cylinder) {
+                (ObstacleShape::Cuboid { pose, half_extents }, _) => {
+                    box_capsule(half_extents, pose)
+                }
+                (_, Some((kind, pose))) => bounding_capsule(kind, pose),
                 _ => ([c, c], r),
             };
             let inner = match &o.shape {
@@ -709,6 +730,9 @@ impl ExactChecker {
                     },
                     pose,
                 )),
+                ObstacleShape::Cylinder { .. } => cylinder
+                    .as_ref()
+                    .map(|(kind, pose)| inner_capsule(kind, pose)),
                 ObstacleShape::Mesh { .. } => None,
             };
             geoms.push(ObstacleGeom {
@@ -966,6 +990,15 @@ impl ExactChecker {
                             g.seg[a].map(|p| to_glam(&(inv * nalgebra::Point3::from(p)).coords));
                         if let Some(local) = AxisCylinder::new(&seg, ca.r) {
                             return cylinder_box_distance(&local, half);
+                        }
+                    }
+                    Other::Obstacle(o) if sb.as_cylinder().is_some() => {
+                        // its bounding capsule is its axis and radius
+                        let (axis, r) = &self.obstacles[o].capsule;
+                        if let Some(d) = AxisCylinder::new(&axis.map(|p| to_glam(&p)), *r)
+                            .and_then(|cb| cylinder_pair_distance(&ca, &cb))
+                        {
+                            return d;
                         }
                     }
                     Other::Shape(b) => {
