@@ -910,7 +910,11 @@ impl ExactChecker {
     /// those are close, bounding capsules (segment distances; tight for the cylinder links).
     /// Floor: exact support.
     fn lower_bound(&self, g: &StateGeom, a: usize, other: Other) -> f64 {
-        let sphere = self.sphere_bound(g, a, other);
+        self.capsule_bound(g, a, other, self.sphere_bound(g, a, other))
+    }
+
+    /// [`Self::lower_bound`] given the pair's [`Self::sphere_bound`] `sphere`.
+    fn capsule_bound(&self, g: &StateGeom, a: usize, other: Other, sphere: f64) -> f64 {
         if sphere > 0.5 {
             return sphere;
         }
@@ -1151,7 +1155,8 @@ impl ExactChecker {
             };
             let culled = |lb: f64| lb > 0.0 && lb >= *best;
             if culled(lb)
-                || matches!(p.other, Other::Shape(_)) && culled(self.lower_bound(g, p.a, p.other))
+                || matches!(p.other, Other::Shape(_))
+                    && culled(self.capsule_bound(g, p.a, p.other, lb))
             {
                 continue;
             }

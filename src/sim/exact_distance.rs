@@ -96,8 +96,8 @@ impl AxisCylinder {
         // the gap from the nearest point: axially beyond an end, radially beyond the side
         let axial = h - h.clamp(0.0, self.len);
         let rho = w.length();
-        // (divided while the distance's square root runs)
-        let per_rho = 1.0 / rho;
+        // (divided while the distance's square root runs; used only where rho > r > 0)
+        let per_rho = 1.0 / rho.max(f64::MIN_POSITIVE);
         let radial = (rho - self.r).max(0.0);
         let d = (axial * axial + radial * radial).sqrt();
         if d == 0.0 {
@@ -114,12 +114,13 @@ impl AxisCylinder {
     }
 
     /// A lower bound on the squared distance to the points of the box of centre `c` and half
-    /// extents `half`, with one square root and no division. A point's squared distance is
+    /// extents `half`, with one square root and one division. A point's squared distance is
     /// its axial gap squared plus its radial gap squared, so over the box it is at least the
     /// sum of their least values: the axial coordinate spans `c`'s plus or minus
-    /// `|u| . half`, which gives the least axial gap exactly; the squared distance to the axis
-    /// is a convex quadratic, above its tangent plane at `c`, which gives a least radial
-    /// distance `sqrt(|w|^2 - 2 |w| . half)` (`w`: `c`'s offset from the axis).
+    /// `|u| . half`, which gives the least axial gap exactly; the distance to the axis line
+    /// is convex, above its tangent plane at `c`, which gives a least distance to the axis of
+    /// `rho - |w| . half / rho` (`w`: `c`'s offset from the axis, `rho = |w|`), less the
+    /// radius.
     pub fn box_bound_squared(&self, c: V, half: V) -> f64 {
         let v = c - self.a;
         let h = v.dot(self.u);
@@ -498,7 +499,8 @@ pub fn mesh_distance(
         .find_best(below_squared, node_bound, |i, best2: f64| {
             let tri = mesh.triangle(i);
             if let Some(c) = cylinder {
-                // the vertices' distances, shared by the triangles around them
+                // the vertices' distances, shared by the triangles around them (a slot taken
+                // by another vertex is overwritten: a miss costs time only)
                 let vertex = |k: u32| {
                     let slot = &vertex_cache[k as usize % VERTEX_CACHE];
                     let (key, phi, g) = slot.get();
@@ -705,8 +707,17 @@ mod tests {
             );
             let (vertex_bound, nearest) = AxisCylinder::vertex_bound(&v, &at_vertices);
             if let Some(k) = nearest {
+                // certified nearest: no point of the triangle (a barycentric grid) is nearer
                 vertex_nearest += 1;
                 assert!(witness == v[k] && vertex_bound == closed, "vertex {k}");
+                for i in 0..=12 {
+                    for j in 0..=12 - i {
+                        let (s, t) = (i as f64 / 12.0, j as f64 / 12.0);
+                        let p = tri.a + (tri.b - tri.a) * s + (tri.c - tri.a) * t;
+                        let d = cylinder.distance_and_gradient(p).0;
+                        assert!(d >= closed - 1e-12, "vertex {k}: {d} below {closed}");
+                    }
+                }
             }
             let half_box = (tri.a.max(tri.b).max(tri.c) - tri.a.min(tri.b).min(tri.c)) * 0.5;
             let box_centre = (tri.a.max(tri.b).max(tri.c) + tri.a.min(tri.b).min(tri.c)) * 0.5;
