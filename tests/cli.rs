@@ -123,6 +123,13 @@ fn inspect_resolves_the_sphere_scenario() {
     assert_eq!(obs["shape"], "ball");
     assert!((obs["geometry"]["radius"].as_f64().unwrap() - 0.075).abs() < 1e-12);
     assert_eq!(obs["envelope"].as_array().unwrap().len(), 1);
+    assert_eq!(v["units_in_file"], "mm");
+    let text = run(&["inspect", "scenarios/sphere.toml"]);
+    assert!(
+        String::from_utf8_lossy(&text.stdout).contains("(the file is in mm)"),
+        "{}",
+        String::from_utf8_lossy(&text.stdout)
+    );
     let beam = json(&["inspect", "scenarios/beam.toml", "--json"]);
     assert_eq!(
         beam["obstacles"][0]["envelope"].as_array().unwrap().len(),

@@ -93,7 +93,7 @@ pub fn run(a: InspectArgs) -> Result<Outcome> {
             "description": s.description,
             "file": s.file.display().to_string(),
             "hash": s.hash,
-            "units_in_file": format!("{:?}", s.units).to_lowercase(),
+            "units_in_file": s.units.name(),
             "units": "m, rad",
             "robot": {"name": s.robot.name, "urdf": s.robot.urdf_path.display().to_string()},
             "start": endpoint_json(&s, &s.start),
@@ -118,8 +118,8 @@ pub fn run(a: InspectArgs) -> Result<Outcome> {
         s.robot.urdf_path.display()
     );
     println!(
-        "all lengths in metres, angles in radians (the file is in {:?})",
-        s.units
+        "all lengths in metres, angles in radians (the file is in {})",
+        s.units.name()
     );
     for (label, e) in [("start", &s.start), ("goal", &s.goal)] {
         let p = tool_pose(&s.robot, &e.q).translation.vector;

@@ -78,6 +78,14 @@ pub enum Units {
 }
 
 impl Units {
+    /// The unit as the file writes it: `"m"` or `"mm"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Units::M => "m",
+            Units::Mm => "mm",
+        }
+    }
+
     /// Metres per file unit.
     pub fn scale(self) -> f64 {
         match self {
