@@ -226,6 +226,59 @@ mod tests {
     use super::*;
     use crate::math::{to_glam, to_pose};
 
+    /// A moved cylinder moves with its envelope: its surface stays inside the moved spheres,
+    /// and its parry collider's axis ends are the pose's.
+    #[test]
+    fn a_moved_cylinder_moves_with_its_envelope() {
+        let s = Scenario::load(std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/scenarios/conveyor-mesh.toml"
+        )))
+        .unwrap();
+        let mut r = s.randomize.clone().unwrap();
+        r.obstacle_yaw_jitter = 0.5;
+        let pose = crate::math::iso_from_xyz_rpy([0.3, -0.3, 0.2], [0.4, 0.9, -0.2]);
+        let (radius, length) = (0.05, 0.3);
+        let o = Obstacle {
+            name: "pipe".into(),
+            shape: ObstacleShape::Cylinder {
+                pose,
+                radius,
+                length,
+            },
+            envelope: crate::envelope::cylinder_series(&pose, radius, length, &Default::default()),
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        for _ in 0..5 {
+            let moved = jitter(&o, &r, &mut rng);
+            let ObstacleShape::Cylinder { pose: x, .. } = moved.shape else {
+                panic!("a cylinder")
+            };
+            assert_ne!(x, pose);
+            for i in 0..=10 {
+                for k in 0..16 {
+                    let a = std::f64::consts::TAU * k as f64 / 16.0;
+                    let z = -0.5 * length + length * i as f64 / 10.0;
+                    let p =
+                        (x * nalgebra::Point3::new(radius * a.cos(), radius * a.sin(), z)).coords;
+                    assert!(
+                        moved.envelope.iter().any(|sp| sp.contains(&p, 1e-12)),
+                        "{p:?} outside the moved envelope"
+                    );
+                }
+            }
+            let (shape, xs) = moved.shape.to_parry().unwrap();
+            for end in [-0.5, 0.5] {
+                let p = (x * nalgebra::Point3::new(0.0, 0.0, end * length)).coords;
+                let d = shape.distance_to_point(&to_pose(&xs), to_glam(&p), true);
+                assert!(d <= 1e-12, "axis end {end}: {d} from the collider");
+                let out = (x * nalgebra::Point3::new(0.0, 0.0, end * (length + 0.02))).coords;
+                let d = shape.distance_to_point(&to_pose(&xs), to_glam(&out), true);
+                assert!((d - 0.01).abs() <= 1e-9, "beyond end {end}: {d}");
+            }
+        }
+    }
+
     /// A moved mesh keeps the collider built at load and moves its placement: distances and
     /// inside tests against it equal those against a collider built from the moved vertices.
     #[test]
