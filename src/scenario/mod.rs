@@ -833,47 +833,49 @@ fn resolve_obstacle(
         None => 0.0,
     };
     let series = SeriesOptions { count, overlap };
+    // the keys each shape takes; any other is refused
+    let allowed: &[&str] = match spec.shape {
+        ShapeName::Ball => &["center", "radius"],
+        ShapeName::Cuboid => &["center", "size", "rpy"],
+        ShapeName::Cylinder => &["center", "radius", "length", "rpy"],
+        ShapeName::Mesh => &["file", "scale", "file_units", "position", "rpy"],
+    };
+    for (f, present) in [
+        ("center", spec.center.is_some()),
+        ("radius", spec.radius.is_some()),
+        ("size", spec.size.is_some()),
+        ("length", spec.length.is_some()),
+        ("rpy", spec.rpy.is_some()),
+        ("file", spec.file.is_some()),
+        ("scale", spec.scale.is_some()),
+        ("file_units", spec.file_units.is_some()),
+        ("position", spec.position.is_some()),
+    ] {
+        if !allowed.contains(&f) {
+            ck.forbid(&k(f), present, what)?;
+        }
+    }
+    // the centre, and a required positive length (file units, scaled to metres)
+    let center = |what: &str| {
+        ck.point(
+            &k("center"),
+            ck.require(&k("center"), spec.center.as_ref(), what)?,
+        )
+    };
+    let length = |f: &str, value: Option<&f64>, what: &str| -> Result<f64> {
+        Ok(ck.positive(&k(f), *ck.require(&k(f), value, what)?)? * ck.scale)
+    };
     let (shape, auto) = match spec.shape {
         ShapeName::Ball => {
-            for (f, p) in [
-                ("size", spec.size.is_some()),
-                ("length", spec.length.is_some()),
-                ("rpy", spec.rpy.is_some()),
-                ("file", spec.file.is_some()),
-                ("scale", spec.scale.is_some()),
-                ("file_units", spec.file_units.is_some()),
-                ("position", spec.position.is_some()),
-            ] {
-                ck.forbid(&k(f), p, what)?;
-            }
-            let center = ck.point(
-                &k("center"),
-                ck.require(&k("center"), spec.center.as_ref(), "ball centre")?,
-            )?;
-            let radius = ck.positive(
-                &k("radius"),
-                *ck.require(&k("radius"), spec.radius.as_ref(), "ball radius")?,
-            )? * ck.scale;
+            let center = center("ball centre")?;
+            let radius = length("radius", spec.radius.as_ref(), "ball radius")?;
             (
                 ObstacleShape::Ball { center, radius },
                 envelope::ball(center, radius),
             )
         }
         ShapeName::Cuboid => {
-            for (f, p) in [
-                ("radius", spec.radius.is_some()),
-                ("length", spec.length.is_some()),
-                ("file", spec.file.is_some()),
-                ("scale", spec.scale.is_some()),
-                ("file_units", spec.file_units.is_some()),
-                ("position", spec.position.is_some()),
-            ] {
-                ck.forbid(&k(f), p, what)?;
-            }
-            let center = ck.point(
-                &k("center"),
-                ck.require(&k("center"), spec.center.as_ref(), "cuboid centre")?,
-            )?;
+            let center = center("cuboid centre")?;
             let size = ck.array::<3>(
                 &k("size"),
                 ck.require(&k("size"), spec.size.as_ref(), "cuboid size x, y, z")?,
@@ -897,27 +899,9 @@ fn resolve_obstacle(
             )
         }
         ShapeName::Cylinder => {
-            for (f, p) in [
-                ("size", spec.size.is_some()),
-                ("file", spec.file.is_some()),
-                ("scale", spec.scale.is_some()),
-                ("file_units", spec.file_units.is_some()),
-                ("position", spec.position.is_some()),
-            ] {
-                ck.forbid(&k(f), p, what)?;
-            }
-            let center = ck.point(
-                &k("center"),
-                ck.require(&k("center"), spec.center.as_ref(), "cylinder centre")?,
-            )?;
-            let radius = ck.positive(
-                &k("radius"),
-                *ck.require(&k("radius"), spec.radius.as_ref(), "cylinder radius")?,
-            )? * ck.scale;
-            let length = ck.positive(
-                &k("length"),
-                *ck.require(&k("length"), spec.length.as_ref(), "cylinder length")?,
-            )? * ck.scale;
+            let center = center("cylinder centre")?;
+            let radius = length("radius", spec.radius.as_ref(), "cylinder radius")?;
+            let length = length("length", spec.length.as_ref(), "cylinder length")?;
             let pose = Iso3::from_parts(
                 nalgebra::Translation3::from(center),
                 ck.rpy(&k("rpy"), spec.rpy.as_ref())?,
@@ -933,14 +917,6 @@ fn resolve_obstacle(
             )
         }
         ShapeName::Mesh => {
-            for (f, p) in [
-                ("center", spec.center.is_some()),
-                ("radius", spec.radius.is_some()),
-                ("size", spec.size.is_some()),
-                ("length", spec.length.is_some()),
-            ] {
-                ck.forbid(&k(f), p, what)?;
-            }
             let rel = ck.require(&k("file"), spec.file.as_ref(), "mesh file, OBJ or STL")?;
             let file = base_dir.join(rel);
             let mut mesh =

@@ -226,10 +226,8 @@ mod tests {
     use super::*;
     use crate::math::{to_glam, to_pose};
 
-    /// A moved cylinder moves with its envelope: its surface stays inside the moved spheres,
-    /// and its parry collider's axis ends are the pose's.
-    #[test]
-    fn a_moved_cylinder_moves_with_its_envelope() {
+    /// conveyor-mesh.toml and its randomization, with the obstacles also turned (up to 0.5 rad).
+    fn conveyor_mesh_turning() -> (Scenario, Randomization) {
         let s = Scenario::load(std::path::Path::new(concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/scenarios/conveyor-mesh.toml"
@@ -237,6 +235,14 @@ mod tests {
         .unwrap();
         let mut r = s.randomize.clone().unwrap();
         r.obstacle_yaw_jitter = 0.5;
+        (s, r)
+    }
+
+    /// A moved cylinder moves with its envelope: its surface stays inside the moved spheres,
+    /// and its parry collider's axis ends are the pose's.
+    #[test]
+    fn a_moved_cylinder_moves_with_its_envelope() {
+        let (_, r) = conveyor_mesh_turning();
         let pose = crate::math::iso_from_xyz_rpy([0.3, -0.3, 0.2], [0.4, 0.9, -0.2]);
         let (radius, length) = (0.05, 0.3);
         let o = Obstacle {
@@ -283,13 +289,7 @@ mod tests {
     /// inside tests against it equal those against a collider built from the moved vertices.
     #[test]
     fn a_moved_mesh_collider_is_the_mesh_moved() {
-        let s = Scenario::load(std::path::Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/scenarios/conveyor-mesh.toml"
-        )))
-        .unwrap();
-        let mut r = s.randomize.clone().unwrap();
-        r.obstacle_yaw_jitter = 0.5;
+        let (s, r) = conveyor_mesh_turning();
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let o = &s.obstacles[0];
         let mut inside = 0;
