@@ -132,6 +132,54 @@ fn the_sphere_task_is_tracked_closely_and_clear_in_physics() {
 
 /// 1000 randomized executions (900 kinematic, 100 in physics) of conveyor trials: finite
 /// states and verdicts, no panic.
+/// An obstacle the arm's motion cuts into by a few millimetres is a contact in physics as
+/// kinematically, and the arm is not deflected by it: the obstacles take no part in the
+/// dynamics (solid, rapier's contacts pushed the arm away a fraction of a millimetre short of
+/// the obstacle, and the exact check of the executed states saw no contact).
+#[test]
+fn an_obstacle_grazed_in_physics_is_a_contact_and_deflects_nothing() {
+    let s = scenario("sphere");
+    // the paper's task as a straight joint-space motion, and the flange's face half way
+    let (start, goal) = (s.start.q, s.goal.q);
+    let mid = (start + goal) * 0.5;
+    let mut kin = KinematicsData::new(&s.robot);
+    forward_kinematics(&s.robot, &mut kin, &mid);
+    let tool = *kin.tool_pose(&s.robot);
+    let down = tool.rotation * Vec3::z();
+    // a 20 mm ball whose top reaches 3 mm past the flange's face, half way along
+    let r = 0.02;
+    let ball = Obstacle {
+        name: "ball".into(),
+        shape: ObstacleShape::Ball {
+            center: tool.translation.vector + down * (r - 0.003),
+            radius: r,
+        },
+        envelope: vec![],
+    };
+    let obstacles = [ball];
+    let ck = checker(&s.robot, &obstacles);
+    for mode in [Mode::Kinematic, Mode::Physics] {
+        let e = settings(&s, mode);
+        let x = execute(&s.robot, &obstacles, &[start, goal], &e).unwrap();
+        let v = check_execution(&ck, &x, &e);
+        assert!(
+            v.collision,
+            "{mode:?}: no contact, clearance {}",
+            v.min_clearance_m
+        );
+        assert_eq!(
+            v.first_contact.as_ref().unwrap().obstacle,
+            "ball",
+            "{mode:?}"
+        );
+        assert!(
+            x.max_tracking_error_rad < 0.01,
+            "{mode:?}: tracking error {} (deflected?)",
+            x.max_tracking_error_rad
+        );
+    }
+}
+
 #[test]
 fn randomized_executions_stay_finite() {
     let s = scenario("conveyor-sphere");

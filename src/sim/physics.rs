@@ -1,5 +1,7 @@
 //! The physics world (rapier3d-f64): the arm as a reduced-coordinate multibody with a fixed
-//! base, PD joint motors, the true obstacles and a floor. Gravity along world -z.
+//! base, PD joint motors, the true obstacles and a floor (sensors: they exert no force, so the
+//! arm moves as its motors drive it and the exact checker finds every contact). Gravity along
+//! world -z.
 //!
 //! Built from the [`RobotModel`] (the URDF): one dynamic body per link with its URDF inertia,
 //! its collision shapes as colliders (density 0: the mass comes from the URDF), revolute
@@ -213,18 +215,22 @@ impl PhysicsWorld {
         let joints: [MultibodyJointHandle; DOF] = joints
             .try_into()
             .map_err(|_| "expected 6 revolute joints".to_string())?;
-        // Obstacles and floor: fixed colliders.
+        // Obstacles and floor: fixed sensor colliders, which exert no force. Solid ones made
+        // rapier's contacts (which act before the shapes meet) deflect an arm about to touch
+        // them while keeping it a fraction of a millimetre clear, so that the exact check of
+        // the executed states saw no contact; as sensors they let the arm move as its motors
+        // drive it, and the exact checker finds the contact.
         for o in obstacles {
             let (shape, x) = o.shape.to_parry()?;
             world.insert_collider(
                 ColliderBuilder::new(shape)
                     .position(to_pose(&x))
-                    .friction(0.5),
+                    .sensor(true),
                 None,
             );
         }
         world.insert_collider(
-            ColliderBuilder::halfspace(nalgebra::Unit::new_unchecked(Vector::Z)).friction(0.5),
+            ColliderBuilder::halfspace(nalgebra::Unit::new_unchecked(Vector::Z)).sensor(true),
             None,
         );
         let mut pw = PhysicsWorld {
