@@ -206,23 +206,22 @@ impl PlanningModel {
         spheres: Vec<Sphere>,
         obstacles: Vec<ObstacleEnvelope>,
     ) -> Self {
+        let given = |p: &crate::scenario::ArmPoint| ArmPoint {
+            name: format!(
+                "{} [{:.3}, {:.3}, {:.3}]",
+                robot.links[p.link].name, p.position.x, p.position.y, p.position.z
+            ),
+            link: p.link,
+            p_l: p.position,
+            radius: p
+                .thickness
+                .unwrap_or_else(|| link_thickness(&robot, p.link)),
+        };
         let mut points = match &arm.points {
-            Some(list) => list
-                .iter()
-                .map(|p| ArmPoint {
-                    name: format!(
-                        "{} [{:.3}, {:.3}, {:.3}]",
-                        robot.links[p.link].name, p.position.x, p.position.y, p.position.z
-                    ),
-                    link: p.link,
-                    p_l: p.position,
-                    radius: p
-                        .thickness
-                        .unwrap_or_else(|| link_thickness(&robot, p.link)),
-                })
-                .collect(),
+            Some(list) => list.iter().map(given).collect(),
             None => default_points(&robot, arm.link_points.unwrap_or(1)),
         };
+        points.extend(arm.extra_points.iter().map(given));
         if let Some(t) = arm.thickness {
             for p in &mut points {
                 p.radius = t;

@@ -586,6 +586,15 @@ fn arm_link_points_too_large() {
 }
 
 #[test]
+fn arm_extra_point_on_an_unknown_link() {
+    inspect(
+        "extra-point-link",
+        &format!("{BASE}\n[arm]\nextra_points = [{{ link = \"link9\" }}]\n"),
+        &["s.toml: arm.extra_points[0].link: unknown link \"link9\""],
+    );
+}
+
+#[test]
 fn malformed_toml_unclosed_array() {
     inspect(
         "unclosed-array",

@@ -188,6 +188,20 @@ fn a_thin_obstacle_between_planning_points_is_caught() {
     let v = checker(&robot, &s.obstacles).check(&[(0.0, q)]);
     assert!(v.collision, "the forearm passes through the rod");
     assert!(v.first_contact.unwrap().link.starts_with("link3/"));
+    // A point added on the forearm where the rod is: now the sphere model sees it too.
+    let text = format!(
+        "{text}[arm]\nextra_points = [{{ link = \"link3\", position = [{}, 0, 0] }}]\n",
+        -0.253 * 0.35
+    );
+    let s = Scenario::from_str(&text, Path::new("rod.toml")).unwrap();
+    let more = PlanningModel::from_scenario(&s);
+    assert_eq!(more.points.len(), model.points.len() + 1);
+    let mut scratch = FieldScratch::new(&more);
+    let c = clearance(&more, &q, &mut scratch);
+    assert!(
+        c < 0.0,
+        "with the forearm point the sphere model must see the rod, got {c}"
+    );
 }
 
 /// The tool swings through a 2 mm plate between two samples 0.4 rad of joint 1 apart; at

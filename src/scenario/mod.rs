@@ -224,6 +224,9 @@ pub struct ArmSpec {
     pub thickness: Option<f64>,
     /// Explicit points, replacing the automatic ones.
     pub points: Option<Vec<ArmPointSpec>>,
+    /// Points added to the automatic (or explicit) ones, e.g. along a link the joint points
+    /// miss.
+    pub extra_points: Option<Vec<ArmPointSpec>>,
 }
 
 /// The file as written (after serde, before checks).
@@ -387,6 +390,8 @@ pub struct ArmSettings {
     pub thickness: Option<f64>,
     /// Explicit points.
     pub points: Option<Vec<ArmPoint>>,
+    /// Points added to the others.
+    pub extra_points: Vec<ArmPoint>,
 }
 
 /// A checked scenario in SI units.
@@ -1143,34 +1148,40 @@ fn resolve_arm(ck: &Check, spec: Option<&ArmSpec>, robot: &RobotModel) -> Result
         Some(t) => Some(ck.positive("arm.thickness", t)? * ck.scale),
         None => None,
     };
+    // the points of the list `list` at key `name`
+    let read = |name: &str, list: &[ArmPointSpec]| -> Result<Vec<ArmPoint>> {
+        if list.is_empty() {
+            return Err(ck.err(name, "must hold at least one point"));
+        }
+        let mut out = Vec::new();
+        for (i, p) in list.iter().enumerate() {
+            let key = format!("{name}[{i}]");
+            let link = robot.link_index(&p.link).ok_or_else(|| {
+                ck.err(&format!("{key}.link"), format!("unknown link {:?}", p.link))
+            })?;
+            let position = match &p.position {
+                Some(v) => ck.point(&format!("{key}.position"), v)?,
+                None => Vec3::zeros(),
+            };
+            let thickness = match p.thickness {
+                Some(t) => Some(ck.positive(&format!("{key}.thickness"), t)? * ck.scale),
+                None => None,
+            };
+            out.push(ArmPoint {
+                link,
+                position,
+                thickness,
+            });
+        }
+        Ok(out)
+    };
     let points = match &spec.points {
         None => None,
-        Some(list) => {
-            if list.is_empty() {
-                return Err(ck.err("arm.points", "must hold at least one point"));
-            }
-            let mut out = Vec::new();
-            for (i, p) in list.iter().enumerate() {
-                let key = format!("arm.points[{i}]");
-                let link = robot.link_index(&p.link).ok_or_else(|| {
-                    ck.err(&format!("{key}.link"), format!("unknown link {:?}", p.link))
-                })?;
-                let position = match &p.position {
-                    Some(v) => ck.point(&format!("{key}.position"), v)?,
-                    None => Vec3::zeros(),
-                };
-                let thickness = match p.thickness {
-                    Some(t) => Some(ck.positive(&format!("{key}.thickness"), t)? * ck.scale),
-                    None => None,
-                };
-                out.push(ArmPoint {
-                    link,
-                    position,
-                    thickness,
-                });
-            }
-            Some(out)
-        }
+        Some(list) => Some(read("arm.points", list)?),
+    };
+    let extra_points = match &spec.extra_points {
+        None => Vec::new(),
+        Some(list) => read("arm.extra_points", list)?,
     };
     if let Some(n) = spec.link_points
         && n > MAX_LINK_POINTS
@@ -1184,6 +1195,7 @@ fn resolve_arm(ck: &Check, spec: Option<&ArmSpec>, robot: &RobotModel) -> Result
         link_points: spec.link_points,
         thickness,
         points,
+        extra_points,
     })
 }
 
