@@ -501,6 +501,15 @@ impl Check<'_> {
         }
     }
 
+    fn non_negative(&self, key: &str, v: f64) -> Result<f64> {
+        let v = self.finite(key, v)?;
+        if v >= 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(key, format!("must be >= 0, got {v}")))
+        }
+    }
+
     fn array<const N: usize>(&self, key: &str, v: &[f64], what: &str) -> Result<[f64; N]> {
         if v.len() != N {
             return Err(self.err(
@@ -795,13 +804,7 @@ fn resolve_obstacle(
     };
     let env = spec.envelope.clone().unwrap_or_default();
     let margin = match env.margin {
-        Some(m) => {
-            let m = ck.finite(&k("envelope.margin"), m)?;
-            if m < 0.0 {
-                return Err(ck.err(&k("envelope.margin"), format!("must be >= 0, got {m}")));
-            }
-            m * ck.scale
-        }
+        Some(m) => ck.non_negative(&k("envelope.margin"), m)? * ck.scale,
         None => 0.0,
     };
     let series = matches!(spec.shape, ShapeName::Cuboid | ShapeName::Cylinder);
@@ -828,13 +831,7 @@ fn resolve_obstacle(
         c => c,
     };
     let overlap = match env.overlap {
-        Some(o) => {
-            let o = ck.finite(&k("envelope.overlap"), o)?;
-            if o < 0.0 {
-                return Err(ck.err(&k("envelope.overlap"), format!("must be >= 0, got {o}")));
-            }
-            o
-        }
+        Some(o) => ck.non_negative(&k("envelope.overlap"), o)?,
         None => 0.0,
     };
     let series = SeriesOptions { count, overlap };
@@ -1037,13 +1034,7 @@ fn resolve_randomize(
     let from = ck.point(&k("conveyor.from"), &r.conveyor.from)?;
     let to = ck.point(&k("conveyor.to"), &r.conveyor.to)?;
     let width = match r.conveyor.width {
-        Some(w) => {
-            let w = ck.finite(&k("conveyor.width"), w)?;
-            if w < 0.0 {
-                return Err(ck.err(&k("conveyor.width"), format!("must be >= 0, got {w}")));
-            }
-            w * ck.scale
-        }
+        Some(w) => ck.non_negative(&k("conveyor.width"), w)? * ck.scale,
         None => 0.0,
     };
     if width > 0.0 && Vec3::new(to.x - from.x, to.y - from.y, 0.0).norm() < 1e-9 {
@@ -1080,25 +1071,14 @@ fn resolve_randomize(
         Some(v) => {
             let a = ck.array::<3>(&k("obstacle_jitter"), v, "dx, dy, dz")?;
             for (i, x) in a.iter().enumerate() {
-                if *x < 0.0 {
-                    return Err(ck.err(
-                        &format!("{}[{i}]", k("obstacle_jitter")),
-                        format!("must be >= 0, got {x}"),
-                    ));
-                }
+                ck.non_negative(&format!("{}[{i}]", k("obstacle_jitter")), *x)?;
             }
             Vec3::from(a) * ck.scale
         }
         None => Vec3::zeros(),
     };
     let obstacle_yaw_jitter = match r.obstacle_yaw_jitter {
-        Some(y) => {
-            let y = ck.finite(&k("obstacle_yaw_jitter"), y)?;
-            if y < 0.0 {
-                return Err(ck.err(&k("obstacle_yaw_jitter"), format!("must be >= 0, got {y}")));
-            }
-            y
-        }
+        Some(y) => ck.non_negative(&k("obstacle_yaw_jitter"), y)?,
         None => 0.0,
     };
     let goal_ref = match &raw.goal.ik_reference {
