@@ -1,10 +1,10 @@
 //! The cost of logging a run to MCAP beside the cost of the run itself (issue: writing must
 //! stay under 10% of a trial's time). Sphere scenario, physics execution at the default rate.
 
-use apf_arm::cli::mcap::{Run, record_run};
-use apf_arm::cli::plan::execute_and_check;
 use apf_arm::planner::{self, Problem};
 use apf_arm::planning_model::PlanningModel;
+use apf_arm::record::run::{RunScene, log_run, write_run};
+use apf_arm::run::{Judge, JudgedWorld, plan_execute_check};
 use apf_arm::scenario::Scenario;
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::path::Path;
@@ -22,35 +22,35 @@ fn bench(c: &mut Criterion) {
         seed: 0,
         diagnostics,
     };
-    let plan = planner.plan(&problem(true));
-    let executed = execute_and_check(&s, &plan.path, false).unwrap();
+    let judge = Judge::new(&s, None).unwrap();
+    let checker = judge.checker(&s.obstacles).unwrap();
+    let world = JudgedWorld {
+        judge: &judge,
+        checker: &checker,
+        obstacles: &s.obstacles,
+    };
+    let run = plan_execute_check(planner.as_ref(), &problem(true), Some(world));
+    let executed = &run.executed().unwrap().execution;
     let file = std::env::temp_dir().join(format!("apf-arm-bench-{}.mcap", std::process::id()));
-    let run = Run {
+    let scene = RunScene {
         scenario: &s,
         model: &model,
-        planner: planner.as_ref(),
-        seed: 0,
         trial: None,
-        plan: &plan,
-        executed: Some((&executed.0, &executed.1)),
     };
-    record_run(&file, &run).unwrap();
+    write_run(&file, scene, &run).unwrap();
     eprintln!(
         "sphere run: {} executed states over {:.2} s simulated, MCAP {} bytes",
-        executed.0.states.len(),
-        executed.0.duration_s,
+        executed.states.len(),
+        executed.duration_s,
         std::fs::metadata(&file).unwrap().len()
     );
     let mut g = c.benchmark_group("record");
     g.sample_size(20).measurement_time(Duration::from_secs(8));
     g.bench_function("trial_sphere_physics", |b| {
-        b.iter(|| {
-            let o = planner.plan(&problem(false));
-            execute_and_check(&s, &o.path, false).unwrap()
-        })
+        b.iter(|| plan_execute_check(planner.as_ref(), &problem(false), Some(world)))
     });
     g.bench_function("mcap_sphere_run", |b| {
-        b.iter(|| record_run(&file, &run).unwrap())
+        b.iter(|| write_run(&file, scene, &run).unwrap())
     });
     for (name, compression) in [
         ("memory_zstd", apf_arm::record::Compression::Zstd),
@@ -64,7 +64,7 @@ fn bench(c: &mut Criterion) {
                     ..Default::default()
                 };
                 let mut rec = apf_arm::record::Recorder::in_memory(opts);
-                apf_arm::cli::mcap::write_run(&mut rec, &run).unwrap();
+                log_run(&mut rec, scene, &run).unwrap();
                 rec.finish_to_bytes().unwrap().len()
             })
         });

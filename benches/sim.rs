@@ -6,6 +6,7 @@
 use apf_arm::planner::{self, Problem};
 use apf_arm::planning_model::PlanningModel;
 use apf_arm::robot::ik::IkSolver;
+use apf_arm::run::Judge;
 use apf_arm::scenario::Scenario;
 use apf_arm::sim::check::{CheckOptions, ExactChecker, RobotCollisionModel};
 use apf_arm::sim::execute::{ExecutionSettings, Mode, execute};
@@ -123,8 +124,10 @@ fn context(kinematic: bool) -> StudyContext {
         scenario: s,
         planners,
         ik,
-        collision,
-        execution,
+        judge: Judge {
+            settings: execution,
+            collision,
+        },
         seed: 1,
     }
 }

@@ -1,7 +1,7 @@
 //! The crate's one error type.
 //!
-//! Errors are for bad input and I/O; a planner that fails to reach its goal returns an
-//! outcome ([`crate::planner::PlanStatus`]), not an error.
+//! Errors are for bad input, bad arguments and I/O; a planner that fails to reach its goal
+//! returns an outcome ([`crate::planner::PlanStatus`]), not an error.
 //!
 //! Every input error names the file, the key path inside it (`obstacles[1].radius`) when there
 //! is one, and what is wrong, on one line.
@@ -12,25 +12,32 @@ use std::path::{Path, PathBuf};
 /// The crate's result type.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
-/// What went wrong.
+/// What went wrong: one variant per kind of failure. What each means for a process's exit
+/// code is the command line's business (`apf-arm` maps bad input, bad arguments and unwritable
+/// outputs to 2, the rest to 1).
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    /// Bad input: a file (scenario, URDF, mesh), an optional key path inside it, a message.
-    /// Exit code 2.
+    /// Bad input: a file (scenario, URDF, mesh, study directory), an optional key path inside
+    /// it, a message.
     #[error("{}", InputDisplay { file, key: key.as_deref(), msg })]
     Input {
-        /// The file the input came from (or `<command line>`).
+        /// The file the input came from.
         file: PathBuf,
         /// The key path inside the file, e.g. `obstacles[1].radius`.
         key: Option<String>,
         /// What is wrong.
         msg: String,
     },
-    /// A command-line flag or argument is wrong. Exit code 2.
+    /// A planner name that no planner has.
+    #[error("unknown planner {0:?} (available: {avail})", avail = crate::planner::registry::names().join(", "))]
+    UnknownPlanner(String),
+    /// A planner named twice where each runs once.
+    #[error("{0:?} is listed twice (each planner runs once per trial)")]
+    DuplicatePlanner(String),
+    /// An argument of a call (or of the command line) outside what it accepts.
     #[error("{0}")]
-    Usage(String),
-    /// An output could not be written (unwritable directory, full disk). Exit code 2: the
-    /// destination was given by the user.
+    InvalidArgument(String),
+    /// An output could not be written (unwritable directory, full disk).
     #[error("cannot write {}: {source}", path.display())]
     Output {
         /// The file or directory that could not be written.
@@ -38,9 +45,25 @@ pub enum Error {
         /// The underlying error.
         source: std::io::Error,
     },
-    /// A failure while running (not the user's input). Exit code 1.
+    /// A value could not be encoded as JSON.
+    #[error("JSON: {0}")]
+    Json(#[from] serde_json::Error),
+    /// Records could not be encoded as CSV.
+    #[error("CSV: {0}")]
+    Csv(String),
+    /// The study log (OMPL's format) could not be written.
+    #[error("OMPL log: {0}")]
+    OmplLog(String),
+    /// A figure could not be drawn.
+    #[error("plot: {0}")]
+    Plot(String),
+    /// The MCAP recorder failed, or was called out of order.
     #[error("{0}")]
-    Runtime(String),
+    Recorder(String),
+    /// Something that should not happen (a bug, or a resource such as a thread pool that
+    /// could not be had).
+    #[error("{0}")]
+    Internal(String),
 }
 
 struct InputDisplay<'a> {
@@ -77,22 +100,14 @@ impl Error {
         }
     }
 
-    /// A usage error (bad flag or argument).
-    pub fn usage(msg: impl Into<String>) -> Self {
-        Error::Usage(msg.into())
+    /// A recorder failure (until the recorder names its own).
+    pub(crate) fn runtime(msg: impl Into<String>) -> Self {
+        Error::Recorder(msg.into())
     }
 
-    /// A runtime failure.
-    pub fn runtime(msg: impl Into<String>) -> Self {
-        Error::Runtime(msg.into())
-    }
-
-    /// The process exit code for this error: 2 for bad input or usage, 1 otherwise.
-    pub fn exit_code(&self) -> i32 {
-        match self {
-            Error::Input { .. } | Error::Usage(_) | Error::Output { .. } => 2,
-            Error::Runtime(_) => 1,
-        }
+    /// An argument outside what the call accepts.
+    pub fn invalid_argument(msg: impl Into<String>) -> Self {
+        Error::InvalidArgument(msg.into())
     }
 }
 
@@ -111,7 +126,5 @@ mod tests {
             e.to_string(),
             "scenarios/a.toml: obstacles[1].radius: must be > 0, got -1"
         );
-        assert_eq!(e.exit_code(), 2);
-        assert_eq!(Error::runtime("x").exit_code(), 1);
     }
 }

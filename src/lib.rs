@@ -8,18 +8,19 @@
 //! Units inside the crate: metres, radians, seconds. Millimetres appear only at the edges
 //! (scenario files with `units = "mm"`).
 
-pub mod cli;
 pub mod envelope;
 pub mod error;
 pub mod math;
 pub mod mesh;
 pub mod metrics;
 pub mod output;
+pub mod params;
 pub mod planner;
 pub mod planning_model;
 pub mod record;
 pub mod reproduce;
 pub mod robot;
+pub mod run;
 pub mod scenario;
 pub mod scene;
 pub mod sim;

@@ -1,7 +1,9 @@
 //! The `apf-arm` binary: parse, dispatch, map the outcome to an exit code.
 
-use apf_arm::cli::{Cli, run};
+mod cli;
+
 use clap::Parser;
+use cli::{Cli, error_code, run};
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
@@ -28,10 +30,10 @@ fn main() -> ExitCode {
     }));
     let cli = Cli::parse();
     match run(cli) {
-        Ok(outcome) => ExitCode::from(outcome.exit_code() as u8),
+        Ok(exit) => ExitCode::from(exit.code()),
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::from(e.exit_code() as u8)
+            ExitCode::from(error_code(&e))
         }
     }
 }

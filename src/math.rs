@@ -100,6 +100,12 @@ pub fn from_pose(p: &parry3d_f64::math::Pose) -> Iso3 {
     Iso3::from_parts(iso.translation, iso.rotation.to_rotation_matrix())
 }
 
+/// Format a vector for people: `[0.1234, -0.5000, ...]` with `prec` decimals.
+pub fn fmt_vec(v: &[f64], prec: usize) -> String {
+    let parts: Vec<String> = v.iter().map(|x| format!("{x:.prec$}")).collect();
+    format!("[{}]", parts.join(", "))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

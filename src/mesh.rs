@@ -471,7 +471,7 @@ mod tests {
             "message does not name the file: {msg}"
         );
         assert!(!msg.contains('\n'), "message is not one line: {msg}");
-        assert_eq!(e.exit_code(), 2);
+        assert!(matches!(e, crate::Error::Input { .. }), "{e:?}");
         msg
     }
 
@@ -611,7 +611,7 @@ mod tests {
             msg.contains("cannot read") && msg.contains("os error"),
             "{msg}"
         );
-        assert_eq!(e.exit_code(), 2);
+        assert!(matches!(e, crate::Error::Input { .. }), "{e:?}");
     }
 
     #[test]

@@ -63,7 +63,7 @@ mod tests {
         // A destination inside a missing directory fails and leaves nothing behind.
         let bad = dir.join("missing").join("b.json");
         let e = write_atomic(&bad, b"x").unwrap_err();
-        assert_eq!(e.exit_code(), 2);
+        assert!(matches!(e, Error::Output { .. }), "{e:?}");
         assert!(e.to_string().contains("b.json"));
         assert_eq!(std::fs::read(&f).unwrap(), b"two");
         let leftovers: Vec<_> = std::fs::read_dir(&dir)

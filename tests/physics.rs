@@ -9,6 +9,7 @@ use apf_arm::planning_model::PlanningModel;
 use apf_arm::robot::ik::IkSolver;
 use apf_arm::robot::kinematics::forward_kinematics;
 use apf_arm::robot::{KinematicsData, RobotModel};
+use apf_arm::run::Judge;
 use apf_arm::scenario::Scenario;
 use apf_arm::scene::{Obstacle, ObstacleShape};
 use apf_arm::sim::check::{
@@ -187,8 +188,10 @@ fn randomized_executions_stay_finite() {
     let ctx = StudyContext {
         planners: vec![apf_arm::planner::from_scenario("improved-apf", &s).unwrap()],
         ik,
-        collision: Arc::new(RobotCollisionModel::new(s.robot.clone())),
-        execution: settings(&s, Mode::Kinematic),
+        judge: Judge {
+            collision: Arc::new(RobotCollisionModel::new(s.robot.clone())),
+            settings: settings(&s, Mode::Kinematic),
+        },
         seed: 17,
         scenario: s,
     };
@@ -217,13 +220,13 @@ fn randomized_executions_stay_finite() {
         assert!(o.path.iter().all(|q| q.iter().all(|v| v.is_finite())));
         let set = ExecutionSettings {
             mode,
-            ..ctx.execution
+            ..ctx.judge.settings
         };
         let x = execute(&s.robot, &trial.obstacles, &o.path, &set).unwrap();
         assert_eq!(x.mode, mode);
         assert_finite_execution(&x);
         let ck = ExactChecker::new(
-            ctx.collision.clone(),
+            ctx.judge.collision.clone(),
             &trial.obstacles,
             CheckOptions::default(),
         )

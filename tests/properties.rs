@@ -10,13 +10,14 @@
 //!
 //! Case counts are kept small so that the file runs in seconds in the test profile.
 
-use apf_arm::cli::plan::execute_and_check;
 use apf_arm::math::Joints;
 use apf_arm::metrics::path_metrics;
 use apf_arm::planner::{self, PlanStatus, Problem};
 use apf_arm::planning_model::PlanningModel;
 use apf_arm::robot::RobotModel;
+use apf_arm::run::Judge;
 use apf_arm::scenario::Scenario;
+use apf_arm::sim::execute::Mode;
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -73,7 +74,7 @@ fn load_bytes(bytes: &[u8]) -> Result<Option<Scenario>, TestCaseError> {
         Ok(s) => Ok(Some(s)),
         Err(e) => {
             let msg = e.to_string();
-            prop_assert_eq!(e.exit_code(), 2, "{}", msg);
+            prop_assert!(matches!(e, apf_arm::Error::Input { .. }), "{}", msg);
             prop_assert!(!msg.contains('\n'), "not one line: {}", msg);
             let name = f.0.file_name().unwrap().to_string_lossy().into_owned();
             prop_assert!(msg.contains(&name), "does not name the file: {}", msg);
@@ -331,7 +332,10 @@ proptest! {
                 continue;
             }
             prop_assert_eq!(o.path.last(), Some(&s.goal.q), "{} reached elsewhere", name);
-            let (x, v) = execute_and_check(&s, &o.path, true).map_err(|e| TestCaseError::fail(format!("{name}: {e}")))?;
+            let judge = Judge::new(&s, Some(Mode::Kinematic)).map_err(|e| TestCaseError::fail(format!("{name}: {e}")))?;
+            let checker = judge.checker(&s.obstacles).map_err(|e| TestCaseError::fail(format!("{name}: {e}")))?;
+            let x = judge.execute_and_check(&checker, &s.obstacles, &o.path).map_err(|e| TestCaseError::fail(format!("{name}: {e}")))?;
+            let (x, v) = (x.execution, x.verdict);
             prop_assert!(!x.states.is_empty());
             for st in &x.states {
                 prop_assert!(st.t.is_finite() && all_finite(st.q.as_slice()), "{}: {:?}", name, st);

@@ -577,7 +577,7 @@ fn dropped_recorder_leaves_no_file_and_finish_renames() {
     // An unwritable destination is an output error naming the file.
     let bad = Path::new("/nonexistent-dir-apf-arm/run.mcap");
     let err = Recorder::create(bad, RecorderOptions::default()).unwrap_err();
-    assert_eq!(err.exit_code(), 2);
+    assert!(matches!(err, apf_arm::Error::Output { .. }), "{err:?}");
     assert!(
         err.to_string()
             .contains("/nonexistent-dir-apf-arm/run.mcap")

@@ -1,11 +1,12 @@
 //! `apf-arm inspect SCENARIO`: the scenario as resolved.
 
-use super::{Outcome, fmt_vec, print_json};
-use crate::error::Result;
-use crate::math::{Joints, quat_xyzw, rpy_from_rot};
-use crate::robot::kinematics::tool_pose;
-use crate::scenario::{Endpoint, EndpointSource, Scenario};
-use crate::scene::ObstacleShape;
+use super::{Exit, print_json};
+use apf_arm::error::Result;
+use apf_arm::math::fmt_vec;
+use apf_arm::math::{Joints, quat_xyzw, rpy_from_rot};
+use apf_arm::robot::kinematics::tool_pose;
+use apf_arm::scenario::{Endpoint, EndpointSource, Scenario};
+use apf_arm::scene::ObstacleShape;
 use clap::Args;
 use serde_json::{Value, json};
 use std::path::PathBuf;
@@ -85,7 +86,7 @@ pub fn obstacles_json(s: &Scenario) -> Vec<Value> {
 }
 
 /// Run `inspect`.
-pub fn run(a: InspectArgs) -> Result<Outcome> {
+pub fn run(a: InspectArgs) -> Result<Exit> {
     let s = Scenario::load(&a.scenario)?;
     if a.json {
         print_json(&json!({
@@ -101,7 +102,7 @@ pub fn run(a: InspectArgs) -> Result<Outcome> {
             "obstacles": obstacles_json(&s),
             "planners": s.planners.keys().collect::<Vec<_>>(),
         }))?;
-        return Ok(Outcome::Ok);
+        return Ok(Exit::Ok);
     }
     println!(
         "scenario {} ({}), sha256 {}",
@@ -173,5 +174,5 @@ pub fn run(a: InspectArgs) -> Result<Outcome> {
             );
         }
     }
-    Ok(Outcome::Ok)
+    Ok(Exit::Ok)
 }

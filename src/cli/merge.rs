@@ -1,18 +1,11 @@
 //! `apf-arm merge DIR... --out DIR`: combine the shards of a study into exactly what an
-//! unsharded run writes (apart from timing and host fields).
-//!
-//! The merge reads only the shard directories: the scenario file need not be at hand (nor at
-//! the same path as on the machines that ran the shards); the shards must agree on its
-//! SHA-256, the seed, the trial count, the planners and the execution mode.
+//! unsharded run writes (apart from timing and host fields); see [`apf_arm::study::merge`].
 
-use super::Outcome;
-use super::study::{StudySettings, now_utc, read_settings, shard_indices};
-use crate::error::{Error, Result};
-use crate::output::{ensure_dir, write_atomic};
-use crate::study::export::{read_jsonl, sort_records, write_all};
-use crate::study::summary::{StudyMeta, Timing, host, summarize, table};
+use super::Exit;
+use apf_arm::error::Result;
+use apf_arm::study::merge::merge;
+use apf_arm::study::summary::table;
 use clap::Args;
-use std::collections::BTreeSet;
 use std::path::PathBuf;
 
 /// `merge`.
@@ -26,117 +19,10 @@ pub struct MergeArgs {
     pub out: PathBuf,
 }
 
-/// What a shard's `summary.json` holds that the merge needs.
-#[derive(serde::Deserialize)]
-struct ShardSummary {
-    meta: StudyMeta,
-    #[serde(default)]
-    timing: Timing,
-}
-
 /// Run `merge`.
-pub fn run(a: MergeArgs) -> Result<Outcome> {
-    // (settings and meta with the shard and the scenario path blanked, as the shards must agree)
-    let mut base: Option<(StudySettings, StudyMeta)> = None;
-    let mut first: Option<((u64, u64), StudySettings, StudyMeta)> = None;
-    let mut shards = BTreeSet::new();
-    let mut records = Vec::new();
-    let (mut wall, mut run) = (0.0, 0);
-    for d in &a.dirs {
-        let s = read_settings(d)?;
-        if d.join("journal.jsonl").exists() {
-            return Err(Error::file(
-                d,
-                "this shard was interrupted: finish it with `apf-arm study --resume` first",
-            ));
-        }
-        let sp = d.join("summary.json");
-        let text = std::fs::read_to_string(&sp)
-            .map_err(|e| Error::file(&sp, format!("cannot read (did the shard finish?): {e}")))?;
-        let summary: ShardSummary = serde_json::from_str(&text)
-            .map_err(|e| Error::file(&sp, format!("not a study summary: {e}")))?;
-        let key = (
-            StudySettings {
-                shard: None,
-                scenario: Default::default(),
-                scenario_absolute: None,
-                ..s.clone()
-            },
-            StudyMeta {
-                shard: None,
-                scenario_file: String::new(),
-                ..summary.meta.clone()
-            },
-        );
-        match &base {
-            None => base = Some(key),
-            Some(b) if *b != key => {
-                return Err(Error::file(
-                    d,
-                    "not a shard of the same study (scenario, seed, trials, planners or execution differ)",
-                ));
-            }
-            _ => {}
-        }
-        let shard = s
-            .shard
-            .ok_or_else(|| Error::file(d, "not a shard (no --shard K/N)"))?;
-        if !shards.insert(shard) {
-            return Err(Error::file(
-                d,
-                format!("shard {}/{} given twice", shard.0, shard.1),
-            ));
-        }
-        if first.as_ref().is_none_or(|(f, _, _)| shard < *f) {
-            first = Some((shard, s.clone(), summary.meta.clone()));
-        }
-        records.extend(read_jsonl(&d.join("trials.jsonl"))?);
-        wall += summary.timing.wall_time_s;
-        run += summary.timing.trials_run;
-    }
-    // The merged study is described as shard 1 (the lowest given) describes it.
-    let (_, settings, meta) = first.ok_or_else(|| Error::usage("no shard directories given"))?;
-    let settings = StudySettings {
-        shard: None,
-        ..settings
-    };
-    let meta = StudyMeta {
-        shard: None,
-        ..meta
-    };
-    let n = shards.iter().next().map_or(0, |s| s.1);
-    if shards.iter().any(|s| s.1 != n) || shards.len() as u64 != n {
-        let have: Vec<String> = shards.iter().map(|(k, n)| format!("{k}/{n}")).collect();
-        return Err(Error::usage(format!(
-            "incomplete set of shards: have {}, need all {n} of {n}",
-            have.join(", ")
-        )));
-    }
-    let expected: BTreeSet<u64> = shard_indices(settings.trials, None).into_iter().collect();
-    let got: BTreeSet<u64> = records.iter().map(|r| r.trial).collect();
-    if expected != got || records.len() != expected.len() * settings.planners.len() {
-        return Err(Error::usage(format!(
-            "the shards hold {} records of {} trials, the study has {} trials of {} planner(s)",
-            records.len(),
-            got.len(),
-            expected.len(),
-            settings.planners.len()
-        )));
-    }
-    sort_records(&mut records, &settings.planners);
-    let timing = Timing {
-        wall_time_s: wall,
-        trials_per_s: if wall > 0.0 { run as f64 / wall } else { 0.0 },
-        threads: 0,
-        trials_run: run,
-    };
-    let summary = summarize(meta, &records, timing, host());
-    ensure_dir(&a.out)?;
-    let sj = serde_json::to_string_pretty(&settings)
-        .map_err(|e| Error::runtime(format!("JSON: {e}")))?;
-    write_atomic(&a.out.join("study.json"), (sj + "\n").as_bytes())?;
-    write_all(&a.out, &summary, &records, &now_utc())?;
-    print!("{}", table(&summary));
-    println!("merged {} shards into {}", n, a.out.display());
-    Ok(Outcome::Ok)
+pub fn run(a: MergeArgs) -> Result<Exit> {
+    let m = merge(&a.dirs, &a.out)?;
+    print!("{}", table(&m.summary));
+    println!("merged {} shards into {}", m.shards, a.out.display());
+    Ok(Exit::Ok)
 }

@@ -1,16 +1,18 @@
-//! The command line: one file per subcommand, each returning an [`Outcome`] that `main`
-//! maps to the exit code (0 ok, 1 runtime failure, 2 bad input or usage).
+//! The command line: one file per subcommand, each parsing its arguments, calling the library
+//! and printing; each returns an [`Exit`] (or an error) that `main` maps to the exit code
+//! (0 ok, 1 runtime failure, 2 bad input or usage, 130 interrupted).
+//!
+//! The subcommand files import only this file's shared helpers, never each other.
 
 pub mod inspect;
-pub mod mcap;
 pub mod merge;
 pub mod plan;
 pub mod reproduce;
 pub mod robot;
 pub mod study;
 
-use crate::error::{Error, Result};
-use crate::math::{DOF, Joints};
+use apf_arm::error::{Error, Result};
+use apf_arm::math::{DOF, Joints};
 use clap::{Parser, Subcommand};
 
 /// apf-arm: evaluate real-time obstacle avoidance of a 6-DOF arm (the improved joint-space
@@ -46,7 +48,7 @@ pub enum Command {
 
 /// How a command ended, when it did not fail with an [`Error`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Outcome {
+pub enum Exit {
     /// Done (exit 0).
     Ok,
     /// Ran, but the result is a failure the user should see in the exit code (exit 1):
@@ -56,19 +58,42 @@ pub enum Outcome {
     Interrupted,
 }
 
-impl Outcome {
+impl Exit {
     /// The process exit code.
-    pub fn exit_code(self) -> i32 {
+    pub fn code(self) -> u8 {
         match self {
-            Outcome::Ok => 0,
-            Outcome::Failed => 1,
-            Outcome::Interrupted => 130,
+            Exit::Ok => 0,
+            Exit::Failed => 1,
+            Exit::Interrupted => 130,
         }
     }
 }
 
+/// The process exit code of an error: 2 for bad input, bad arguments and outputs that cannot
+/// be written (the user's to fix), 1 for a failure while running.
+pub fn error_code(e: &Error) -> u8 {
+    match e {
+        Error::Input { .. }
+        | Error::UnknownPlanner(_)
+        | Error::DuplicatePlanner(_)
+        | Error::InvalidArgument(_)
+        | Error::Output { .. } => 2,
+        Error::Json(_)
+        | Error::Csv(_)
+        | Error::OmplLog(_)
+        | Error::Plot(_)
+        | Error::Recorder(_)
+        | Error::Internal(_) => 1,
+    }
+}
+
+/// A usage error (bad flag or argument): exit code 2.
+pub fn usage(msg: impl Into<String>) -> Error {
+    Error::InvalidArgument(msg.into())
+}
+
 /// Run a parsed command line.
-pub fn run(cli: Cli) -> Result<Outcome> {
+pub fn run(cli: Cli) -> Result<Exit> {
     match cli.command {
         Command::Robot(c) => robot::run(c),
         Command::Inspect(a) => inspect::run(a),
@@ -88,7 +113,7 @@ pub fn joints_arg(flag: &str, v: &[f64]) -> Result<Joints> {
 /// Check a comma-separated list of `N` finite numbers given to `flag`.
 pub fn fixed_arg<const N: usize>(flag: &str, v: &[f64], what: &str) -> Result<[f64; N]> {
     if v.len() != N {
-        return Err(Error::usage(format!(
+        return Err(usage(format!(
             "{flag}: expected {N} comma-separated numbers ({what}), got {}",
             v.len()
         )));
@@ -96,7 +121,7 @@ pub fn fixed_arg<const N: usize>(flag: &str, v: &[f64], what: &str) -> Result<[f
     let mut out = [0.0; N];
     for (i, x) in v.iter().enumerate() {
         if !x.is_finite() {
-            return Err(Error::usage(format!(
+            return Err(usage(format!(
                 "{flag}: value {} is not a finite number",
                 i + 1
             )));
@@ -108,14 +133,26 @@ pub fn fixed_arg<const N: usize>(flag: &str, v: &[f64], what: &str) -> Result<[f
 
 /// Print `value` as pretty JSON on stdout.
 pub fn print_json(value: &serde_json::Value) -> Result<()> {
-    let s =
-        serde_json::to_string_pretty(value).map_err(|e| Error::runtime(format!("JSON: {e}")))?;
+    let s = serde_json::to_string_pretty(value)?;
     println!("{s}");
     Ok(())
 }
 
-/// Format a vector for people: `[0.1234, -0.5000, ...]` with `prec` decimals.
-pub fn fmt_vec(v: &[f64], prec: usize) -> String {
-    let parts: Vec<String> = v.iter().map(|x| format!("{x:.prec$}")).collect();
-    format!("[{}]", parts.join(", "))
+/// Check a `--planners` list: every name known, none twice.
+pub fn planner_list(names: &[String]) -> Result<()> {
+    for (i, p) in names.iter().enumerate() {
+        if names[..i].contains(p) {
+            return Err(usage(format!(
+                "--planners: {}",
+                Error::DuplicatePlanner(p.clone())
+            )));
+        }
+        if !apf_arm::planner::AVAILABLE.contains(&p.as_str()) {
+            return Err(usage(format!(
+                "--planners: {}",
+                Error::UnknownPlanner(p.clone())
+            )));
+        }
+    }
+    Ok(())
 }

@@ -1,14 +1,15 @@
 //! `apf-arm plan SCENARIO`: plan once (or N times for timing) and report the metrics.
 
-use super::{Outcome, fmt_vec, print_json};
-use crate::error::{Error, Result};
-use crate::metrics::path_metrics;
-use crate::planner::{self, PlanOutcome, Problem};
-use crate::planning_model::PlanningModel;
-use crate::scenario::Scenario;
-use crate::sim::check::{CheckOptions, ExactChecker, RobotCollisionModel, Verdict};
-use crate::sim::execute::{Execution, ExecutionSettings, Mode, check_execution, execute};
-use crate::stats::percentile;
+use super::{Exit, print_json};
+use apf_arm::error::{Error, Result};
+use apf_arm::math::fmt_vec;
+use apf_arm::planner::{self, PlanOutcome, Problem};
+use apf_arm::planning_model::PlanningModel;
+use apf_arm::record::run::{RunScene, write_run};
+use apf_arm::run::{Executed, Judge, JudgedWorld, RunExecution, execute_plan, finite, touched};
+use apf_arm::scenario::Scenario;
+use apf_arm::sim::execute::Mode;
+use apf_arm::stats::percentile;
 use clap::Args;
 use serde_json::json;
 use std::path::PathBuf;
@@ -49,7 +50,7 @@ pub struct PlanArgs {
 }
 
 /// Run `plan`.
-pub fn run(a: PlanArgs) -> Result<Outcome> {
+pub fn run(a: PlanArgs) -> Result<Exit> {
     let scenario = Scenario::load(&a.scenario)?;
     let model = PlanningModel::from_scenario(&scenario);
     let planner = planner::from_scenario(&a.planner, &scenario)?;
@@ -60,41 +61,57 @@ pub fn run(a: PlanArgs) -> Result<Outcome> {
         seed: a.seed,
         diagnostics: a.diagnostics || a.mcap.is_some(),
     };
+    // --execute: the judge (execution settings, collision model) and the world's checker
+    // are ready before planning, so that bad input fails before any work is done
+    let judge = match a.execute {
+        true => Some(Judge::new(
+            &scenario,
+            a.kinematic.then_some(Mode::Kinematic),
+        )?),
+        false => None,
+    };
+    let checker = match &judge {
+        Some(j) => Some(j.checker(&scenario.obstacles).map_err(Error::Internal)?),
+        None => None,
+    };
+    let world = judge
+        .as_ref()
+        .zip(checker.as_ref())
+        .map(|(judge, checker)| JudgedWorld {
+            judge,
+            checker,
+            obstacles: &scenario.obstacles,
+        });
     let mut times = Vec::with_capacity(a.repeat as usize);
-    let mut outcome: Option<PlanOutcome> = None;
+    let mut first: Option<PlanOutcome> = None;
     for _ in 0..a.repeat {
         let o = planner.plan(&problem);
         times.push(o.stats.wall_time.as_secs_f64());
-        if outcome.is_none() {
-            outcome = Some(o);
-        }
+        first.get_or_insert(o);
     }
-    let o = outcome.ok_or_else(|| Error::runtime("no plan was run"))?;
+    let o = first.ok_or_else(|| Error::Internal("no plan was run".into()))?;
+    if a.execute && o.status != planner::PlanStatus::Reached {
+        eprintln!(
+            "not executed: the plan did not reach its goal ({})",
+            o.status
+        );
+    }
+    let run = execute_plan(planner.as_ref(), &problem, o, world);
+    let executed = match &run.execution {
+        RunExecution::Executed(x) => Some(x.as_ref()),
+        RunExecution::Failed(e) => return Err(Error::Internal(e.to_string())),
+        RunExecution::NotExecuted => None,
+    };
+    let (o, m) = (&run.plan, &run.metrics);
     let med = percentile(&times, 50.0).unwrap_or(0.0);
     let p95 = percentile(&times, 95.0).unwrap_or(0.0);
-    let m = path_metrics(&model, &o.path);
-    let executed = if a.execute && o.status == planner::PlanStatus::Reached {
-        Some(execute_and_check(&scenario, &o.path, a.kinematic)?)
-    } else {
-        if a.execute {
-            eprintln!(
-                "not executed: the plan did not reach its goal ({})",
-                o.status
-            );
-        }
-        None
-    };
     if let Some(file) = &a.mcap {
-        let run = super::mcap::Run {
+        let scene = RunScene {
             scenario: &scenario,
             model: &model,
-            planner: planner.as_ref(),
-            seed: a.seed,
             trial: None,
-            plan: &o,
-            executed: executed.as_ref().map(|(x, v)| (x, v)),
         };
-        super::mcap::record_run(file, &run)?;
+        write_run(file, scene, &run)?;
         eprintln!("wrote {}", file.display());
     }
     if a.json {
@@ -112,7 +129,7 @@ pub fn run(a: PlanArgs) -> Result<Outcome> {
             "repeats": a.repeat,
             "joint_increment_rad": m.joint_increment_rad,
             "ee_path_length_m": m.ee_path_length_m,
-            "min_clearance_m": finite_or_null(m.min_clearance_m),
+            "min_clearance_m": finite(m.min_clearance_m),
             "max_joint_step_rad": m.max_joint_step_rad,
             "waypoints": m.waypoints,
             "start": scenario.start.q.as_slice(),
@@ -121,11 +138,10 @@ pub fn run(a: PlanArgs) -> Result<Outcome> {
             "path": path,
         });
         if let (true, Some(d)) = (a.diagnostics, &o.diagnostics) {
-            v["diagnostics"] =
-                serde_json::to_value(d).map_err(|e| Error::runtime(format!("JSON: {e}")))?;
+            v["diagnostics"] = serde_json::to_value(d)?;
         }
-        if let Some(x) = &executed {
-            v["executed"] = executed_json(x, a.states);
+        if let Some(x) = executed {
+            v["executed"] = executed_json(x, a.states)?;
         }
         print_json(&v)?;
     } else {
@@ -177,7 +193,11 @@ pub fn run(a: PlanArgs) -> Result<Outcome> {
             "goal              {}",
             fmt_vec(scenario.goal.q.as_slice(), 4)
         );
-        if let Some((x, v)) = &executed {
+        if let Some(Executed {
+            execution: x,
+            verdict: v,
+        }) = executed
+        {
             println!(
                 "executed          {} ({} states, {:.2} s, tracking error {:.4} rad)",
                 x.mode.as_str(),
@@ -187,10 +207,8 @@ pub fn run(a: PlanArgs) -> Result<Outcome> {
             );
             match &v.first_contact {
                 Some(c) => println!(
-                    "collision         YES: {} touched {} at t = {:.3} s, {:.1} mm deep",
-                    c.link,
-                    c.obstacle,
-                    c.t,
+                    "collision         YES: {}, {:.1} mm deep",
+                    touched(c),
                     c.depth_m * 1e3
                 ),
                 None => println!(
@@ -213,78 +231,28 @@ pub fn run(a: PlanArgs) -> Result<Outcome> {
             );
         }
     }
-    if executed.as_ref().is_some_and(|(_, v)| v.collision) {
-        return Ok(Outcome::Failed);
+    if executed.is_some_and(|x| x.verdict.collision) {
+        return Ok(Exit::Failed);
     }
     Ok(if o.status == planner::PlanStatus::Reached {
-        Outcome::Ok
+        Exit::Ok
     } else {
-        Outcome::Failed
+        Exit::Failed
     })
 }
 
-/// JSON has no infinity: `null` for a non-finite value.
-pub fn finite_or_null(v: f64) -> serde_json::Value {
-    if v.is_finite() {
-        json!(v)
-    } else {
-        serde_json::Value::Null
-    }
-}
-
-/// Execute a path of `scenario` and check it exactly (settings from its `[execution]`).
-pub fn execute_and_check(
-    scenario: &Scenario,
-    path: &[crate::math::Joints],
-    kinematic: bool,
-) -> Result<(Execution, Verdict)> {
-    let mut settings = ExecutionSettings::from_table(&scenario.file, scenario.execution.as_ref())?;
-    if kinematic {
-        settings.mode = Mode::Kinematic;
-    }
-    let rm = std::sync::Arc::new(RobotCollisionModel::new(scenario.robot.clone()));
-    execute_and_check_with(scenario, path, &settings, rm)
-}
-
-/// Execute a path among `scenario`'s obstacles with `settings` and check it exactly.
-pub fn execute_and_check_with(
-    scenario: &Scenario,
-    path: &[crate::math::Joints],
-    settings: &ExecutionSettings,
-    rm: std::sync::Arc<RobotCollisionModel>,
-) -> Result<(Execution, Verdict)> {
-    let x = execute(&scenario.robot, &scenario.obstacles, path, settings)
-        .map_err(|e| Error::runtime(e.to_string()))?;
-    let checker = ExactChecker::new(rm, &scenario.obstacles, CheckOptions::default())
-        .map_err(Error::runtime)?;
-    let v = check_execution(&checker, &x, settings);
-    Ok((x, v))
-}
-
-/// The `"executed"` object of the JSON output.
-pub fn executed_json((x, v): &(Execution, Verdict), states: bool) -> serde_json::Value {
-    let mut e = json!({
-        "mode": x.mode.as_str(),
-        "collision": v.collision,
-        "first_contact": v.first_contact.as_ref().map(|c| json!({"t": c.t, "link": c.link, "obstacle": c.obstacle, "depth_m": c.depth_m, "point": c.point, "normal": c.normal})),
-        "min_clearance_m": finite_or_null(v.min_clearance_m),
-        "min_clearance_at": v.min_clearance_at.as_ref().map(|a| json!({"t": a.t, "link": a.link, "obstacle": a.obstacle})),
-        "min_floor_clearance_m": finite_or_null(v.min_floor_clearance_m),
-        "min_self_clearance_m": finite_or_null(v.min_self_clearance_m),
-        "max_tracking_error_rad": x.max_tracking_error_rad,
-        "duration_s": x.duration_s,
-        "trajectory_duration_s": x.trajectory_duration_s,
-        "states_checked": v.states,
-        "exact_queries": v.exact_queries,
-        "subdivisions": v.subdivisions,
-    });
+/// The `"executed"` object of the JSON output: the run's [`apf_arm::run::ExecutionReport`], with every
+/// executed state `[t, q1..q6]` when `states` is set.
+fn executed_json(x: &Executed, states: bool) -> Result<serde_json::Value> {
+    let mut e = serde_json::to_value(x.report())?;
     if states {
         let st: Vec<Vec<f64>> = x
+            .execution
             .states
             .iter()
             .map(|s| std::iter::once(s.t).chain(s.q.iter().copied()).collect())
             .collect();
         e["states"] = json!(st);
     }
-    e
+    Ok(e)
 }

@@ -2,13 +2,17 @@
 //! side, the paper's tables beside ours; with `--out DIR` a report (report.md, results.json,
 //! PNG figures) and with `--mcap` one MCAP log per experiment and planner.
 
-use super::{Outcome, print_json};
-use crate::error::{Error, Result};
-use crate::output::{ensure_dir, write_atomic};
-use crate::planner::{self, PlanStatus, Planner};
-use crate::reproduce::report::{self, Provenance};
-use crate::reproduce::{self, Experiment, Reproduction, Settings, plots};
-use crate::scenario::Scenario;
+use super::{Exit, print_json, usage};
+use apf_arm::error::Result;
+use apf_arm::output::{ensure_dir, write_atomic};
+use apf_arm::planner::{self, PlanStatus, Planner};
+use apf_arm::planning_model::PlanningModel;
+use apf_arm::record::run::{RunScene, write_run};
+use apf_arm::reproduce::report::{self, Provenance};
+use apf_arm::reproduce::{self, Experiment, Reproduction, Settings, plots};
+use apf_arm::run::{Judge, Run};
+use apf_arm::scenario::Scenario;
+use apf_arm::sim::execute::Mode;
 use clap::{Args, ValueEnum};
 use std::path::{Path, PathBuf};
 
@@ -66,7 +70,7 @@ pub struct ReproduceArgs {
 fn scenario_dir(flag: Option<&Path>) -> Result<PathBuf> {
     if let Some(d) = flag {
         if !d.is_dir() {
-            return Err(Error::usage(format!(
+            return Err(usage(format!(
                 "--scenarios {}: not a directory",
                 d.display()
             )));
@@ -81,14 +85,14 @@ fn scenario_dir(flag: Option<&Path>) -> Result<PathBuf> {
     if built.join("sphere.toml").is_file() {
         return Ok(built);
     }
-    Err(Error::usage(
+    Err(usage(
         "no scenarios directory: run from the source tree or give --scenarios DIR (it must \
          hold sphere.toml and beam.toml)",
     ))
 }
 
 /// Run `reproduce`.
-pub fn run(a: ReproduceArgs) -> Result<Outcome> {
+pub fn run(a: ReproduceArgs) -> Result<Exit> {
     let dir = scenario_dir(a.scenarios.as_deref())?;
     let experiments: Vec<Experiment> = match a.which {
         Which::Sphere => vec![Experiment::Sphere],
@@ -120,47 +124,35 @@ pub fn run(a: ReproduceArgs) -> Result<Outcome> {
         seed: a.seed,
         execute: !a.no_execute,
     };
-    let kinematic = a.kinematic;
-    let executor = move |s: &Scenario, path: &[crate::math::Joints]| {
-        super::plan::execute_and_check(s, path, kinematic)
-    };
     let quiet = a.quiet;
     let mut progress = |msg: &str| {
         if !quiet {
             eprintln!("reproduce: {msg}");
         }
     };
+    let mode = a.kinematic.then_some(Mode::Kinematic);
     let mut results = Vec::new();
     for (e, scenario, planners) in &loaded {
+        let judge = Judge::new(scenario, mode)?;
         let mcap_dir = a.out.as_ref().filter(|_| a.mcap).map(|o| o.join("mcap"));
-        let seed = a.seed;
-        let mut sink =
-            |p: &dyn Planner,
-             model: &crate::planning_model::PlanningModel,
-             o: &crate::planner::PlanOutcome,
-             x: Option<&(crate::sim::execute::Execution, crate::sim::check::Verdict)>|
-             -> Result<()> {
-                let Some(dir) = &mcap_dir else {
-                    return Ok(());
-                };
-                let file = dir.join(format!("{}-{}.mcap", e.as_str(), p.name()));
-                let run = super::mcap::Run {
-                    scenario,
-                    model,
-                    planner: p,
-                    seed,
-                    trial: None,
-                    plan: o,
-                    executed: x.map(|(x, v)| (x, v)),
-                };
-                super::mcap::record_run(&file, &run)
+        let mut sink = |run: &Run, model: &PlanningModel| -> Result<()> {
+            let Some(dir) = &mcap_dir else {
+                return Ok(());
             };
+            let file = dir.join(format!("{}-{}.mcap", e.as_str(), run.planner));
+            let scene = RunScene {
+                scenario,
+                model,
+                trial: None,
+            };
+            write_run(&file, scene, run)
+        };
         results.push(reproduce::run_experiment(
             *e,
             scenario,
             planners,
             &settings,
-            &executor,
+            &judge,
             &mut progress,
             &mut sink,
         )?);
@@ -170,8 +162,7 @@ pub fn run(a: ReproduceArgs) -> Result<Outcome> {
         seed: settings.seed,
         experiments: results,
     };
-    let json =
-        serde_json::to_value(&r).map_err(|e| Error::runtime(format!("results as JSON: {e}")))?;
+    let json = serde_json::to_value(&r)?;
     if let Some(out) = &a.out {
         write_report(out, &r, &json)?;
         if !quiet {
@@ -187,11 +178,7 @@ pub fn run(a: ReproduceArgs) -> Result<Outcome> {
         e.planner("improved-apf")
             .is_none_or(|p| p.status == PlanStatus::Reached)
     });
-    Ok(if improved_ok {
-        Outcome::Ok
-    } else {
-        Outcome::Failed
-    })
+    Ok(if improved_ok { Exit::Ok } else { Exit::Failed })
 }
 
 /// Write report.md, results.json and the figures into `out` (each file atomically).
@@ -253,7 +240,7 @@ fn write_report(out: &Path, r: &Reproduction, json: &serde_json::Value) -> Resul
         "",
         "Joint angle increment (rad) and tool path length (mm), ours beside the paper's".into(),
     )?;
-    let host = crate::study::summary::host();
+    let host = apf_arm::study::summary::host();
     let prov = Provenance {
         command: std::env::args()
             .map(|s| if s.contains(' ') { format!("'{s}'") } else { s })
@@ -268,8 +255,7 @@ fn write_report(out: &Path, r: &Reproduction, json: &serde_json::Value) -> Resul
         &out.join("report.md"),
         report::markdown(r, &prov, &figures).as_bytes(),
     )?;
-    let text = serde_json::to_string_pretty(json)
-        .map_err(|e| Error::runtime(format!("results as JSON: {e}")))?;
+    let text = serde_json::to_string_pretty(json)?;
     write_atomic(&out.join("results.json"), text.as_bytes())?;
     Ok(())
 }

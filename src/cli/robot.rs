@@ -1,11 +1,12 @@
 //! `apf-arm robot fk` and `apf-arm robot ik`.
 
-use super::{Outcome, fixed_arg, fmt_vec, joints_arg, print_json};
-use crate::error::{Error, Result};
-use crate::math::{Iso3, Joints, quat_xyzw, rot_from_rpy};
-use crate::robot::ik::{IkSolver, down_rotation};
-use crate::robot::kinematics::forward_kinematics;
-use crate::robot::{KinematicsData, RobotModel, urdf};
+use super::{Exit, fixed_arg, joints_arg, print_json, usage};
+use apf_arm::error::Result;
+use apf_arm::math::fmt_vec;
+use apf_arm::math::{Iso3, Joints, quat_xyzw, rot_from_rpy};
+use apf_arm::robot::ik::{IkSolver, down_rotation};
+use apf_arm::robot::kinematics::forward_kinematics;
+use apf_arm::robot::{KinematicsData, RobotModel, urdf};
 use clap::{Args, Subcommand};
 use serde_json::json;
 use std::path::PathBuf;
@@ -76,7 +77,7 @@ pub struct IkArgs {
 }
 
 /// Run a `robot` subcommand.
-pub fn run(cmd: RobotCommand) -> Result<Outcome> {
+pub fn run(cmd: RobotCommand) -> Result<Exit> {
     match cmd {
         RobotCommand::Fk(a) => fk(a),
         RobotCommand::Ik(a) => ik(a),
@@ -96,7 +97,7 @@ pub fn frame_json(name: &str, x: &Iso3) -> serde_json::Value {
     json!({"name": name, "position": [p.x, p.y, p.z], "quaternion": quat_xyzw(&x.rotation)})
 }
 
-fn fk(a: FkArgs) -> Result<Outcome> {
+fn fk(a: FkArgs) -> Result<Exit> {
     let q = joints_arg("--joints", &a.joints)?;
     let model = load_model(&a.urdf)?;
     let mut data = KinematicsData::new(&model);
@@ -133,16 +134,16 @@ fn fk(a: FkArgs) -> Result<Outcome> {
             );
         }
     }
-    Ok(Outcome::Ok)
+    Ok(Exit::Ok)
 }
 
-fn ik(a: IkArgs) -> Result<Outcome> {
+fn ik(a: IkArgs) -> Result<Exit> {
     let p: [f64; 3] = fixed_arg("--position", &a.position, "x, y, z in metres")?;
     let rot = match &a.rpy {
         Some(r) => rot_from_rpy(fixed_arg("--rpy", r, "roll, pitch, yaw in rad")?),
         None => {
             if !a.yaw.is_finite() {
-                return Err(Error::usage("--yaw: not a finite number"));
+                return Err(usage("--yaw: not a finite number"));
             }
             down_rotation(a.yaw)
         }
@@ -183,8 +184,8 @@ fn ik(a: IkArgs) -> Result<Outcome> {
         }
     }
     Ok(if res.picked.is_some() {
-        Outcome::Ok
+        Exit::Ok
     } else {
-        Outcome::Failed
+        Exit::Failed
     })
 }

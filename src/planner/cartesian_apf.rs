@@ -34,11 +34,14 @@
 //! Counting: one Cartesian field evaluation per cycle (`field_evaluations == iterations`).
 //! Units: m, rad, s; `mu`, `k_rot` in 1/s, `k` in m^3/s, `h` in s.
 
+use super::common::{check_endpoints, stall_status};
 use super::field::{self, FieldScratch};
-use super::improved_apf::{check_endpoints, stall_status};
-use super::params::{CheckParams, non_negative, positive, positive_or_inf};
+use super::registry::Registered;
 use super::{PlanOutcome, PlanStats, PlanStatus, Planner, Problem};
 use crate::math::{Joints, Vec3};
+use crate::params::{
+    CheckParams, CheckResult, ParamError, at_least_one, non_negative, positive, positive_or_inf,
+};
 use crate::planning_model::PlanningModel;
 use crate::robot::kinematics::{forward_kinematics, tool_jacobian};
 use serde::{Deserialize, Serialize};
@@ -116,7 +119,7 @@ impl Default for CartesianApfParams {
 }
 
 impl CheckParams for CartesianApfParams {
-    fn check(&self) -> Result<(), (String, String)> {
+    fn check(&self) -> CheckResult {
         positive("mu", self.mu)?;
         positive_or_inf("v_att_max", self.v_att_max)?;
         non_negative("k", self.k)?;
@@ -135,25 +138,21 @@ impl CheckParams for CartesianApfParams {
         positive("branch_tolerance", self.branch_tolerance)?;
         positive("condition_bound", self.condition_bound)?;
         if self.condition_bound < 1.0 {
-            return Err((
-                "condition_bound".into(),
+            return Err(ParamError::new(
+                "condition_bound",
                 format!("must be >= 1, got {}", self.condition_bound),
             ));
         }
         non_negative("local_min_ratio", self.local_min_ratio)?;
         non_negative("stall_progress", self.stall_progress)?;
         if self.d_min >= self.d0 {
-            return Err((
-                "d_min".into(),
+            return Err(ParamError::new(
+                "d_min",
                 format!("must be below d0 ({}), got {}", self.d0, self.d_min),
             ));
         }
-        if self.stall_window == 0 {
-            return Err(("stall_window".into(), "must be >= 1".into()));
-        }
-        if self.max_iterations == 0 {
-            return Err(("max_iterations".into(), "must be >= 1".into()));
-        }
+        at_least_one("stall_window", self.stall_window)?;
+        at_least_one("max_iterations", self.max_iterations)?;
         Ok(())
     }
 }
@@ -163,6 +162,15 @@ impl CheckParams for CartesianApfParams {
 pub struct CartesianApf {
     /// Its parameters.
     pub params: CartesianApfParams,
+}
+
+impl Registered for CartesianApf {
+    const NAME: &'static str = "cartesian-apf";
+    type Params = CartesianApfParams;
+
+    fn with_params(params: CartesianApfParams) -> Self {
+        CartesianApf { params }
+    }
 }
 
 /// Scale `v` down to norm `max` if longer.
@@ -249,7 +257,7 @@ fn repulsion(model: &PlanningModel, p: &CartesianApfParams, x: &Vec3, r2: f64) -
 
 impl Planner for CartesianApf {
     fn name(&self) -> &'static str {
-        "cartesian-apf"
+        Self::NAME
     }
 
     fn params_json(&self) -> serde_json::Value {

@@ -1,9 +1,13 @@
-//! Pieces shared by the gradient-following APF planners in joint space (the improved APF of
-//! Algorithm 1 and the numerical-gradient baseline): the step-size rule of Eq. 12, the step
-//! with the joint-limit handling of Solution 3, and the no-progress stall watch.
+//! Pieces the planners share: the validity of the endpoints in the planning model and the
+//! naming of a stall (every planner); for the gradient-following APF planners in joint space
+//! (the improved APF of Algorithm 1, the numerical-gradient and sampling baselines) the
+//! step-size rule of Eq. 12, the step with the joint-limit handling of Solution 3, the
+//! no-progress stall watch and the ending of the loop.
 //!
 //! Units: rad for joint-space quantities, metres for distances.
 
+use super::field::{self, FieldScratch};
+use super::{PlanStatus, Problem};
 use crate::math::{DOF, Joints};
 use crate::planning_model::PlanningModel;
 
@@ -103,4 +107,87 @@ impl ProgressWatch {
         self.best = dist;
         self.last = it;
     }
+}
+
+/// Validity of the endpoints in the planning model, shared by the planners.
+pub fn check_endpoints(
+    problem: &Problem,
+    scratch: &mut FieldScratch,
+) -> Option<(PlanStatus, String)> {
+    let m = problem.model;
+    if !crate::math::all_finite(problem.start.as_slice()) || !m.within_limits(&problem.start) {
+        return Some((
+            PlanStatus::InvalidStart,
+            "start outside the joint limits".into(),
+        ));
+    }
+    if !crate::math::all_finite(problem.goal.as_slice()) || !m.within_limits(&problem.goal) {
+        return Some((
+            PlanStatus::InvalidGoal,
+            "goal outside the joint limits".into(),
+        ));
+    }
+    let c = field::clearance(m, &problem.start, scratch);
+    if c < 0.0 {
+        return Some((
+            PlanStatus::InvalidStart,
+            format!("start inside an envelope sphere ({:.1} mm)", c * 1e3),
+        ));
+    }
+    let c = field::clearance(m, &problem.goal, scratch);
+    if c < 0.0 {
+        return Some((
+            PlanStatus::InvalidGoal,
+            format!("goal inside an envelope sphere ({:.1} mm)", c * 1e3),
+        ));
+    }
+    None
+}
+
+/// The joint (if any) sitting at a limit.
+pub fn joint_at_limit(problem: &Problem, q: &Joints) -> Option<usize> {
+    let m = problem.model;
+    (0..DOF).find(|&i| (q[i] - m.lower[i]).abs() < 1e-9 || (q[i] - m.upper[i]).abs() < 1e-9)
+}
+
+/// Turn a stall into `LocalMinimum` or, when a joint sits at its limit, `JointLimit`.
+pub fn stall_status(
+    problem: &Problem,
+    q: &Joints,
+    what: PlanStatus,
+) -> (PlanStatus, Option<String>) {
+    match joint_at_limit(problem, q) {
+        Some(j) => (
+            PlanStatus::JointLimit,
+            Some(format!(
+                "stalled with {} at its limit",
+                problem.model.robot.joints[j].name
+            )),
+        ),
+        None => (what, None),
+    }
+}
+
+/// The end of a loop that stopped at `q` with `ended` (status, message), ending `path`:
+/// within `tolerance` of the goal counts as reached even after the last cycle; an iteration
+/// limit with a joint at its limit is `JointLimit`; a reached path ends exactly at the goal.
+pub fn conclude(
+    problem: &Problem,
+    q: &Joints,
+    tolerance: f64,
+    ended: (PlanStatus, Option<String>),
+    path: &mut Vec<Joints>,
+) -> (PlanStatus, Option<String>) {
+    let goal = problem.goal;
+    let (mut status, mut message) = ended;
+    if status == PlanStatus::IterationLimit && (q - goal).norm() <= tolerance {
+        status = PlanStatus::Reached;
+    }
+    if status == PlanStatus::IterationLimit {
+        (status, message) = stall_status(problem, q, PlanStatus::IterationLimit);
+    }
+    if status == PlanStatus::Reached && *q != goal {
+        path.push(goal);
+    }
+    (status, message)
 }

@@ -44,11 +44,12 @@
 //! checks (clearance calls). The returned path is the best individual's sampled path (start
 //! and goal exact).
 
-use super::improved_apf::check_endpoints;
-use super::params::{CheckParams, non_negative, positive};
+use super::common::check_endpoints;
+use super::registry::Registered;
 use super::validity::ValidityChecker;
 use super::{PlanOutcome, PlanStats, PlanStatus, Planner, Problem};
 use crate::math::{DOF, Joints};
+use crate::params::{CheckParams, CheckResult, ParamError, non_negative, positive};
 use crate::planning_model::PlanningModel;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -134,12 +135,12 @@ impl Default for GeneticParams {
 }
 
 impl CheckParams for GeneticParams {
-    fn check(&self) -> Result<(), (String, String)> {
+    fn check(&self) -> CheckResult {
         let at_least = |key: &str, v: usize, min: usize| {
             if v >= min {
                 Ok(())
             } else {
-                Err((key.to_string(), format!("must be >= {min}, got {v}")))
+                Err(ParamError::new(key, format!("must be >= {min}, got {v}")))
             }
         };
         at_least("population", self.population, 2)?;
@@ -147,8 +148,8 @@ impl CheckParams for GeneticParams {
         at_least("tournament", self.tournament, 1)?;
         at_least("samples_per_segment", self.samples_per_segment, 1)?;
         if self.elite >= self.population {
-            return Err((
-                "elite".into(),
+            return Err(ParamError::new(
+                "elite",
                 format!(
                     "must be below population ({}), got {}",
                     self.population, self.elite
@@ -160,7 +161,7 @@ impl CheckParams for GeneticParams {
             ("mutation_rate", self.mutation_rate),
         ] {
             if !(0.0..=1.0).contains(&v) {
-                return Err((k.into(), format!("must be in [0, 1], got {v}")));
+                return Err(ParamError::new(k, format!("must be in [0, 1], got {v}")));
             }
         }
         non_negative("stall_tolerance", self.stall_tolerance)?;
@@ -184,6 +185,15 @@ impl CheckParams for GeneticParams {
 pub struct Genetic {
     /// Its parameters.
     pub params: GeneticParams,
+}
+
+impl Registered for Genetic {
+    const NAME: &'static str = "genetic";
+    type Params = GeneticParams;
+
+    fn with_params(params: GeneticParams) -> Self {
+        Genetic { params }
+    }
 }
 
 /// Coefficients `c0..c5` (per joint) of the quintic from `(p0, v0, 0)` at `t = 0` to
@@ -309,7 +319,7 @@ impl Genetic {
 
 impl Planner for Genetic {
     fn name(&self) -> &'static str {
-        "genetic"
+        Self::NAME
     }
 
     fn params_json(&self) -> serde_json::Value {

@@ -26,11 +26,16 @@
 //! and force clamp); here each has its own name. Units: rad for joint-space quantities,
 //! metres for distances, `k` in m^2.
 
-use super::common::{ProgressWatch, limited_step, step_size};
+use super::common::{
+    ProgressWatch, check_endpoints, conclude, limited_step, stall_status, step_size,
+};
 use super::field::{self, FieldParams, FieldScratch, clamp_norm};
-use super::params::{CheckParams, non_negative, positive, positive_or_inf};
+use super::registry::Registered;
 use super::{IterationDiag, PlanOutcome, PlanStats, PlanStatus, Planner, Problem};
-use crate::math::{DOF, Joints};
+use crate::math::Joints;
+use crate::params::{
+    CheckParams, CheckResult, at_least_one, non_negative, positive, positive_or_inf,
+};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -113,7 +118,7 @@ impl Default for ImprovedApfParams {
 }
 
 impl CheckParams for ImprovedApfParams {
-    fn check(&self) -> Result<(), (String, String)> {
+    fn check(&self) -> CheckResult {
         super::params::check_field(&self.field())?;
         positive_or_inf("f_att_max", self.f_att_max)?;
         positive_or_inf("f_rep_max", self.f_rep_max)?;
@@ -125,12 +130,8 @@ impl CheckParams for ImprovedApfParams {
         non_negative("stall_progress", self.stall_progress)?;
         positive("virtual_k_factor", self.virtual_k_factor)?;
         positive("virtual_d0_factor", self.virtual_d0_factor)?;
-        if self.stall_window == 0 {
-            return Err(("stall_window".into(), "must be >= 1".into()));
-        }
-        if self.max_iterations == 0 {
-            return Err(("max_iterations".into(), "must be >= 1".into()));
-        }
+        at_least_one("stall_window", self.stall_window)?;
+        at_least_one("max_iterations", self.max_iterations)?;
         Ok(())
     }
 }
@@ -155,87 +156,13 @@ pub struct ImprovedApf {
     pub params: ImprovedApfParams,
 }
 
-/// Validity of the endpoints in the planning model, shared by the planners.
-pub fn check_endpoints(
-    problem: &Problem,
-    scratch: &mut FieldScratch,
-) -> Option<(PlanStatus, String)> {
-    let m = problem.model;
-    if !crate::math::all_finite(problem.start.as_slice()) || !m.within_limits(&problem.start) {
-        return Some((
-            PlanStatus::InvalidStart,
-            "start outside the joint limits".into(),
-        ));
-    }
-    if !crate::math::all_finite(problem.goal.as_slice()) || !m.within_limits(&problem.goal) {
-        return Some((
-            PlanStatus::InvalidGoal,
-            "goal outside the joint limits".into(),
-        ));
-    }
-    let c = field::clearance(m, &problem.start, scratch);
-    if c < 0.0 {
-        return Some((
-            PlanStatus::InvalidStart,
-            format!("start inside an envelope sphere ({:.1} mm)", c * 1e3),
-        ));
-    }
-    let c = field::clearance(m, &problem.goal, scratch);
-    if c < 0.0 {
-        return Some((
-            PlanStatus::InvalidGoal,
-            format!("goal inside an envelope sphere ({:.1} mm)", c * 1e3),
-        ));
-    }
-    None
-}
+impl Registered for ImprovedApf {
+    const NAME: &'static str = "improved-apf";
+    type Params = ImprovedApfParams;
 
-/// The joint (if any) sitting at a limit.
-pub fn joint_at_limit(problem: &Problem, q: &Joints) -> Option<usize> {
-    let m = problem.model;
-    (0..DOF).find(|&i| (q[i] - m.lower[i]).abs() < 1e-9 || (q[i] - m.upper[i]).abs() < 1e-9)
-}
-
-/// Turn a stall into `LocalMinimum` or, when a joint sits at its limit, `JointLimit`.
-pub fn stall_status(
-    problem: &Problem,
-    q: &Joints,
-    what: PlanStatus,
-) -> (PlanStatus, Option<String>) {
-    match joint_at_limit(problem, q) {
-        Some(j) => (
-            PlanStatus::JointLimit,
-            Some(format!(
-                "stalled with {} at its limit",
-                problem.model.robot.joints[j].name
-            )),
-        ),
-        None => (what, None),
+    fn with_params(params: ImprovedApfParams) -> Self {
+        ImprovedApf { params }
     }
-}
-
-/// The end of a loop that stopped at `q` with `ended` (status, message), ending `path`:
-/// within `tolerance` of the goal counts as reached even after the last cycle; an iteration
-/// limit with a joint at its limit is `JointLimit`; a reached path ends exactly at the goal.
-pub fn conclude(
-    problem: &Problem,
-    q: &Joints,
-    tolerance: f64,
-    ended: (PlanStatus, Option<String>),
-    path: &mut Vec<Joints>,
-) -> (PlanStatus, Option<String>) {
-    let goal = problem.goal;
-    let (mut status, mut message) = ended;
-    if status == PlanStatus::IterationLimit && (q - goal).norm() <= tolerance {
-        status = PlanStatus::Reached;
-    }
-    if status == PlanStatus::IterationLimit {
-        (status, message) = stall_status(problem, q, PlanStatus::IterationLimit);
-    }
-    if status == PlanStatus::Reached && *q != goal {
-        path.push(goal);
-    }
-    (status, message)
 }
 
 /// One iteration's diagnostics record.
@@ -393,7 +320,7 @@ pub(super) fn descend(
 
 impl Planner for ImprovedApf {
     fn name(&self) -> &'static str {
-        "improved-apf"
+        Self::NAME
     }
 
     fn params_json(&self) -> serde_json::Value {

@@ -10,6 +10,7 @@ pub mod genetic;
 pub mod improved_apf;
 pub mod numerical_apf;
 pub mod params;
+pub mod registry;
 pub mod rrt_connect;
 pub mod sampling_apf;
 pub mod validity;
@@ -215,46 +216,15 @@ pub trait Planner: Send + Sync {
     fn params_json(&self) -> serde_json::Value;
 }
 
-/// The planners this build provides, by name.
-pub const AVAILABLE: [&str; 6] = [
-    "improved-apf",
-    "cartesian-apf",
-    "sampling-apf",
-    "numerical-apf",
-    "genetic",
-    "rrt-connect",
-];
+/// The planners this build provides, by name (from [`registry::PLANNERS`]).
+pub const AVAILABLE: [&str; registry::PLANNERS.len()] = registry::NAMES;
 
 /// Build the planner `name` with the parameters of the scenario's `[planner.<name>]` table.
 pub fn from_scenario(
     name: &str,
     scenario: &crate::scenario::Scenario,
 ) -> crate::Result<Box<dyn Planner>> {
-    let table = scenario.planners.get(name);
-    match name {
-        "improved-apf" => Ok(Box::new(improved_apf::ImprovedApf {
-            params: params::parse_params(&scenario.file, name, table)?,
-        })),
-        "cartesian-apf" => Ok(Box::new(cartesian_apf::CartesianApf {
-            params: params::parse_params(&scenario.file, name, table)?,
-        })),
-        "sampling-apf" => Ok(Box::new(sampling_apf::SamplingApf {
-            params: params::parse_params(&scenario.file, name, table)?,
-        })),
-        "numerical-apf" => Ok(Box::new(numerical_apf::NumericalApf {
-            params: params::parse_params(&scenario.file, name, table)?,
-        })),
-        "genetic" => Ok(Box::new(genetic::Genetic {
-            params: params::parse_params(&scenario.file, name, table)?,
-        })),
-        "rrt-connect" => Ok(Box::new(rrt_connect::RrtConnect {
-            params: params::parse_params(&scenario.file, name, table)?,
-        })),
-        other => Err(crate::Error::usage(format!(
-            "unknown planner {other:?} (available: {})",
-            AVAILABLE.join(", ")
-        ))),
-    }
+    registry::build_named(name, &scenario.file, scenario.planners.get(name))
 }
 
 #[cfg(test)]

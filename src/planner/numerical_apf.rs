@@ -28,9 +28,12 @@
 
 use super::field::{self, FieldParams, FieldScratch};
 use super::improved_apf::{CycleField, ImprovedApfParams, descend};
-use super::params::{CheckParams, non_negative, positive, positive_or_inf};
+use super::registry::Registered;
 use super::{PlanOutcome, Planner, Problem};
 use crate::math::{DOF, Joints};
+use crate::params::{
+    CheckParams, CheckResult, at_least_one, non_negative, positive, positive_or_inf,
+};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of [`NumericalApf`]: `[planner.numerical-apf]`. All optional; SI units. The
@@ -100,7 +103,7 @@ impl Default for NumericalApfParams {
 }
 
 impl CheckParams for NumericalApfParams {
-    fn check(&self) -> Result<(), (String, String)> {
+    fn check(&self) -> CheckResult {
         positive("fd_step", self.fd_step)?;
         super::params::check_field(&self.field())?;
         positive_or_inf("f_att_max", self.f_att_max)?;
@@ -111,12 +114,8 @@ impl CheckParams for NumericalApfParams {
         positive("goal_tolerance", self.goal_tolerance)?;
         non_negative("local_min_ratio", self.local_min_ratio)?;
         non_negative("stall_progress", self.stall_progress)?;
-        if self.stall_window == 0 {
-            return Err(("stall_window".into(), "must be >= 1".into()));
-        }
-        if self.max_iterations == 0 {
-            return Err(("max_iterations".into(), "must be >= 1".into()));
-        }
+        at_least_one("stall_window", self.stall_window)?;
+        at_least_one("max_iterations", self.max_iterations)?;
         Ok(())
     }
 }
@@ -126,6 +125,15 @@ impl CheckParams for NumericalApfParams {
 pub struct NumericalApf {
     /// Its parameters.
     pub params: NumericalApfParams,
+}
+
+impl Registered for NumericalApf {
+    const NAME: &'static str = "numerical-apf";
+    type Params = NumericalApfParams;
+
+    fn with_params(params: NumericalApfParams) -> Self {
+        NumericalApf { params }
+    }
 }
 
 impl NumericalApfParams {
@@ -203,7 +211,7 @@ fn numerical_gradient(
 
 impl Planner for NumericalApf {
     fn name(&self) -> &'static str {
-        "numerical-apf"
+        Self::NAME
     }
 
     fn params_json(&self) -> serde_json::Value {

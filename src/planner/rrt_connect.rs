@@ -21,11 +21,12 @@
 //! the goal exactly); otherwise `IterationLimit`, with the path from the start to the start
 //! tree's state nearest to the goal. Units: rad, m.
 
-use super::improved_apf::check_endpoints;
-use super::params::{CheckParams, non_negative, positive};
+use super::common::check_endpoints;
+use super::registry::Registered;
 use super::validity::ValidityChecker;
 use super::{PlanOutcome, PlanStats, PlanStatus, Planner, Problem};
 use crate::math::{DOF, Joints};
+use crate::params::{CheckParams, CheckResult, ParamError, at_least_one, non_negative, positive};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -66,17 +67,15 @@ impl Default for RrtConnectParams {
 }
 
 impl CheckParams for RrtConnectParams {
-    fn check(&self) -> Result<(), (String, String)> {
+    fn check(&self) -> CheckResult {
         positive("range", self.range)?;
         if !(0.0..=1.0).contains(&self.goal_bias) {
-            return Err((
-                "goal_bias".into(),
+            return Err(ParamError::new(
+                "goal_bias",
                 format!("must be in [0, 1], got {}", self.goal_bias),
             ));
         }
-        if self.max_iterations == 0 {
-            return Err(("max_iterations".into(), "must be >= 1".into()));
-        }
+        at_least_one("max_iterations", self.max_iterations)?;
         non_negative("margin", self.margin)?;
         positive("resolution", self.resolution)?;
         Ok(())
@@ -88,6 +87,15 @@ impl CheckParams for RrtConnectParams {
 pub struct RrtConnect {
     /// Its parameters.
     pub params: RrtConnectParams,
+}
+
+impl Registered for RrtConnect {
+    const NAME: &'static str = "rrt-connect";
+    type Params = RrtConnectParams;
+
+    fn with_params(params: RrtConnectParams) -> Self {
+        RrtConnect { params }
+    }
 }
 
 /// A tree node: its state and its parent's index (`usize::MAX` for the root).
@@ -209,7 +217,7 @@ impl RrtConnect {
 
 impl Planner for RrtConnect {
     fn name(&self) -> &'static str {
-        "rrt-connect"
+        Self::NAME
     }
 
     fn params_json(&self) -> serde_json::Value {

@@ -19,11 +19,13 @@
 //! [`ImprovedApfParams`], whose defaults they copy so
 //! that the two planners descend the identical field.
 
+use super::common::{check_endpoints, conclude, stall_status};
 use super::field::{self, FieldParams, FieldScratch};
-use super::improved_apf::{ImprovedApfParams, check_endpoints, conclude, stall_status};
-use super::params::{CheckParams, positive};
+use super::improved_apf::ImprovedApfParams;
+use super::registry::Registered;
 use super::{PlanOutcome, PlanStats, PlanStatus, Planner, Problem};
 use crate::math::{DOF, Joints};
+use crate::params::{CheckParams, CheckResult, at_least_one, positive};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -69,13 +71,11 @@ impl Default for SamplingApfParams {
 }
 
 impl CheckParams for SamplingApfParams {
-    fn check(&self) -> Result<(), (String, String)> {
+    fn check(&self) -> CheckResult {
         positive("h", self.h)?;
         positive("goal_tolerance", self.goal_tolerance)?;
         super::params::check_field(&self.field())?;
-        if self.max_iterations == 0 {
-            return Err(("max_iterations".into(), "must be >= 1".into()));
-        }
+        at_least_one("max_iterations", self.max_iterations)?;
         Ok(())
     }
 }
@@ -100,6 +100,15 @@ pub struct SamplingApf {
     pub params: SamplingApfParams,
 }
 
+impl Registered for SamplingApf {
+    const NAME: &'static str = "sampling-apf";
+    type Params = SamplingApfParams;
+
+    fn with_params(params: SamplingApfParams) -> Self {
+        SamplingApf { params }
+    }
+}
+
 /// The lattice offset of candidate `c` in `0..3^n` (base-3 digits: 0 -> -h, 1 -> 0, 2 -> +h).
 #[inline]
 fn offset(mut c: usize, h: f64) -> Joints {
@@ -116,7 +125,7 @@ const CENTRE: usize = (CANDIDATES - 1) / 2;
 
 impl Planner for SamplingApf {
     fn name(&self) -> &'static str {
-        "sampling-apf"
+        Self::NAME
     }
 
     fn params_json(&self) -> serde_json::Value {

@@ -48,6 +48,7 @@
 //! ([`METADATA_NAME`]) holds the seed, trial, scenario, planner and crate version; the URDF and
 //! the scenario file are attachments.
 
+pub mod run;
 pub mod scene;
 pub mod schemas;
 

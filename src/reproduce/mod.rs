@@ -16,13 +16,12 @@ pub mod plots;
 pub mod report;
 
 use crate::math::Joints;
-use crate::metrics::{PathMetrics, path_metrics};
-use crate::planner::{IterationDiag, PlanOutcome, PlanStatus, Planner, Problem};
+use crate::metrics::PathMetrics;
+use crate::planner::{IterationDiag, PlanStatus, Planner, Problem};
 use crate::planning_model::PlanningModel;
 use crate::robot::kinematics::{KinematicsData, forward_kinematics};
+use crate::run::{ExecutionReport, Judge, JudgedWorld, Run, RunExecution, execute_plan, touched};
 use crate::scenario::Scenario;
-use crate::sim::check::Verdict;
-use crate::sim::execute::Execution;
 use crate::stats::Summary;
 use paper::PaperExperiment;
 use serde::Serialize;
@@ -81,9 +80,9 @@ pub struct Settings {
     pub execute: bool,
 }
 
-/// What the exact check of the executed plan found.
+/// What the exact check of the executed plan found (from its [`ExecutionReport`]).
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Executed {
+pub struct ExecutionResult {
     /// `physics` or `kinematic`.
     pub mode: String,
     /// Any contact with an obstacle, the floor or the arm itself.
@@ -98,19 +97,16 @@ pub struct Executed {
     pub first_contact: Option<String>,
 }
 
-impl Executed {
-    /// Summarize an execution and its verdict.
-    pub fn of(x: &Execution, v: &Verdict) -> Executed {
-        Executed {
-            mode: x.mode.as_str().to_string(),
-            collision: v.collision,
-            min_clearance_m: v.min_clearance_m,
-            max_tracking_error_rad: x.max_tracking_error_rad,
-            duration_s: x.duration_s,
-            first_contact: v
-                .first_contact
-                .as_ref()
-                .map(|c| format!("{} touched {} at t = {:.3} s", c.link, c.obstacle, c.t)),
+impl ExecutionResult {
+    /// The reproduction's view of an execution report.
+    pub fn of(r: &ExecutionReport) -> ExecutionResult {
+        ExecutionResult {
+            mode: r.mode.to_string(),
+            collision: r.collision,
+            min_clearance_m: r.min_clearance_m.unwrap_or(f64::INFINITY),
+            max_tracking_error_rad: r.max_tracking_error_rad,
+            duration_s: r.duration_s,
+            first_contact: r.first_contact.as_ref().map(touched),
         }
     }
 }
@@ -143,7 +139,7 @@ pub struct PlannerResult {
     /// The paper's numbers for this planner and experiment, where it gives any.
     pub paper: Option<PaperValues>,
     /// The executed plan's exact check, when it reached and was executed.
-    pub executed: Option<Executed>,
+    pub executed: Option<ExecutionResult>,
     /// The parameters used.
     pub params: serde_json::Value,
     /// The joint path (rad).
@@ -268,30 +264,22 @@ pub struct Reproduction {
     pub experiments: Vec<ExperimentResult>,
 }
 
-/// Runs the plans of an experiment's scenario and (optionally) executes them: the CLI gives
-/// the physics world; tests may give a stub.
-pub type Executor<'a> = dyn Fn(&Scenario, &[Joints]) -> crate::Result<(Execution, Verdict)> + 'a;
-
-/// Receives each planner's run with diagnostics, and its execution if any.
-pub type RunSink<'a> = dyn FnMut(
-        &dyn Planner,
-        &PlanningModel,
-        &PlanOutcome,
-        Option<&(Execution, Verdict)>,
-    ) -> crate::Result<()>
-    + 'a;
+/// Receives each planner's run (the one with diagnostics, executed when asked) and the
+/// planning model it was planned in, e.g. to log it.
+pub type RunSink<'a> = dyn FnMut(&Run, &PlanningModel) -> crate::Result<()> + 'a;
 
 /// Run `planners` on `scenario` (one of the paper's experiments): `settings.repeat` timed
-/// rounds, round-robin, then one run with diagnostics per planner; the reached plans are
-/// executed with `execute` when `settings.execute` is set. `progress` is called with a short
-/// description before each step; `sink` with every planner's run with diagnostics and its
-/// execution (for logs).
+/// rounds, round-robin, then one run with diagnostics per planner, which is the run reported
+/// (the planners are deterministic for a seed, so it plans what the timed runs planned) and,
+/// when `settings.execute` is set and it reached, executed and checked by `judge`.
+/// `progress` is called with a short description before each step; `sink` with every
+/// reported run.
 pub fn run_experiment(
     experiment: Experiment,
     scenario: &Scenario,
     planners: &[Box<dyn Planner>],
     settings: &Settings,
-    execute: &Executor,
+    judge: &Judge,
     progress: &mut dyn FnMut(&str),
     sink: &mut RunSink,
 ) -> crate::Result<ExperimentResult> {
@@ -305,7 +293,6 @@ pub fn run_experiment(
     };
     let repeat = settings.repeat.max(1);
     let mut times: Vec<Vec<f64>> = vec![Vec::with_capacity(repeat); planners.len()];
-    let mut timed: Vec<Option<PlanOutcome>> = vec![None; planners.len()];
     for round in 0..repeat {
         progress(&format!(
             "{}: timing round {}/{}",
@@ -321,36 +308,54 @@ pub fn run_experiment(
             }
             let o = p.plan(&problem(false));
             times[k].push(o.stats.wall_time.as_secs_f64());
-            timed[k].get_or_insert(o);
         }
     }
+    let checker = if settings.execute {
+        Some(
+            judge
+                .checker(&scenario.obstacles)
+                .map_err(crate::Error::Internal)?,
+        )
+    } else {
+        None
+    };
     let mut results = Vec::with_capacity(planners.len());
     let mut kin = KinematicsData::new(&model.robot);
     for (k, p) in planners.iter().enumerate() {
-        let o = timed[k]
-            .take()
-            .ok_or_else(|| crate::Error::runtime("no timed run"))?;
         progress(&format!(
             "{}: {} diagnostics",
             experiment.as_str(),
             p.name()
         ));
-        let diag = p.plan(&problem(true));
-        let run = if settings.execute && o.status == PlanStatus::Reached {
+        let problem = problem(true);
+        let plan = p.plan(&problem);
+        let world = checker.as_ref().map(|checker| JudgedWorld {
+            judge,
+            checker,
+            obstacles: &scenario.obstacles,
+        });
+        if world.is_some() && plan.status == PlanStatus::Reached {
             progress(&format!("{}: executing {}", experiment.as_str(), p.name()));
-            Some(execute(scenario, &o.path)?)
-        } else {
-            None
+        }
+        let run = execute_plan(p.as_ref(), &problem, plan, world);
+        let executed = match &run.execution {
+            RunExecution::Executed(x) => Some(ExecutionResult::of(&x.report())),
+            RunExecution::Failed(e) => {
+                return Err(crate::Error::Internal(format!("{}: {e}", p.name())));
+            }
+            RunExecution::NotExecuted => None,
         };
-        sink(p.as_ref(), &model, &diag, run.as_ref())?;
-        let executed = run.as_ref().map(|(x, v)| Executed::of(x, v));
+        sink(&run, &model)?;
+        let Run {
+            plan: o, metrics, ..
+        } = run;
         let tool_path = o
             .path
             .iter()
             .map(|q| tool_position(&model, &mut kin, q))
             .collect();
         let plan_time = Summary::of(&times[k])
-            .ok_or_else(|| crate::Error::runtime("plan times are not finite"))?;
+            .ok_or_else(|| crate::Error::Internal("plan times are not finite".into()))?;
         results.push(PlannerResult {
             planner: p.name().to_string(),
             status: o.status,
@@ -361,13 +366,13 @@ pub fn run_experiment(
             worst_condition: o.stats.worst_condition,
             plan_time_s: plan_time.p50,
             plan_time,
-            metrics: path_metrics(&model, &o.path),
+            metrics,
             paper: PaperValues::of(experiment.paper(), p.name()),
             executed,
             params: p.params_json(),
             path: o.path,
             tool_path,
-            diagnostics: diag.diagnostics,
+            diagnostics: o.diagnostics,
         });
     }
     let ratios = ratios(&results, experiment.paper());

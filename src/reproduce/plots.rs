@@ -65,7 +65,7 @@ fn render(
         }
         Ok(png_bytes)
     };
-    run().map_err(|e| crate::Error::runtime(format!("plot: {e}")))
+    run().map_err(|e| crate::Error::Plot(e.to_string()))
 }
 
 /// One series of a grouped bar chart: a label, a colour, a value per group (None: no bar).

@@ -396,8 +396,8 @@ pub fn markdown(
         let _ = writeln!(
             s,
             "Start (rad) `{}`, goal (rad) `{}`.\n",
-            super::super::cli::fmt_vec(&e.start, 4),
-            super::super::cli::fmt_vec(&e.goal, 4)
+            crate::math::fmt_vec(&e.start, 4),
+            crate::math::fmt_vec(&e.goal, 4)
         );
         let _ = writeln!(
             s,

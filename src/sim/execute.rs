@@ -9,6 +9,7 @@
 //! or period; they only trade the resolution of the reported minimum clearances for speed.
 
 use crate::math::Joints;
+use crate::params::{CheckParams, CheckResult, ParamError, non_negative, parse_table, positive};
 use crate::robot::RobotModel;
 use crate::scene::Obstacle;
 use crate::sim::check::{ExactChecker, Verdict};
@@ -86,47 +87,31 @@ impl Default for ExecutionSettings {
     }
 }
 
-impl crate::planner::params::CheckParams for ExecutionSettings {
-    fn check(&self) -> Result<(), (String, String)> {
-        crate::planner::params::positive("acceleration", self.acceleration)?;
+impl CheckParams for ExecutionSettings {
+    fn check(&self) -> CheckResult {
+        positive("acceleration", self.acceleration)?;
         if !(self.velocity_scale > 0.0 && self.velocity_scale <= 1.0) {
-            return Err((
-                "velocity_scale".into(),
+            return Err(ParamError::new(
+                "velocity_scale",
                 format!("must lie in (0, 1], got {}", self.velocity_scale),
             ));
         }
-        crate::planner::params::non_negative("settle_s", self.settle_s)?;
+        non_negative("settle_s", self.settle_s)?;
         if let Some(dt) = self.kinematic_dt {
-            crate::planner::params::positive("kinematic_dt", dt)?;
+            positive("kinematic_dt", dt)?;
         }
-        crate::planner::params::positive("check_dt", self.check_dt)?;
+        positive("check_dt", self.check_dt)?;
         if self.check_stride == 0 {
-            return Err(("check_stride".into(), "must be >= 1, got 0".into()));
+            return Err(ParamError::new("check_stride", "must be >= 1, got 0"));
         }
-        self.physics
-            .check()
-            .map_err(|(k, m)| (format!("physics.{k}"), m))
+        self.physics.check().map_err(|e| e.within("physics"))
     }
 }
 
 impl ExecutionSettings {
     /// Parse a scenario's `[execution]` table (errors name `execution.<key>`).
     pub fn from_table(file: &std::path::Path, table: Option<&toml::Table>) -> crate::Result<Self> {
-        let s: ExecutionSettings = match table {
-            None => ExecutionSettings::default(),
-            Some(t) => {
-                serde_path_to_error::deserialize(toml::Value::Table(t.clone())).map_err(|e| {
-                    crate::Error::input(
-                        file,
-                        format!("execution.{}", e.path()),
-                        e.inner().message().trim().replace('\n', " "),
-                    )
-                })?
-            }
-        };
-        crate::planner::params::CheckParams::check(&s)
-            .map_err(|(k, m)| crate::Error::input(file, format!("execution.{k}"), m))?;
-        Ok(s)
+        parse_table(file, "execution", table)
     }
 
     /// The time step of the chosen mode, s.

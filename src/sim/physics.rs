@@ -14,6 +14,7 @@
 //! Time step: [`PhysicsConfig::dt`], default 1/240 s, allowed 1e-4 to 1/60 s.
 
 use crate::math::{DOF, Iso3, Joints, Vec3, from_pose, to_glam, to_pose};
+use crate::params::{CheckResult, ParamError};
 use crate::robot::model::LinkJoint;
 use crate::robot::{KinematicsData, RobotModel};
 use crate::scene::{Obstacle, link_shape_to_parry};
@@ -51,11 +52,11 @@ impl Default for PhysicsConfig {
 }
 
 impl PhysicsConfig {
-    /// `Err((key, message))` when a value is out of range.
-    pub fn check(&self) -> Result<(), (String, String)> {
+    /// `Err` for the first value out of range.
+    pub fn check(&self) -> CheckResult {
         if !(self.dt >= DT_RANGE.0 && self.dt <= DT_RANGE.1) {
-            return Err((
-                "dt".into(),
+            return Err(ParamError::new(
+                "dt",
                 format!(
                     "must lie in [{}, {:.5}] s, got {}",
                     DT_RANGE.0, DT_RANGE.1, self.dt
@@ -63,20 +64,20 @@ impl PhysicsConfig {
             ));
         }
         if !(self.stiffness.is_finite() && self.stiffness > 0.0) {
-            return Err((
-                "stiffness".into(),
+            return Err(ParamError::new(
+                "stiffness",
                 format!("must be > 0, got {}", self.stiffness),
             ));
         }
         if !(self.damping.is_finite() && self.damping >= 0.0) {
-            return Err((
-                "damping".into(),
+            return Err(ParamError::new(
+                "damping",
                 format!("must be >= 0, got {}", self.damping),
             ));
         }
         if self.solver_iterations == 0 || self.solver_iterations > 100 {
-            return Err((
-                "solver_iterations".into(),
+            return Err(ParamError::new(
+                "solver_iterations",
                 format!("must lie in 1..=100, got {}", self.solver_iterations),
             ));
         }
@@ -108,7 +109,7 @@ impl PhysicsWorld {
         q0: &Joints,
         cfg: PhysicsConfig,
     ) -> Result<Self, String> {
-        cfg.check().map_err(|(k, m)| format!("physics.{k}: {m}"))?;
+        cfg.check().map_err(|e| e.within("physics").to_string())?;
         let mut world = rapier3d_f64::pipeline::PhysicsWorld::new();
         world.gravity = if cfg.gravity {
             Vector::new(0.0, 0.0, -9.81)

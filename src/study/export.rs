@@ -23,7 +23,7 @@ pub fn sort_records(records: &mut [TrialRecord], planners: &[String]) {
 pub fn jsonl(records: &[TrialRecord]) -> Result<String> {
     let mut s = String::new();
     for r in records {
-        s.push_str(&serde_json::to_string(r).map_err(|e| Error::runtime(format!("JSON: {e}")))?);
+        s.push_str(&serde_json::to_string(r)?);
         s.push('\n');
     }
     Ok(s)
@@ -100,7 +100,7 @@ pub fn csv(records: &[TrialRecord]) -> Result<String> {
         "exec_duration_s",
         "message",
     ];
-    let err = |e: csv::Error| Error::runtime(format!("CSV: {e}"));
+    let err = |e: csv::Error| Error::Csv(e.to_string());
     w.write_record(header).map_err(err)?;
     for r in records {
         let mut row: Vec<String> = vec![
@@ -136,10 +136,8 @@ pub fn csv(records: &[TrialRecord]) -> Result<String> {
         ]);
         w.write_record(&row).map_err(err)?;
     }
-    let bytes = w
-        .into_inner()
-        .map_err(|e| Error::runtime(format!("CSV: {e}")))?;
-    String::from_utf8(bytes).map_err(|e| Error::runtime(format!("CSV: {e}")))
+    let bytes = w.into_inner().map_err(|e| Error::Csv(e.to_string()))?;
+    String::from_utf8(bytes).map_err(|e| Error::Csv(e.to_string()))
 }
 
 /// The OMPL benchmark log of a study: one "planner" per planner, one run per valid trial.
@@ -208,12 +206,11 @@ pub fn write_all(
 ) -> Result<()> {
     write_atomic(&dir.join("trials.jsonl"), jsonl(records)?.as_bytes())?;
     write_atomic(&dir.join("trials.csv"), csv(records)?.as_bytes())?;
-    let s =
-        serde_json::to_string_pretty(summary).map_err(|e| Error::runtime(format!("JSON: {e}")))?;
+    let s = serde_json::to_string_pretty(summary)?;
     write_atomic(&dir.join("summary.json"), (s + "\n").as_bytes())?;
     let log = ompl_log(summary, records, date)
         .to_log_string()
-        .map_err(|e| Error::runtime(format!("OMPL log: {e:?}")))?;
+        .map_err(|e| Error::OmplLog(format!("{e:?}")))?;
     write_atomic(&dir.join("study.log"), log.as_bytes())?;
     Ok(())
 }

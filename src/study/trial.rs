@@ -5,17 +5,14 @@
 //! unreachable by IK or whose start or goal is in collision are `invalid`: counted and
 //! reported, never mixed with planner failures.
 
-use crate::math::Joints;
-use crate::metrics::path_metrics;
 use crate::planner::{PlanStatus, Planner, Problem};
 use crate::planning_model::PlanningModel;
 use crate::robot::ik::IkSolver;
+use crate::run::{Judge, JudgedWorld, Run, RunExecution, finite, plan_execute_check, touched};
 use crate::scenario::Scenario;
 use crate::scenario::sample::{Trial, sample_trial};
-use crate::sim::check::{CheckOptions, ExactChecker, RobotCollisionModel, Verdict};
-use crate::sim::execute::{ExecutionSettings, check_execution, execute};
+use crate::sim::execute::ExecError;
 use serde::{Deserialize, Serialize};
-use std::sync::Arc;
 
 /// How a (trial, planner) pair ended. Lower-case in JSON.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -165,10 +162,6 @@ pub struct TrialRecord {
     pub exec_duration_s: Option<f64>,
 }
 
-fn finite(v: f64) -> Option<f64> {
-    v.is_finite().then_some(v)
-}
-
 /// Everything a study needs that does not change between trials.
 pub struct StudyContext {
     /// The scenario.
@@ -177,10 +170,8 @@ pub struct StudyContext {
     pub planners: Vec<Box<dyn Planner>>,
     /// IK for the picks.
     pub ik: IkSolver,
-    /// The robot's collision model (shared).
-    pub collision: Arc<RobotCollisionModel>,
-    /// Execution settings.
-    pub execution: ExecutionSettings,
+    /// The execution settings and the robot's collision model (shared).
+    pub judge: Judge,
     /// The study seed.
     pub seed: u64,
 }
@@ -196,12 +187,42 @@ pub fn planner_seed(seed: u64, trial: u64, planner: usize) -> u64 {
     z ^ (z >> 31)
 }
 
+/// Which (trial, planner) runs of a study get an MCAP log: a trial keeps those runs whole
+/// (the plan with its per-iteration diagnostics, the execution, the verdict) beside their
+/// records, and the study writes them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum McapMode {
+    /// None (`none`).
+    #[default]
+    None,
+    /// Every (trial, planner) that did not succeed (invalid trials excepted).
+    Failures,
+    /// Every (trial, planner) of a valid trial.
+    All,
+}
+
+impl McapMode {
+    /// Whether a run that ended with `outcome` is kept.
+    pub fn keeps(self, outcome: Outcome) -> bool {
+        match self {
+            McapMode::None => false,
+            McapMode::Failures => outcome != Outcome::Success && outcome != Outcome::Invalid,
+            McapMode::All => outcome != Outcome::Invalid,
+        }
+    }
+}
+
 /// What a trial produced, with what the logs need.
 pub struct TrialRun {
     /// One record per planner.
     pub records: Vec<TrialRecord>,
     /// The sampled trial.
     pub trial: Trial,
+    /// The planning model of the trial (absent when the trial was invalid).
+    pub model: Option<PlanningModel>,
+    /// The runs kept (per planner, as asked by [`McapMode`]): the very runs the records describe.
+    pub runs: Vec<Option<Run>>,
 }
 
 impl StudyContext {
@@ -225,12 +246,14 @@ impl StudyContext {
 
     /// Run trial `index` with every planner. Panics inside are caught per planner.
     pub fn run_trial(&self, index: u64) -> TrialRun {
+        self.run_trial_keeping(index, McapMode::None)
+    }
+
+    /// Run trial `index` with every planner and keep the runs `mcap` selects (planned with
+    /// diagnostics when any may be kept). Panics inside are caught per planner.
+    pub fn run_trial_keeping(&self, index: u64, mcap: McapMode) -> TrialRun {
         let trial = self.sample(index);
-        let checker = ExactChecker::new(
-            self.collision.clone(),
-            &trial.obstacles,
-            CheckOptions::default(),
-        );
+        let checker = self.judge.checker(&trial.obstacles);
         let mut invalid = trial.invalid.clone();
         if invalid.is_none()
             && let (Some(start), Ok(ck)) = (trial.start, &checker)
@@ -268,14 +291,21 @@ impl StudyContext {
             exec_duration_s: None,
         };
         let mut records = Vec::with_capacity(self.planners.len());
+        let mut runs = Vec::with_capacity(self.planners.len());
         if let Some(why) = invalid {
             for p in &self.planners {
                 records.push(TrialRecord {
                     message: Some(why.clone()),
                     ..base(p.name())
                 });
+                runs.push(None);
             }
-            return TrialRun { records, trial };
+            return TrialRun {
+                records,
+                trial,
+                model: None,
+                runs,
+            };
         }
         let checker = match checker {
             Ok(c) => c,
@@ -287,63 +317,69 @@ impl StudyContext {
                         message: Some(e.clone()),
                         ..base(p.name())
                     });
+                    runs.push(None);
                 }
-                return TrialRun { records, trial };
+                return TrialRun {
+                    records,
+                    trial,
+                    model: None,
+                    runs,
+                };
             }
         };
         let model = PlanningModel::with_obstacles(&self.scenario, &trial.obstacles);
         let start = trial.start.unwrap_or(self.scenario.start.q);
+        let world = JudgedWorld {
+            judge: &self.judge,
+            checker: &checker,
+            obstacles: &trial.obstacles,
+        };
         for (pi, p) in self.planners.iter().enumerate() {
+            let problem = Problem {
+                model: &model,
+                start,
+                goal: trial.goal,
+                seed: planner_seed(self.seed, index, pi),
+                diagnostics: mcap != McapMode::None,
+            };
             let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                self.plan_execute_check(
-                    p.as_ref(),
-                    &model,
-                    &checker,
-                    &trial,
-                    start,
-                    planner_seed(self.seed, index, pi),
-                    base(p.name()),
-                )
+                let run = plan_execute_check(p.as_ref(), &problem, Some(world));
+                (TrialRecord::of_run(&run, base(p.name())), run)
             }));
-            records.push(match run {
-                Ok(r) => r,
+            match run {
+                Ok((record, run)) => {
+                    runs.push(mcap.keeps(record.outcome).then_some(run));
+                    records.push(record);
+                }
                 Err(e) => {
                     let msg = e
                         .downcast_ref::<&str>()
                         .map(|s| s.to_string())
                         .or_else(|| e.downcast_ref::<String>().cloned())
                         .unwrap_or_else(|| "panic".into());
-                    TrialRecord {
+                    records.push(TrialRecord {
                         outcome: Outcome::InternalError,
                         status: "internal_error".into(),
                         message: Some(msg),
                         ..base(p.name())
-                    }
+                    });
+                    runs.push(None);
                 }
-            });
+            }
         }
-        TrialRun { records, trial }
+        TrialRun {
+            records,
+            trial,
+            model: Some(model),
+            runs,
+        }
     }
+}
 
-    #[allow(clippy::too_many_arguments)]
-    fn plan_execute_check(
-        &self,
-        planner: &dyn Planner,
-        model: &PlanningModel,
-        checker: &ExactChecker,
-        trial: &Trial,
-        start: Joints,
-        seed: u64,
-        base: TrialRecord,
-    ) -> TrialRecord {
-        let o = planner.plan(&Problem {
-            model,
-            start,
-            goal: trial.goal,
-            seed,
-            diagnostics: false,
-        });
-        let m = path_metrics(model, &o.path);
+impl TrialRecord {
+    /// The record of `run`, on top of `base` (the trial's own fields).
+    pub fn of_run(run: &Run, base: TrialRecord) -> TrialRecord {
+        let (o, m) = (&run.plan, &run.metrics);
         let mut r = TrialRecord {
             outcome: Outcome::from_plan(o.status),
             status: o.status.as_str().into(),
@@ -356,39 +392,27 @@ impl StudyContext {
             planned_min_clearance_m: finite(m.min_clearance_m),
             ..base
         };
-        if o.status != PlanStatus::Reached {
-            return r;
-        }
-        if !o.path.iter().all(|q| crate::math::all_finite(q.as_slice())) {
-            r.outcome = Outcome::NumericalError;
-            return r;
-        }
-        let exec = match execute(
-            &self.scenario.robot,
-            &trial.obstacles,
-            &o.path,
-            &self.execution,
-        ) {
-            Ok(e) => e,
-            Err(crate::sim::execute::ExecError::NonFinite(t)) => {
+        let x = match &run.execution {
+            RunExecution::NotExecuted => return r,
+            RunExecution::Failed(ExecError::NonFinite(t)) => {
                 r.outcome = Outcome::NumericalError;
                 r.message = Some(format!("non-finite state at t = {t:.4} s"));
                 return r;
             }
-            Err(e) => {
+            RunExecution::Failed(e) => {
                 r.outcome = Outcome::ExecutionError;
                 r.message = Some(e.to_string());
                 return r;
             }
+            RunExecution::Executed(x) => x.report(),
         };
-        let v: Verdict = check_execution(checker, &exec, &self.execution);
-        r.collision = Some(v.collision);
-        r.min_clearance_m = finite(v.min_clearance_m);
-        r.min_floor_clearance_m = finite(v.min_floor_clearance_m);
-        r.min_self_clearance_m = finite(v.min_self_clearance_m);
-        r.max_tracking_error_rad = Some(exec.max_tracking_error_rad);
-        r.exec_duration_s = Some(exec.duration_s);
-        if let Some(c) = &v.first_contact {
+        r.collision = Some(x.collision);
+        r.min_clearance_m = x.min_clearance_m;
+        r.min_floor_clearance_m = x.min_floor_clearance_m;
+        r.min_self_clearance_m = x.min_self_clearance_m;
+        r.max_tracking_error_rad = Some(x.max_tracking_error_rad);
+        r.exec_duration_s = Some(x.duration_s);
+        if let Some(c) = &x.first_contact {
             r.first_contact_t = Some(c.t);
             r.first_contact_link = Some(c.link.clone());
             r.first_contact_obstacle = Some(c.obstacle.clone());
@@ -399,13 +423,7 @@ impl StudyContext {
             } else {
                 Outcome::CollisionPlanned
             };
-            r.message = Some(format!(
-                "{} touched {} at t = {:.3} s ({:.1} mm deep)",
-                c.link,
-                c.obstacle,
-                c.t,
-                c.depth_m * 1e3
-            ));
+            r.message = Some(format!("{} ({:.1} mm deep)", touched(c), c.depth_m * 1e3));
         }
         r
     }

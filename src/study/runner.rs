@@ -1,0 +1,447 @@
+//! Running a study: the trials of a (possibly sharded) study on a thread pool, every planner
+//! on each trial ([`StudyContext::run_trial_keeping`]), with an [`Observer`] told of each
+//! finished trial, a [`CancelToken`] that stops it between trials, and (given an output
+//! directory) `study.json`, the journal that makes an interrupted study resumable, the MCAP
+//! logs of the runs asked for, and the outputs of [`crate::study::export`].
+//!
+//! Results do not depend on the thread count or the order in which trials finish: trial `i`
+//! draws only from `(seed, i)`, and the records are sorted before they are summarized.
+//!
+//! A small study through the library, with an observer that counts the finished trials:
+//!
+//! ```
+//! use apf_arm::study::runner::{Observer, RunOptions, StudyOutput, StudySettings, run};
+//! use apf_arm::study::trial::{McapMode, TrialRun};
+//!
+//! struct Count(usize);
+//! impl Observer for Count {
+//!     fn trial_finished(&mut self, _run: &TrialRun) {
+//!         self.0 += 1;
+//!     }
+//! }
+//! let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/conveyor-sphere.toml");
+//! let settings = StudySettings::new(
+//!     scenario.into(),
+//!     12,   // trials
+//!     7,    // seed
+//!     vec!["improved-apf".into(), "rrt-connect".into()],
+//!     true, // kinematic execution
+//!     None, // the whole study, not a shard
+//!     McapMode::None,
+//! )?;
+//! let mut count = Count(0);
+//! let options = RunOptions { threads: 2, ..Default::default() };
+//! let StudyOutput::Finished { summary, records } = run(&settings, &options, &mut count)? else {
+//!     panic!("not cancelled, so it finishes");
+//! };
+//! assert_eq!(count.0, 12);
+//! assert_eq!(records.len(), 12 * 2);
+//! assert_eq!(summary.planners[0].planner, "improved-apf");
+//! println!("improved APF: {:.0}% success", 100.0 * summary.planners[0].success_rate);
+//! # Ok::<(), apf_arm::Error>(())
+//! ```
+
+use crate::error::{Error, Result};
+use crate::output::ensure_dir;
+use crate::planner;
+use crate::record::run::{RunScene, write_run};
+use crate::robot::ik::IkSolver;
+use crate::run::Judge;
+use crate::scenario::Scenario;
+use crate::sim::execute::Mode;
+use crate::study::export::{sort_records, write_all};
+use crate::study::journal::{Journal, finished_trials};
+use crate::study::summary::{StudyMeta, StudySummary, Timing, host, summarize};
+use crate::study::trial::{McapMode, StudyContext, TrialRecord, TrialRun};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// The settings that define a study, stored in `DIR/study.json` so that it can be resumed or
+/// merged.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct StudySettings {
+    /// Scenario file (as given; resolved against the working directory).
+    pub scenario: PathBuf,
+    /// The scenario file as an absolute path when the study started: `--resume` falls back
+    /// to it when `scenario` does not resolve from the working directory.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scenario_absolute: Option<PathBuf>,
+    /// SHA-256 of the scenario file when the study started.
+    pub scenario_hash: String,
+    /// Trials (all shards).
+    pub trials: u64,
+    /// Seed.
+    pub seed: u64,
+    /// Planners.
+    pub planners: Vec<String>,
+    /// Kinematic execution.
+    pub kinematic: bool,
+    /// Shard `(k, n)`, 1-based k.
+    pub shard: Option<(u64, u64)>,
+    /// Which runs get an MCAP log.
+    pub mcap: McapMode,
+}
+
+/// The settings file's name in a study directory.
+pub const SETTINGS_FILE: &str = "study.json";
+
+impl StudySettings {
+    /// The settings of a new study of the scenario file `scenario` (read now for its hash).
+    pub fn new(
+        scenario: PathBuf,
+        trials: u64,
+        seed: u64,
+        planners: Vec<String>,
+        kinematic: bool,
+        shard: Option<(u64, u64)>,
+        mcap: McapMode,
+    ) -> Result<StudySettings> {
+        let hash = Scenario::load(&scenario)?.hash;
+        Ok(StudySettings {
+            scenario_absolute: std::path::absolute(&scenario).ok(),
+            scenario,
+            scenario_hash: hash,
+            trials,
+            seed,
+            planners,
+            kinematic,
+            shard,
+            mcap,
+        })
+    }
+
+    /// Read a study directory's settings.
+    pub fn read(dir: &Path) -> Result<StudySettings> {
+        let p = dir.join(SETTINGS_FILE);
+        let text = std::fs::read_to_string(&p).map_err(|e| {
+            Error::file(&p, format!("cannot read (is this a study directory?): {e}"))
+        })?;
+        serde_json::from_str(&text)
+            .map_err(|e| Error::file(&p, format!("not a study settings file: {e}")))
+    }
+
+    /// Write them into a study directory (atomically).
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        let text = serde_json::to_string_pretty(self)?;
+        crate::output::write_atomic(&dir.join(SETTINGS_FILE), (text + "\n").as_bytes())
+    }
+
+    /// The trial indices this study (or shard) runs.
+    pub fn indices(&self) -> Vec<u64> {
+        shard_indices(self.trials, self.shard)
+    }
+}
+
+/// The trial indices of a (possibly sharded) study: `i` with `i mod n = k - 1` for shard
+/// `(k, n)`.
+pub fn shard_indices(trials: u64, shard: Option<(u64, u64)>) -> Vec<u64> {
+    (0..trials)
+        .filter(|i| shard.is_none_or(|(k, n)| i % n == k - 1))
+        .collect()
+}
+
+/// Build the study context: scenario (checked against the hash in `settings`), planners, IK,
+/// the judge (execution settings, the robot's collision model).
+pub fn context(settings: &StudySettings) -> Result<StudyContext> {
+    let path = match &settings.scenario_absolute {
+        Some(abs) if !settings.scenario.exists() && abs.exists() => abs,
+        _ => &settings.scenario,
+    };
+    let scenario = Scenario::load(path)?;
+    if scenario.hash != settings.scenario_hash {
+        return Err(Error::file(
+            path,
+            "the scenario file changed since the study started; resume or merge needs the same file",
+        ));
+    }
+    let mut planners = Vec::new();
+    for (i, p) in settings.planners.iter().enumerate() {
+        if settings.planners[..i].contains(p) {
+            return Err(Error::DuplicatePlanner(p.clone()));
+        }
+        planners.push(planner::from_scenario(p, &scenario)?);
+    }
+    let judge = Judge::new(&scenario, settings.kinematic.then_some(Mode::Kinematic))?;
+    let ik = IkSolver::new(&scenario.robot)?;
+    Ok(StudyContext {
+        scenario,
+        planners,
+        ik,
+        judge,
+        seed: settings.seed,
+    })
+}
+
+/// Metadata of a study.
+pub fn meta(ctx: &StudyContext, settings: &StudySettings) -> StudyMeta {
+    StudyMeta {
+        scenario: ctx.scenario.name.clone(),
+        scenario_file: settings.scenario.display().to_string(),
+        scenario_hash: ctx.scenario.hash.clone(),
+        seed: settings.seed,
+        trials_requested: settings.trials,
+        planners: settings.planners.clone(),
+        execution: ctx.judge.settings.mode.as_str().into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        shard: settings.shard.map(|(k, n)| format!("{k}/{n}")),
+    }
+}
+
+/// The date and time now (UTC, to the second) as the study outputs write it:
+/// `2026-12-15 20:07:53 UTC`.
+pub fn now_utc() -> String {
+    let t = humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string();
+    format!("{} UTC", t.trim_end_matches('Z').replacen('T', " ", 1))
+}
+
+/// A flag that stops a study between trials (e.g. set from a Ctrl-C handler). Trials in
+/// progress finish; clones share the flag.
+#[derive(Debug, Clone, Default)]
+pub struct CancelToken(Arc<AtomicBool>);
+
+impl CancelToken {
+    /// A token not yet cancelled.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Ask the study to stop.
+    pub fn cancel(&self) {
+        self.0.store(true, Ordering::SeqCst);
+    }
+
+    /// Whether it was asked to stop.
+    pub fn is_cancelled(&self) -> bool {
+        self.0.load(Ordering::SeqCst)
+    }
+}
+
+/// How to run a study (what does not change its results).
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Worker threads (0: one per CPU).
+    pub threads: usize,
+    /// Output directory (study.json, the journal, the outputs, mcap/); `None`: nothing is
+    /// written and an interruption keeps nothing.
+    pub out: Option<PathBuf>,
+    /// Continue the study in `out` (its finished trials are read, not run again) instead of
+    /// starting anew there.
+    pub resume: bool,
+    /// Stops the study between trials.
+    pub cancel: CancelToken,
+}
+
+/// Where a study stands when its trials start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Start {
+    /// Trials of this study (or shard).
+    pub total: usize,
+    /// Of those, finished before (a resumed study).
+    pub finished_before: usize,
+    /// Of those, to run now.
+    pub to_run: usize,
+}
+
+/// Told of a study's progress. Every method is called on the thread that called [`run`], in
+/// order; the default methods do nothing.
+pub trait Observer {
+    /// Before the first trial.
+    fn started(&mut self, _start: &Start) {}
+    /// A trial finished: every planner's record, and the runs kept for logs.
+    fn trial_finished(&mut self, _run: &TrialRun) {}
+    /// Something the user should know that does not stop the study (e.g. an MCAP log that
+    /// could not be written).
+    fn warning(&mut self, _message: &str) {}
+}
+
+/// An observer that ignores everything.
+impl Observer for () {}
+
+/// How a study ended.
+#[derive(Debug, Clone)]
+pub enum StudyOutput {
+    /// Every trial ran.
+    Finished {
+        /// The summary (rates, intervals, taxonomy, timing).
+        summary: Box<StudySummary>,
+        /// Every record, sorted by trial and the planners' order.
+        records: Vec<TrialRecord>,
+    },
+    /// Cancelled between trials; the finished trials are in the journal when there is an
+    /// output directory.
+    Interrupted {
+        /// Trials finished (before and now).
+        finished: usize,
+        /// Trials of the study (or shard).
+        total: usize,
+    },
+}
+
+/// What a worker sends to the observing thread.
+enum Message {
+    Trial(Box<TrialRun>),
+    Warning(String),
+}
+
+/// Run the study `settings` with `options`, telling `observer` of its progress.
+pub fn run(
+    settings: &StudySettings,
+    options: &RunOptions,
+    observer: &mut impl Observer,
+) -> Result<StudyOutput> {
+    let out = options.out.as_deref();
+    if settings.mcap != McapMode::None && out.is_none() {
+        return Err(Error::InvalidArgument(
+            "MCAP logs need an output directory".into(),
+        ));
+    }
+    let ctx = context(settings)?;
+    if ctx.scenario.randomize.is_none() {
+        observer.warning(&format!(
+            "{} has no [randomize] table: every trial is the same problem",
+            settings.scenario.display()
+        ));
+    }
+    let threads = match options.threads {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        t => t,
+    };
+    let per_trial = settings.planners.len();
+    let mut finished = Default::default();
+    if let Some(dir) = out {
+        ensure_dir(dir)?;
+        if options.resume {
+            finished = finished_trials(dir, per_trial)?;
+        } else {
+            settings.write(dir)?;
+        }
+    }
+    let all = settings.indices();
+    let todo: Vec<u64> = all
+        .iter()
+        .copied()
+        .filter(|i| !finished.trials.contains(i))
+        .collect();
+    observer.started(&Start {
+        total: all.len(),
+        finished_before: finished.trials.len(),
+        to_run: todo.len(),
+    });
+    let mut journal = match out {
+        Some(dir) => Some(Journal::start(dir, &finished.records)?),
+        None => None,
+    };
+    let mcap_dir = out
+        .filter(|_| settings.mcap != McapMode::None)
+        .map(|d| d.join("mcap"));
+    if let Some(d) = &mcap_dir {
+        ensure_dir(d)?;
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Error::Internal(format!("thread pool: {e}")))?;
+    let cancel = &options.cancel;
+    // Stops the workers when the journal fails, without cancelling the caller's token.
+    let failed = AtomicBool::new(false);
+    let t0 = Instant::now();
+    let mut records = finished.records;
+    let mut ran = 0usize;
+    let mut journal_err: Option<Error> = None;
+    let (tx, rx) = std::sync::mpsc::channel::<Message>();
+    std::thread::scope(|s| {
+        let (ctx, todo, failed) = (&ctx, &todo, &failed);
+        let mcap_dir = mcap_dir.as_deref();
+        s.spawn(move || {
+            pool.install(|| {
+                todo.par_iter().for_each_with(tx, |tx, &i| {
+                    if cancel.is_cancelled() || failed.load(Ordering::SeqCst) {
+                        return;
+                    }
+                    let run = ctx.run_trial_keeping(i, settings.mcap);
+                    if let Some(dir) = mcap_dir {
+                        for w in write_logs(ctx, dir, &run) {
+                            let _ = tx.send(Message::Warning(w));
+                        }
+                    }
+                    let _ = tx.send(Message::Trial(Box::new(run)));
+                });
+            });
+        });
+        for msg in rx {
+            match msg {
+                Message::Warning(w) => observer.warning(&w),
+                Message::Trial(run) => {
+                    if let Some(j) = journal.as_mut()
+                        && journal_err.is_none()
+                        && let Err(e) = j.append(&run.records)
+                    {
+                        journal_err = Some(e);
+                        failed.store(true, Ordering::SeqCst);
+                    }
+                    ran += 1;
+                    observer.trial_finished(&run);
+                    records.extend(run.records);
+                }
+            }
+        }
+    });
+    if let Some(e) = journal_err {
+        return Err(e);
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    if cancel.is_cancelled() && records.len() < all.len() * per_trial {
+        return Ok(StudyOutput::Interrupted {
+            finished: records.len() / per_trial.max(1),
+            total: all.len(),
+        });
+    }
+    sort_records(&mut records, &settings.planners);
+    let timing = Timing {
+        wall_time_s: wall,
+        trials_per_s: if wall > 0.0 { ran as f64 / wall } else { 0.0 },
+        threads,
+        trials_run: ran as u64,
+    };
+    let summary = summarize(meta(&ctx, settings), &records, timing, host());
+    if let Some(dir) = out {
+        write_all(dir, &summary, &records, &now_utc())?;
+        if let Some(j) = journal {
+            j.remove();
+        }
+    }
+    Ok(StudyOutput::Finished {
+        summary: Box::new(summary),
+        records,
+    })
+}
+
+/// Write `DIR/trial-<index>-<planner>.mcap` for each run the trial kept; what could not be
+/// written comes back as warnings.
+fn write_logs(ctx: &StudyContext, dir: &Path, run: &TrialRun) -> Vec<String> {
+    let Some(model) = &run.model else {
+        return Vec::new();
+    };
+    let mut warnings = Vec::new();
+    let mut scenario: Option<Scenario> = None;
+    for r in run.runs.iter().flatten() {
+        let scenario = scenario.get_or_insert_with(|| Scenario {
+            obstacles: run.trial.obstacles.clone(),
+            ..ctx.scenario.clone()
+        });
+        let path = dir.join(format!("trial-{}-{}.mcap", run.trial.index, r.planner));
+        let scene = RunScene {
+            scenario,
+            model,
+            trial: Some(run.trial.index),
+        };
+        if let Err(e) = write_run(&path, scene, r) {
+            warnings.push(e.to_string());
+        }
+    }
+    warnings
+}
