@@ -40,192 +40,29 @@
 //! surface).
 //!
 //! Units: metres, seconds.
+//!
+//! [`Trajectory::chord_slack`]: crate::trajectory::Trajectory::chord_slack
+
+mod collision_model;
+
+pub use collision_model::{
+    LinkShape, RobotCollisionModel, bounding_capsule, inner_capsule, lowest_z,
+};
+use collision_model::{box_capsule, revolves_about};
 
 use crate::math::{DOF, Iso3, Joints, Vec3, from_glam, to_glam, to_pose};
+use crate::robot::KinematicsData;
 use crate::robot::kinematics::forward_kinematics;
 use crate::robot::model::{LinkJoint, ShapeKind};
-use crate::robot::{KinematicsData, RobotModel};
-use crate::scene::{Obstacle, ObstacleShape, link_shape_to_parry};
+use crate::scene::{Obstacle, ObstacleShape};
 use crate::sim::exact_distance::{
     AxisCylinder, Solid, cylinder_box_distance, cylinder_pair_distance, inside_closed_mesh,
     mesh_distance, segment_segment_distance,
 };
 use crate::trajectory::Trajectory;
 use parry3d_f64::shape::{HalfSpace, SharedShape};
-use rand::{RngExt, SeedableRng};
 use serde::Serialize;
 use std::sync::Arc;
-
-/// One collision shape of the robot, ready for parry.
-#[derive(Clone)]
-pub struct LinkShape {
-    /// Link index in the model.
-    pub link: usize,
-    /// Readable name (`link3/forearm`).
-    pub name: String,
-    /// The parry shape.
-    pub shape: SharedShape,
-    /// Pose of the parry shape in the link frame.
-    pub x_ls: Iso3,
-    /// Centre of the shape's bounding sphere in the link frame.
-    pub bound_center: Vec3,
-    /// Radius of the bounding sphere.
-    pub bound_radius: f64,
-    /// A capsule holding the shape: segment end points in the link frame, and radius.
-    pub capsule: ([Vec3; 2], f64),
-    /// A capsule inside the shape (link frame), for upper bounds on distances.
-    pub inner: ([Vec3; 2], f64),
-    /// The primitive and its pose in the link frame (URDF conventions), for the exact
-    /// floor distance.
-    pub kind: (ShapeKind, Iso3),
-    /// `reach[j]`: bound on the distance of any point of the shape from joint `j`'s axis.
-    pub reach: [f64; DOF],
-    /// Number of joints that move it.
-    pub joints: usize,
-    /// The shape is a solid of revolution (cylinder, capsule, sphere) about the axis of the
-    /// last joint that moves it: that joint turns it onto itself, so its rotation changes no
-    /// distance (`Some(joints - 1)`).
-    pub symmetric_about_own_joint: Option<usize>,
-}
-
-/// The robot's side of the exact check: shapes, allowed self pairs, motion bounds. Built
-/// once per robot and shared.
-#[derive(Clone)]
-pub struct RobotCollisionModel {
-    /// The robot.
-    pub robot: Arc<RobotModel>,
-    /// Every link collision shape.
-    pub shapes: Vec<LinkShape>,
-    /// Pairs of shape indices checked for self-collision: links neither adjacent nor always
-    /// in contact (found by sampling 500 seeded configurations, as MoveIt's setup assistant does).
-    pub self_pairs: Vec<(usize, usize)>,
-}
-
-impl RobotCollisionModel {
-    /// Build from a model.
-    pub fn new(robot: Arc<RobotModel>) -> Self {
-        // Chain length from each joint's origin to each link's origin, as a bound over all
-        // configurations: sum of the origin offsets along the chain.
-        let mut shapes = Vec::new();
-        for (li, link) in robot.links.iter().enumerate() {
-            for c in &link.collision {
-                let (shape, x_ls) = link_shape_to_parry(&c.kind, &c.x_ls);
-                let bound_center = c.x_ls.translation.vector;
-                let capsule = bounding_capsule(&c.kind, &c.x_ls);
-                let bound_radius = c.kind.bounding_radius();
-                let mut reach = [0.0; DOF];
-                for (j, r) in reach.iter_mut().enumerate().take(link.num_ancestor_joints) {
-                    // Walk from the link up to joint j's child link, summing offsets.
-                    let mut len = bound_center.norm() + bound_radius;
-                    let mut cur = li;
-                    while cur != robot.joints[j].child_link {
-                        let l = &robot.links[cur];
-                        len += l.x_pj.translation.vector.norm();
-                        cur = match l.parent {
-                            Some(p) => p,
-                            None => break,
-                        };
-                    }
-                    *r = len;
-                }
-                shapes.push(LinkShape {
-                    link: li,
-                    name: format!("{}/{}", link.name, c.name),
-                    shape,
-                    x_ls,
-                    bound_center,
-                    bound_radius,
-                    capsule,
-                    inner: inner_capsule(&c.kind, &c.x_ls),
-                    kind: (c.kind.clone(), c.x_ls),
-                    reach,
-                    joints: link.num_ancestor_joints,
-                    symmetric_about_own_joint: None,
-                });
-            }
-        }
-        // Solids of revolution about their own last joint's axis (checked at q = 0: the shape
-        // and that axis are rigid in the same link frame).
-        let mut kin = KinematicsData::new(&robot);
-        forward_kinematics(&robot, &mut kin, &Joints::zeros());
-        for sh in &mut shapes {
-            if let Some(j) = sh.joints.checked_sub(1)
-                && revolves_about(&sh.kind.0, &(kin.x_wl[sh.link] * sh.kind.1), &kin, j)
-            {
-                sh.symmetric_about_own_joint = Some(j);
-            }
-        }
-        let mut m = RobotCollisionModel {
-            robot,
-            shapes,
-            self_pairs: Vec::new(),
-        };
-        m.self_pairs = m.allowed_self_pairs(500);
-        m
-    }
-
-    fn adjacent(&self, a: usize, b: usize) -> bool {
-        let r = &self.robot;
-        a == b || r.links[a].parent == Some(b) || r.links[b].parent == Some(a)
-    }
-
-    fn allowed_self_pairs(&self, samples: usize) -> Vec<(usize, usize)> {
-        let mut candidates = Vec::new();
-        for i in 0..self.shapes.len() {
-            for j in i + 1..self.shapes.len() {
-                let (a, b) = (self.shapes[i].link, self.shapes[j].link);
-                if !self.adjacent(a, b) {
-                    candidates.push((i, j));
-                }
-            }
-        }
-        let mut hits = vec![0usize; candidates.len()];
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5e1f);
-        let mut kin = KinematicsData::new(&self.robot);
-        let (lo, hi) = (self.robot.lower_limits(), self.robot.upper_limits());
-        for _ in 0..samples {
-            let q = Joints::from_fn(|i, _| rng.random_range(lo[i]..hi[i]));
-            forward_kinematics(&self.robot, &mut kin, &q);
-            for (k, &(i, j)) in candidates.iter().enumerate() {
-                let (si, sj) = (&self.shapes[i], &self.shapes[j]);
-                let xi = kin.x_wl[si.link] * si.x_ls;
-                let xj = kin.x_wl[sj.link] * sj.x_ls;
-                if crate::scene::shape_distance(&si.shape, &xi, &sj.shape, &xj) <= 0.0 {
-                    hits[k] += 1;
-                }
-            }
-        }
-        candidates
-            .into_iter()
-            .zip(hits)
-            .filter(|(_, h)| (*h as f64) < 0.95 * samples as f64)
-            .map(|(p, _)| p)
-            .collect()
-    }
-
-    /// Motion bound of shape `s` for the joint change `dq` (m).
-    #[inline]
-    pub fn motion_bound(&self, s: usize, dq: &Joints) -> f64 {
-        let sh = &self.shapes[s];
-        (0..sh.joints).map(|j| dq[j].abs() * sh.reach[j]).sum()
-    }
-}
-
-/// Whether the primitive `kind` placed at `x` (world, URDF conventions: cylinders and
-/// capsules along z) is a solid of revolution about the axis of joint `j` as `kin` has it.
-fn revolves_about(kind: &ShapeKind, x: &Iso3, kin: &KinematicsData, j: usize) -> bool {
-    const EPS: f64 = 1e-9;
-    let axis = kin.joint_axis[j];
-    let off = x.translation.vector - kin.joint_origin[j];
-    let centre_on_axis = off.cross(&axis).norm() <= EPS;
-    match kind {
-        ShapeKind::Sphere { .. } => centre_on_axis,
-        ShapeKind::Cylinder { .. } | ShapeKind::Capsule { .. } => {
-            centre_on_axis && (x.rotation * Vec3::z()).cross(&axis).norm() <= EPS
-        }
-        ShapeKind::Box { .. } => false,
-    }
-}
 
 /// A true obstacle ready for parry.
 #[derive(Clone)]
@@ -242,85 +79,6 @@ struct ObstacleGeom {
     is_mesh: bool,
     /// Axis-aligned bounds (for the inside test of meshes).
     aabb: (Vec3, Vec3),
-}
-
-/// A capsule (segment and radius) that holds a primitive placed at `x` (URDF conventions:
-/// cylinders and capsules along z).
-pub fn bounding_capsule(kind: &ShapeKind, x: &Iso3) -> ([Vec3; 2], f64) {
-    let at = |v: Vec3| (x * nalgebra::Point3::from(v)).coords;
-    match *kind {
-        ShapeKind::Cylinder { radius, length } | ShapeKind::Capsule { radius, length } => (
-            [
-                at(Vec3::new(0.0, 0.0, -0.5 * length)),
-                at(Vec3::new(0.0, 0.0, 0.5 * length)),
-            ],
-            radius,
-        ),
-        ShapeKind::Sphere { radius } => ([at(Vec3::zeros()), at(Vec3::zeros())], radius),
-        ShapeKind::Box { half_extents: h } => box_capsule(&h, x),
-    }
-}
-
-/// The lowest world z of a primitive placed at `x` (URDF conventions), exactly.
-pub fn lowest_z(kind: &ShapeKind, x: &Iso3) -> f64 {
-    let c = x.translation.vector.z;
-    let m = x.rotation.matrix();
-    match *kind {
-        ShapeKind::Cylinder { radius, length } => {
-            let az = m[(2, 2)];
-            c - 0.5 * length * az.abs() - radius * (1.0 - az * az).max(0.0).sqrt()
-        }
-        ShapeKind::Capsule { radius, length } => c - 0.5 * length * m[(2, 2)].abs() - radius,
-        ShapeKind::Sphere { radius } => c - radius,
-        ShapeKind::Box { half_extents: h } => {
-            c - (0..3).map(|i| h[i] * m[(2, i)].abs()).sum::<f64>()
-        }
-    }
-}
-
-/// A capsule (segment and radius) inside a primitive placed at `x` (URDF conventions).
-pub fn inner_capsule(kind: &ShapeKind, x: &Iso3) -> ([Vec3; 2], f64) {
-    let at = |v: Vec3| (x * nalgebra::Point3::from(v)).coords;
-    let along = |axis: Vec3, half: f64, r: f64| {
-        // the axis, shortened by r at both ends, holds balls of radius r inside the solid
-        let e = (half - r).max(0.0);
-        ([at(-axis * e), at(axis * e)], r.min(half))
-    };
-    match *kind {
-        ShapeKind::Cylinder { radius, length } => along(Vec3::z(), 0.5 * length, radius),
-        ShapeKind::Capsule { radius, length } => (
-            [
-                at(Vec3::new(0.0, 0.0, -0.5 * length)),
-                at(Vec3::new(0.0, 0.0, 0.5 * length)),
-            ],
-            radius,
-        ),
-        ShapeKind::Sphere { radius } => ([at(Vec3::zeros()), at(Vec3::zeros())], radius),
-        ShapeKind::Box { half_extents: h } => {
-            let i = h.imax();
-            let r = (0..3)
-                .filter(|&k| k != i)
-                .map(|k| h[k])
-                .fold(f64::INFINITY, f64::min);
-            let mut axis = Vec3::zeros();
-            axis[i] = 1.0;
-            along(axis, h[i], r)
-        }
-    }
-}
-
-/// A capsule along a box's longest axis that holds it.
-fn box_capsule(h: &Vec3, x: &Iso3) -> ([Vec3; 2], f64) {
-    let i = h.imax();
-    let mut e = Vec3::zeros();
-    e[i] = h[i];
-    let r = match i {
-        0 => h.y.hypot(h.z),
-        1 => h.x.hypot(h.z),
-        _ => h.x.hypot(h.y),
-    };
-    let at = |v: Vec3| (x * nalgebra::Point3::from(v)).coords;
-    ([at(-e), at(e)], r)
 }
 
 /// Distance between two segments (m).
@@ -1617,6 +1375,8 @@ impl ExactChecker {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::robot::RobotModel;
+    use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
     fn model() -> Arc<RobotCollisionModel> {
