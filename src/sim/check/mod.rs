@@ -43,57 +43,31 @@
 //!
 //! [`Trajectory::chord_slack`]: crate::trajectory::Trajectory::chord_slack
 
+mod checker;
 mod collision_model;
 mod motion;
 
+pub use checker::{CheckOptions, ExactChecker};
 pub use collision_model::{
     LinkShape, RobotCollisionModel, bounding_capsule, inner_capsule, lowest_z,
 };
-use collision_model::{box_capsule, revolves_about};
 pub use motion::{Motion, PiecewiseLinear, TrajectoryMotion};
+
+use checker::{Other, Pair};
 
 use crate::math::{DOF, Iso3, Joints, Vec3, from_glam, to_glam, to_pose};
 use crate::robot::KinematicsData;
 use crate::robot::kinematics::forward_kinematics;
-use crate::robot::model::{LinkJoint, ShapeKind};
-use crate::scene::{Obstacle, ObstacleShape};
 use crate::sim::exact_distance::{
     AxisCylinder, Solid, cylinder_box_distance, cylinder_pair_distance, inside_closed_mesh,
     mesh_distance, segment_segment_distance,
 };
 use crate::trajectory::Trajectory;
-use parry3d_f64::shape::{HalfSpace, SharedShape};
 use serde::Serialize;
-use std::sync::Arc;
-
-/// A true obstacle ready for parry.
-#[derive(Clone)]
-struct ObstacleGeom {
-    name: String,
-    shape: SharedShape,
-    pose: Iso3,
-    bound_center: Vec3,
-    bound_radius: f64,
-    /// A capsule holding the obstacle (world): segment end points and radius.
-    capsule: ([Vec3; 2], f64),
-    /// A capsule inside it (world), for upper bounds on distances (none for meshes).
-    inner: Option<([Vec3; 2], f64)>,
-    is_mesh: bool,
-    /// Axis-aligned bounds (for the inside test of meshes).
-    aabb: (Vec3, Vec3),
-}
 
 /// Distance between two segments (m).
 fn segment_distance(a: &[Vec3; 2], b: &[Vec3; 2]) -> f64 {
     segment_segment_distance(&a.map(|p| to_glam(&p)), &b.map(|p| to_glam(&p)))
-}
-
-/// What a pair is between.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Other {
-    Obstacle(usize),
-    Floor,
-    Shape(usize),
 }
 
 /// A contact found by the checker.
@@ -150,50 +124,6 @@ pub struct Verdict {
     pub exact_queries: usize,
     /// Extra states examined by the continuous check's bisection.
     pub subdivisions: usize,
-}
-
-/// Settings of the checker.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CheckOptions {
-    /// Motion below which a bisection stops, and distance under which it then counts as
-    /// touching (m).
-    pub tolerance: f64,
-    /// Check the floor.
-    pub floor: bool,
-    /// Check self-collision.
-    pub self_collision: bool,
-}
-
-impl Default for CheckOptions {
-    fn default() -> Self {
-        CheckOptions {
-            tolerance: 1e-5,
-            floor: true,
-            self_collision: true,
-        }
-    }
-}
-
-/// The exact checker for one world (robot + obstacles).
-pub struct ExactChecker {
-    robot: Arc<RobotCollisionModel>,
-    obstacles: Vec<ObstacleGeom>,
-    floor: SharedShape,
-    opts: CheckOptions,
-    pairs: Vec<Pair>,
-}
-
-/// A checked pair: robot shape `a` against `other`. Only joints `from_a..` of shape `a`'s
-/// motion (and `from_b..` of shape `b`'s, for a self pair) can change the pair's distance:
-/// for a self pair, joints before `min(n_a, n_b)` move both shapes rigidly together; and when
-/// the shape that those joints alone move is a solid of revolution about the axis of the next
-/// joint, that joint only turns the other shape about it and is skipped too.
-#[derive(Debug, Clone, Copy)]
-struct Pair {
-    a: usize,
-    other: Other,
-    from_a: usize,
-    from_b: usize,
 }
 
 /// Bounds of a pair over an interval: `rho_bar` of shape `a` and of shape `b` (zeros but for
@@ -347,92 +277,6 @@ pub struct StateClearance {
 }
 
 impl ExactChecker {
-    /// A checker for `obstacles` around the robot of `robot`.
-    pub fn new(
-        robot: Arc<RobotCollisionModel>,
-        obstacles: &[Obstacle],
-        opts: CheckOptions,
-    ) -> Result<Self, String> {
-        let mut geoms = Vec::with_capacity(obstacles.len());
-        for o in obstacles {
-            let (shape, pose) = o.shape.to_parry()?;
-            let (lo, hi) = o.shape.aabb();
-            let c = 0.5 * (lo + hi);
-            let r = match &o.shape {
-                ObstacleShape::Ball { radius, .. } => *radius,
-                ObstacleShape::Cuboid { half_extents, .. } => half_extents.norm(),
-                ObstacleShape::Cylinder { radius, length, .. } => radius.hypot(0.5 * length),
-                ObstacleShape::Mesh { mesh, .. } => mesh
-                    .vertices
-                    .iter()
-                    .map(|v| (v - c).norm())
-                    .fold(0.0, f64::max),
-            };
-            let c = match &o.shape {
-                ObstacleShape::Ball { center, .. } => *center,
-                ObstacleShape::Cuboid { pose, .. } | ObstacleShape::Cylinder { pose, .. } => {
-                    pose.translation.vector
-                }
-                ObstacleShape::Mesh { .. } => c,
-            };
-            // a cylinder's: its axis and radius
-            let cylinder = match &o.shape {
-                ObstacleShape::Cylinder {
-                    pose,
-                    radius,
-                    length,
-                } => Some((
-                    ShapeKind::Cylinder {
-                        radius: *radius,
-                        length: *length,
-                    },
-                    *pose,
-                )),
-                _ => None,
-            };
-            let capsule = match (&o.shape, &cylinder) {
-                (ObstacleShape::Cuboid { pose, half_extents }, _) => {
-                    box_capsule(half_extents, pose)
-                }
-                (_, Some((kind, pose))) => bounding_capsule(kind, pose),
-                _ => ([c, c], r),
-            };
-            let inner = match &o.shape {
-                ObstacleShape::Ball { .. } => Some(([c, c], r)),
-                ObstacleShape::Cuboid { pose, half_extents } => Some(inner_capsule(
-                    &ShapeKind::Box {
-                        half_extents: *half_extents,
-                    },
-                    pose,
-                )),
-                ObstacleShape::Cylinder { .. } => cylinder
-                    .as_ref()
-                    .map(|(kind, pose)| inner_capsule(kind, pose)),
-                ObstacleShape::Mesh { .. } => None,
-            };
-            geoms.push(ObstacleGeom {
-                name: o.name.clone(),
-                shape,
-                pose,
-                bound_center: c,
-                bound_radius: r,
-                capsule,
-                inner,
-                aabb: (lo, hi),
-                is_mesh: matches!(o.shape, ObstacleShape::Mesh { .. }),
-            });
-        }
-        let mut ck = ExactChecker {
-            robot,
-            obstacles: geoms,
-            floor: SharedShape::new(HalfSpace::new(parry3d_f64::math::Vector::Z)),
-            opts,
-            pairs: Vec::new(),
-        };
-        ck.pairs = ck.pairs();
-        Ok(ck)
-    }
-
     /// World poses of every shape at `q`.
     fn geom(&self, q: &Joints, kin: &mut KinematicsData, out: &mut StateGeom) {
         forward_kinematics(&self.robot.robot, kin, q);
@@ -506,66 +350,6 @@ impl ExactChecker {
     fn pose_displacement(&self, a: &StateGeom, b: &StateGeom, s: usize) -> f64 {
         let r = self.robot.shapes[s].bound_radius;
         (b.c[s] - a.c[s]).norm() + r * (b.x[s].rotation.matrix() - a.x[s].rotation.matrix()).norm()
-    }
-
-    /// The list of pairs to check.
-    fn pairs(&self) -> Vec<Pair> {
-        let rm = &self.robot;
-        let mut v = Vec::new();
-        for (i, s) in rm.shapes.iter().enumerate() {
-            let moving = s.joints > 0;
-            if !moving {
-                continue; // the base: fixed, checked against obstacles once by the scenario
-            }
-            for o in 0..self.obstacles.len() {
-                v.push(Pair {
-                    a: i,
-                    other: Other::Obstacle(o),
-                    from_a: 0,
-                    from_b: 0,
-                });
-            }
-            if self.opts.floor && rm.robot.links[s.link].joint != LinkJoint::Root {
-                v.push(Pair {
-                    a: i,
-                    other: Other::Floor,
-                    from_a: 0,
-                    from_b: 0,
-                });
-            }
-        }
-        if self.opts.self_collision {
-            let mut kin = KinematicsData::new(&rm.robot);
-            forward_kinematics(&rm.robot, &mut kin, &Joints::zeros());
-            for &(a, b) in &rm.self_pairs {
-                // The arm is a serial chain: both shapes hang below joints
-                // 0..min(n_a, n_b), which move them rigidly together.
-                let (na, nb) = (rm.shapes[a].joints, rm.shapes[b].joints);
-                let from = na.min(nb);
-                let (mut from_a, mut from_b) = (from, from);
-                // The shape those joints alone move, if a solid of revolution about the next
-                // joint's axis (both rigid in the same frame, so checked at q = 0): that joint
-                // turns the other shape about it, which changes no distance.
-                let (fixed, other_joints) = if na <= nb { (a, nb) } else { (b, na) };
-                let sf = &rm.shapes[fixed];
-                if from < other_joints
-                    && revolves_about(&sf.kind.0, &(kin.x_wl[sf.link] * sf.kind.1), &kin, from)
-                {
-                    if na <= nb {
-                        from_b = from + 1;
-                    } else {
-                        from_a = from + 1;
-                    }
-                }
-                v.push(Pair {
-                    a,
-                    other: Other::Shape(b),
-                    from_a,
-                    from_b,
-                });
-            }
-        }
-        v
     }
 
     /// Lower bound on the distance of a pair from bounding spheres alone (the floor's: exact).
@@ -1293,8 +1077,11 @@ impl ExactChecker {
 mod tests {
     use super::*;
     use crate::robot::RobotModel;
+    use crate::scene::{Obstacle, ObstacleShape};
+    use parry3d_f64::shape::SharedShape;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
+    use std::sync::Arc;
 
     fn model() -> Arc<RobotCollisionModel> {
         Arc::new(RobotCollisionModel::new(Arc::new(
