@@ -1,0 +1,409 @@
+//! One configuration: the shapes' world geometry there ([`StateGeom`], by forward
+//! kinematics), the bounds on a pair's distance (bounding spheres and capsules from below,
+//! inner capsules from above) and its exact distance (closed forms, meshes, the inside of a
+//! closed mesh), and the exact clearances of the whole arm ([`ExactChecker::check_state`]).
+
+use super::checker::{ExactChecker, Other, Pair};
+use super::collision_model::lowest_z;
+use crate::math::{DOF, Iso3, Joints, Vec3, to_glam};
+use crate::robot::KinematicsData;
+use crate::robot::kinematics::forward_kinematics;
+use crate::sim::exact_distance::{
+    AxisCylinder, Solid, cylinder_box_distance, cylinder_pair_distance, inside_closed_mesh,
+    mesh_distance, segment_segment_distance,
+};
+
+/// Distance between two segments (m).
+fn segment_distance(a: &[Vec3; 2], b: &[Vec3; 2]) -> f64 {
+    segment_segment_distance(&a.map(|p| to_glam(&p)), &b.map(|p| to_glam(&p)))
+}
+
+/// Scratch per evaluated state: world poses of the shapes.
+pub(super) struct StateGeom {
+    /// World pose of each shape.
+    pub(super) x: Vec<Iso3>,
+    /// World centre of each shape's bounding sphere.
+    pub(super) c: Vec<Vec3>,
+    /// Distance of each shape's bounding sphere from each joint axis (plus its radius).
+    pub(super) rho: Vec<[f64; DOF]>,
+    /// World end points of each shape's bounding capsule.
+    pub(super) seg: Vec<[Vec3; 2]>,
+    /// World end points of each shape's inner capsule.
+    pub(super) inner: Vec<[Vec3; 2]>,
+    /// Lowest world z of each shape (exact).
+    pub(super) low: Vec<f64>,
+}
+
+impl StateGeom {
+    pub(super) fn new(n: usize) -> Self {
+        StateGeom {
+            x: vec![Iso3::identity(); n],
+            c: vec![Vec3::zeros(); n],
+            rho: vec![[0.0; DOF]; n],
+            seg: vec![[Vec3::zeros(); 2]; n],
+            inner: vec![[Vec3::zeros(); 2]; n],
+            low: vec![0.0; n],
+        }
+    }
+}
+
+/// Reusable buffers of [`ExactChecker::check_state`].
+pub struct CheckScratch {
+    kin: KinematicsData,
+    g: StateGeom,
+    order: Vec<(f64, usize)>,
+}
+
+/// The clearances of one configuration ([`ExactChecker::check_state`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateClearance {
+    /// Any contact (obstacle, floor, self).
+    pub collision: bool,
+    /// Smallest distance to the obstacles (m; 0 in contact; infinity without obstacles).
+    pub min_clearance_m: f64,
+    /// Smallest distance of the moving links to the floor (m).
+    pub min_floor_clearance_m: f64,
+    /// Smallest distance between checked link pairs (m).
+    pub min_self_clearance_m: f64,
+    /// Exact distance queries made.
+    pub exact_queries: usize,
+}
+
+impl ExactChecker {
+    /// World poses of every shape at `q`.
+    pub(super) fn geom(&self, q: &Joints, kin: &mut KinematicsData, out: &mut StateGeom) {
+        forward_kinematics(&self.robot.robot, kin, q);
+        for i in 0..self.robot.shapes.len() {
+            self.shape_geom(kin, out, i);
+        }
+    }
+
+    /// World poses at `q` of the shapes of one pair only (what the pair's queries read).
+    pub(super) fn pair_geom(
+        &self,
+        q: &Joints,
+        kin: &mut KinematicsData,
+        out: &mut StateGeom,
+        p: &Pair,
+    ) {
+        forward_kinematics(&self.robot.robot, kin, q);
+        self.shape_geom(kin, out, p.a);
+        if let Other::Shape(b) = p.other {
+            self.shape_geom(kin, out, b);
+        }
+    }
+
+    fn shape_geom(&self, kin: &KinematicsData, out: &mut StateGeom, i: usize) {
+        let s = &self.robot.shapes[i];
+        let x_wl = &kin.x_wl[s.link];
+        out.x[i] = x_wl * s.x_ls;
+        let c = (x_wl * nalgebra::Point3::from(s.bound_center)).coords;
+        out.c[i] = c;
+        out.low[i] = lowest_z(&s.kind.0, &(x_wl * s.kind.1));
+        let (ends, _) = &s.capsule;
+        out.seg[i] = [
+            (x_wl * nalgebra::Point3::from(ends[0])).coords,
+            (x_wl * nalgebra::Point3::from(ends[1])).coords,
+        ];
+        let (ends, _) = &s.inner;
+        out.inner[i] = [
+            (x_wl * nalgebra::Point3::from(ends[0])).coords,
+            (x_wl * nalgebra::Point3::from(ends[1])).coords,
+        ];
+        for j in 0..s.joints {
+            out.rho[i][j] =
+                kin.joint_axis[j].cross(&(c - kin.joint_origin[j])).norm() + s.bound_radius;
+        }
+    }
+
+    /// Lower bound on the distance of a pair from bounding spheres alone (the floor's: exact).
+    fn sphere_bound(&self, g: &StateGeom, a: usize, other: Other) -> f64 {
+        let ra = self.robot.shapes[a].bound_radius;
+        match other {
+            Other::Obstacle(o) => {
+                let ob = &self.obstacles[o];
+                (g.c[a] - ob.bound_center).norm() - ra - ob.bound_radius
+            }
+            Other::Floor => g.low[a],
+            Other::Shape(b) => (g.c[a] - g.c[b]).norm() - ra - self.robot.shapes[b].bound_radius,
+        }
+    }
+
+    /// Lower bound on the distance of a pair: bounding spheres first (cheapest), then, when
+    /// those are close, bounding capsules (segment distances; tight for the cylinder links).
+    /// Floor: exact support.
+    pub(super) fn lower_bound(&self, g: &StateGeom, a: usize, other: Other) -> f64 {
+        self.capsule_bound(g, a, other, self.sphere_bound(g, a, other))
+    }
+
+    /// [`Self::lower_bound`] given the pair's [`Self::sphere_bound`] `sphere`.
+    fn capsule_bound(&self, g: &StateGeom, a: usize, other: Other, sphere: f64) -> f64 {
+        if sphere > 0.5 {
+            return sphere;
+        }
+        let ra = self.robot.shapes[a].capsule.1;
+        match other {
+            Other::Obstacle(o) => {
+                let ob = &self.obstacles[o];
+                sphere.max(segment_distance(&g.seg[a], &ob.capsule.0) - ra - ob.capsule.1)
+            }
+            Other::Floor => sphere,
+            Other::Shape(b) => sphere
+                .max(segment_distance(&g.seg[a], &g.seg[b]) - ra - self.robot.shapes[b].capsule.1),
+        }
+    }
+
+    /// Upper bound on the distance of a pair (m; >= 0): the distance of capsules inside the
+    /// shapes (infinite against a mesh). The floor's is exact.
+    pub(super) fn upper_bound(&self, g: &StateGeom, a: usize, other: Other) -> f64 {
+        let ra = self.robot.shapes[a].inner.1;
+        let d = match other {
+            Other::Obstacle(o) => match &self.obstacles[o].inner {
+                Some((seg, r)) => segment_distance(&g.inner[a], seg) - ra - r,
+                None => f64::INFINITY,
+            },
+            Other::Floor => g.low[a],
+            Other::Shape(b) => {
+                segment_distance(&g.inner[a], &g.inner[b]) - ra - self.robot.shapes[b].inner.1
+            }
+        };
+        d.max(0.0)
+    }
+
+    /// Exact signed-ish distance of a pair (m): > 0 apart; 0 touching or overlapping; for a
+    /// link inside a mesh, minus its distance to the surface.
+    pub(super) fn exact(&self, g: &StateGeom, a: usize, other: Other) -> f64 {
+        self.exact_below(g, a, other, f64::INFINITY)
+    }
+
+    /// Shape `i` at `g` as an [`AxisCylinder`] (world frame), if it is a cylinder.
+    fn cylinder(&self, g: &StateGeom, i: usize) -> Option<AxisCylinder> {
+        let s = &self.robot.shapes[i];
+        match Solid::of(&s.kind.0) {
+            Solid::Cylinder => AxisCylinder::new(&g.seg[i].map(|p| to_glam(&p)), s.capsule.1),
+            _ => None,
+        }
+    }
+
+    /// [`Self::exact`], except that a mesh pair no nearer than `below` (> 0) may get `below`,
+    /// a lower bound on its distance, instead (cheap culling; never for a link inside).
+    pub(super) fn exact_below(&self, g: &StateGeom, a: usize, other: Other, below: f64) -> f64 {
+        let sa = &self.robot.shapes[a];
+        let (sb, xb, may_be_inside) = match other {
+            Other::Obstacle(o) => {
+                let ob = &self.obstacles[o];
+                let c = &g.c[a];
+                let inside_box = (0..3).all(|i| c[i] >= ob.aabb.0[i] && c[i] <= ob.aabb.1[i]);
+                (&ob.shape, ob.pose, ob.is_mesh && inside_box)
+            }
+            Other::Floor => return g.low[a].max(0.0),
+            Other::Shape(b) => (&self.robot.shapes[b].shape, g.x[b], false),
+        };
+        let Some(tri) = sb.as_trimesh() else {
+            // closed forms for a cylinder against a ball, a box and another cylinder's side
+            if let Some(ca) = self.cylinder(g, a) {
+                match other {
+                    Other::Obstacle(_) if sb.as_ball().is_some() => {
+                        let r = sb.as_ball().map_or(0.0, |b| b.radius);
+                        let c = to_glam(&xb.translation.vector);
+                        return (ca.distance_and_gradient(c).0 - r).max(0.0);
+                    }
+                    Other::Obstacle(_) if sb.as_cuboid().is_some() => {
+                        let half = sb
+                            .as_cuboid()
+                            .map_or(Default::default(), |b| b.half_extents);
+                        let inv = xb.inverse();
+                        let seg =
+                            g.seg[a].map(|p| to_glam(&(inv * nalgebra::Point3::from(p)).coords));
+                        if let Some(local) = AxisCylinder::new(&seg, ca.r) {
+                            return cylinder_box_distance(&local, half);
+                        }
+                    }
+                    Other::Obstacle(o) if sb.as_cylinder().is_some() => {
+                        // its bounding capsule is its axis and radius
+                        let (axis, r) = &self.obstacles[o].capsule;
+                        if let Some(d) = AxisCylinder::new(&axis.map(|p| to_glam(&p)), *r)
+                            .and_then(|cb| cylinder_pair_distance(&ca, &cb))
+                        {
+                            return d;
+                        }
+                    }
+                    Other::Shape(b) => {
+                        if let Some(d) = self
+                            .cylinder(g, b)
+                            .and_then(|cb| cylinder_pair_distance(&ca, &cb))
+                        {
+                            return d;
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            return crate::scene::shape_distance(&sa.shape, &g.x[a], sb, &xb);
+        };
+        let distance = |below| {
+            mesh_distance(
+                tri,
+                &xb,
+                sa.shape.as_ref(),
+                Solid::of(&sa.kind.0),
+                &g.x[a],
+                &g.seg[a],
+                sa.capsule.1,
+                below,
+            )
+        };
+        let d = distance(below);
+        // Clear of the surface: wholly outside or wholly inside, as its centre is.
+        if may_be_inside
+            && d > 0.0
+            && inside_closed_mesh(
+                tri,
+                to_glam(&(xb.inverse() * nalgebra::Point3::from(g.c[a])).coords),
+            )
+        {
+            return -(if d < below {
+                d
+            } else {
+                distance(f64::INFINITY)
+            });
+        }
+        d
+    }
+
+    /// Buffers for [`Self::check_state`].
+    pub fn scratch(&self) -> CheckScratch {
+        CheckScratch {
+            kin: KinematicsData::new(&self.robot.robot),
+            g: StateGeom::new(self.robot.shapes.len()),
+            order: Vec::with_capacity(self.pairs.len()),
+        }
+    }
+
+    /// The exact clearances of one configuration `q`: every pair (link-obstacle, link-floor,
+    /// link-link) whose bounding-volume bound does not already exceed the smallest distance
+    /// of its kind is queried exactly (nearest-looking first), so the minima are exact. No
+    /// allocation.
+    pub fn check_state(&self, q: &Joints, scratch: &mut CheckScratch) -> StateClearance {
+        let CheckScratch { kin, g, order } = scratch;
+        self.geom(q, kin, g);
+        // Nearest-looking pairs first, so that the best distances drop early and cull more.
+        // The many self pairs are ordered by their spheres, and their capsules are measured
+        // only for those the spheres do not cull.
+        order.clear();
+        order.extend(self.pairs.iter().enumerate().map(|(i, p)| {
+            let bound = match p.other {
+                Other::Shape(_) => self.sphere_bound(g, p.a, p.other),
+                _ => self.lower_bound(g, p.a, p.other),
+            };
+            (bound, i)
+        }));
+        order.sort_unstable_by(|x, y| x.0.total_cmp(&y.0));
+        let mut c = StateClearance {
+            collision: false,
+            min_clearance_m: f64::INFINITY,
+            min_floor_clearance_m: f64::INFINITY,
+            min_self_clearance_m: f64::INFINITY,
+            exact_queries: 0,
+        };
+        for &(lb, i) in order.iter() {
+            let p = &self.pairs[i];
+            let best = match p.other {
+                Other::Obstacle(_) => &mut c.min_clearance_m,
+                Other::Floor => &mut c.min_floor_clearance_m,
+                Other::Shape(_) => &mut c.min_self_clearance_m,
+            };
+            let culled = |lb: f64| lb > 0.0 && lb >= *best;
+            if culled(lb)
+                || matches!(p.other, Other::Shape(_))
+                    && culled(self.capsule_bound(g, p.a, p.other, lb))
+            {
+                continue;
+            }
+            let d = self.exact_below(g, p.a, p.other, *best);
+            c.exact_queries += 1;
+            *best = best.min(d.max(0.0));
+            c.collision |= d <= 0.0;
+        }
+        c
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Obstacle, ObstacleShape};
+    use crate::sim::check::CheckOptions;
+    use crate::sim::check::tests::{model, random_q};
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    /// The inner capsules lie inside their shapes: their distance is never below the exact
+    /// one (else the refinement could drop the true minimum).
+    #[test]
+    fn inner_capsules_bound_distances_from_above() {
+        let rm = model();
+        let ball = Obstacle {
+            name: "ball".into(),
+            shape: ObstacleShape::Ball {
+                center: Vec3::new(0.3, -0.2, 0.3),
+                radius: 0.05,
+            },
+            envelope: vec![],
+        };
+        let ck = ExactChecker::new(rm.clone(), &[ball], CheckOptions::default()).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut kin = KinematicsData::new(&rm.robot);
+        let mut g = StateGeom::new(rm.shapes.len());
+        let mut tight = 0;
+        for _ in 0..300 {
+            let q = random_q(&mut rng, &rm.robot);
+            ck.geom(&q, &mut kin, &mut g);
+            for p in &ck.pairs {
+                let d = ck.exact(&g, p.a, p.other).max(0.0);
+                let ub = ck.upper_bound(&g, p.a, p.other);
+                let lb = ck.lower_bound(&g, p.a, p.other);
+                assert!(ub >= d - 1e-7, "{}: ub {ub} < d {d}", rm.shapes[p.a].name);
+                assert!(lb <= d + 1e-7, "{}: lb {lb} > d {d}", rm.shapes[p.a].name);
+                if ub - d < 1e-3 && d > 0.0 {
+                    tight += 1;
+                }
+            }
+        }
+        assert!(tight > 100, "the upper bounds are often tight ({tight})");
+    }
+
+    /// `check_state` gives the same minima as a one-sample `check`.
+    #[test]
+    fn check_state_agrees_with_a_one_sample_check() {
+        let rm = model();
+        let ball = Obstacle {
+            name: "ball".into(),
+            shape: ObstacleShape::Ball {
+                center: Vec3::new(0.4, -0.1, 0.35),
+                radius: 0.08,
+            },
+            envelope: vec![],
+        };
+        let ck = ExactChecker::new(rm.clone(), &[ball], CheckOptions::default()).unwrap();
+        let mut scratch = ck.scratch();
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut hits = 0;
+        for _ in 0..200 {
+            let q = random_q(&mut rng, &rm.robot);
+            let a = ck.check_state(&q, &mut scratch);
+            let v = ck.check(&[(0.0, q)]);
+            assert_eq!(a.collision, v.collision);
+            // (where both capsule bounds meet, that value stands for GJK's: last digits)
+            let same = |x: f64, y: f64| (x - y).abs() <= 1e-12 || x == y;
+            assert!(same(a.min_clearance_m, v.min_clearance_m), "{a:?} {v:?}");
+            assert!(same(a.min_floor_clearance_m, v.min_floor_clearance_m));
+            assert!(same(a.min_self_clearance_m, v.min_self_clearance_m));
+            hits += a.collision as usize;
+        }
+        assert!(
+            hits > 0 && hits < 200,
+            "{hits} of 200 random states collide"
+        );
+    }
+}
