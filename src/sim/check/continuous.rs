@@ -1,0 +1,419 @@
+//! The certified continuous check of a motion ([`ExactChecker::check_motion`], and its forms
+//! for states, strided states and a trajectory): at every sample each pair's distance bound
+//! (carried from its last exact distance or from the bounding volumes) against the motion
+//! bound of the interval to the next sample ([`PairRho`]), and bisection of the intervals it
+//! does not certify (see the module documentation of `sim::check`).
+
+use super::checker::{ExactChecker, Other, Pair};
+use super::motion::{Motion, PiecewiseLinear, TrajectoryMotion};
+use super::refine::{Pending, StoredGeom};
+use super::state::StateGeom;
+use super::verdict::Verdict;
+use crate::math::{DOF, Joints};
+use crate::robot::KinematicsData;
+use crate::trajectory::Trajectory;
+
+/// Bounds of a pair over an interval: `rho_bar` of shape `a` and of shape `b` (zeros but for
+/// self pairs), the first joint counted for each, and the joint each shape ignores
+/// ([`LinkShape::symmetric_about_own_joint`]).
+///
+/// [`LinkShape::symmetric_about_own_joint`]: super::LinkShape::symmetric_about_own_joint
+#[derive(Debug, Clone, Copy)]
+struct PairRho {
+    rho_a: [f64; DOF],
+    rho_b: [f64; DOF],
+    from_a: usize,
+    from_b: usize,
+    skip_a: Option<usize>,
+    skip_b: Option<usize>,
+}
+
+impl ExactChecker {
+    /// For the interval starting at `g` with joint excursions `exc` (see
+    /// [`Motion::excursion`]): bounds `rho_bar[j]` on the distance of shape `s`'s points from
+    /// joint `j`'s axis over every configuration of the interval (the distance at the start
+    /// plus what the joints after `j` can move the shape, by the configuration-free reach:
+    /// moving joints before `j` carries axis and shape together). Any sub-interval with
+    /// excursions `exc'` then moves every point of the shape by at most
+    /// `sum_j exc'_j rho_bar[j]` (integrate the point's speed along the straight joint-space
+    /// segment from the sub-interval's start to any of its configurations; the segment stays
+    /// in the box of the interval's excursions, where `rho_bar` holds).
+    fn shape_excursion(&self, s: usize, exc: &Joints) -> Joints {
+        let mut e = *exc;
+        if let Some(j) = self.robot.shapes[s].symmetric_about_own_joint {
+            e[j] = 0.0;
+        }
+        e
+    }
+
+    fn interval_rho(&self, g: &StateGeom, s: usize, exc: &Joints) -> [f64; DOF] {
+        let sh = &self.robot.shapes[s];
+        let mut out = [0.0; DOF];
+        let mut tail = 0.0;
+        for j in (0..sh.joints).rev() {
+            out[j] = g.rho[s][j] + tail;
+            tail += exc[j] * sh.reach[j];
+        }
+        out
+    }
+
+    /// Displacement bound of shape `s` between two states' poses (m): centre motion plus
+    /// radius times the rotation change.
+    fn pose_displacement(&self, a: &StateGeom, b: &StateGeom, s: usize) -> f64 {
+        let r = self.robot.shapes[s].bound_radius;
+        (b.c[s] - a.c[s]).norm() + r * (b.x[s].rotation.matrix() - a.x[s].rotation.matrix()).norm()
+    }
+
+    /// Motion bound of a pair over a (sub-)interval with joint excursions `exc`, given the
+    /// interval's `rho_bar` of both shapes: for a self pair only the joints from `from` on,
+    /// which move the shapes relative to each other (their distance is the same in the frame
+    /// of the link both hang from, where the joints before `from` move neither).
+    fn motion(rho: &PairRho, exc: &Joints) -> f64 {
+        let m = |r: &[f64; DOF], from: usize, skip: Option<usize>| -> f64 {
+            (from..DOF)
+                .filter(|&j| Some(j) != skip)
+                .map(|j| exc[j] * r[j])
+                .sum()
+        };
+        m(&rho.rho_a, rho.from_a, rho.skip_a) + m(&rho.rho_b, rho.from_b, rho.skip_b)
+    }
+
+    /// Check an executed motion given as `(t, q)` samples, moving in a straight line in
+    /// joint space from each to the next ([`PiecewiseLinear`]).
+    pub fn check(&self, states: &[(f64, Joints)]) -> Verdict {
+        self.check_motion(states, &PiecewiseLinear::new(states))
+    }
+
+    /// Check dense `states` (e.g. every physics step) at every `stride`-th one and the last:
+    /// the continuous check covers the states in between exactly, along the same
+    /// piecewise-linear motion as [`Self::check`] (the excursion of a coarse interval is the
+    /// largest over the states inside it). So the verdict on contact is the same as
+    /// `check(states)`'s; the minimum clearances are taken over the checked states (and the
+    /// bisection points) only. `stride` 0 counts as 1.
+    pub fn check_strided(&self, states: &[(f64, Joints)], stride: usize) -> Verdict {
+        let stride = stride.max(1);
+        if stride == 1 || states.len() < 3 {
+            return self.check(states);
+        }
+        let mut samples: Vec<(f64, Joints)> = states.iter().step_by(stride).copied().collect();
+        if !(states.len() - 1).is_multiple_of(stride) {
+            samples.push(states[states.len() - 1]);
+        }
+        self.check_motion(&samples, &PiecewiseLinear::new(states))
+    }
+
+    /// Check the trajectory `traj` followed exactly from `t = 0` to `t_end` (it rests after
+    /// its duration): samples every `dt` seconds and at the end of the trajectory and at
+    /// `t_end`, certified in between along the trajectory itself ([`TrajectoryMotion`]).
+    /// A contact anywhere on the trajectory is found whatever `dt`; the minimum clearances are
+    /// taken over the samples (and the bisection points) only.
+    pub fn check_trajectory(&self, traj: &Trajectory, dt: f64, t_end: f64) -> Verdict {
+        let t_traj = traj.duration();
+        let dt = if dt.is_finite() && dt > 0.0 {
+            dt
+        } else {
+            t_traj.max(1e-3)
+        };
+        let n = (t_traj / dt).ceil().min(1e7) as usize;
+        let mut samples: Vec<(f64, Joints)> = Vec::with_capacity(n + 2);
+        for i in 0..n {
+            let t = i as f64 * dt;
+            if t < t_traj {
+                samples.push((t, traj.sample(t).0));
+            }
+        }
+        if samples.is_empty() || t_traj > 0.0 {
+            samples.push((t_traj, traj.sample(t_traj).0));
+        }
+        if t_end > t_traj {
+            samples.push((t_end, traj.sample(t_end).0));
+        }
+        self.check_motion(&samples, &TrajectoryMotion::new(traj))
+    }
+
+    /// Check a motion at its `samples` (time-ordered `(t, q(t))`, on the motion), and,
+    /// certified, between consecutive samples along `motion` (see the module documentation:
+    /// the motion bounds use [`Motion::excursion`] and bisection evaluates
+    /// [`Motion::at`]).
+    ///
+    /// Each pair keeps a lower bound on its distance: the last exact distance minus the motion
+    /// bounds accumulated since (and never below the bounding-volume bound). An exact query is
+    /// made only when that bound no longer certifies the next interval; the minimum clearances
+    /// are then refined best-first over the samples where a bound lies below them.
+    pub fn check_motion<M: Motion + ?Sized>(
+        &self,
+        samples: &[(f64, Joints)],
+        motion: &M,
+    ) -> Verdict {
+        let rm = &self.robot;
+        let n = rm.shapes.len();
+        let mut kin = KinematicsData::new(&rm.robot);
+        let (mut ga, mut gb, mut gm) = (StateGeom::new(n), StateGeom::new(n), StateGeom::new(n));
+        let pairs = &self.pairs;
+        let np = pairs.len();
+        let ns = samples.len();
+        let mut v = Verdict {
+            collision: false,
+            first_contact: None,
+            contacts: Vec::new(),
+            min_clearance_m: f64::INFINITY,
+            min_clearance_at: None,
+            min_floor_clearance_m: f64::INFINITY,
+            min_self_clearance_m: f64::INFINITY,
+            min_self_clearance_at: None,
+            states: ns,
+            exact_queries: 0,
+            subdivisions: 0,
+        };
+        if samples.is_empty() {
+            return v;
+        }
+        let tol = self.opts.tolerance;
+        // Pairs currently in contact (to report each contact interval once).
+        let mut in_contact = vec![false; np];
+        // Lower bound on each pair's distance at the current state.
+        let mut bound = vec![f64::NEG_INFINITY; np];
+        // Displacement bound of each pair from the previous state to this one.
+        let mut moved = vec![f64::INFINITY; np];
+        // States where only a bound is known: (bound, state, pair), refined at the end. Only
+        // bounds below the best distance of their kind so far are kept: the best only
+        // decreases, so the others could never lower it.
+        let mut pending: Vec<(f64, usize, usize)> = Vec::new();
+        // Per pair: cumulative displacement bound from state 0 (`cum[p * ns + k]`; the
+        // displacement between states e and k is at most their difference), and the exact
+        // distances known, `(state, distance)` in state order.
+        let mut cum = vec![0.0f64; np * ns];
+        let mut known: Vec<Vec<(usize, f64)>> = vec![Vec::new(); np];
+        // Per shape, for the current interval: `rho_bar`, the motion bound from each joint
+        // on (`tail[s][j] = sum_{i >= j} exc_i rho_bar[s][i]`), and the displacement of the
+        // poses at its ends.
+        let mut rho_bar = vec![[0.0; DOF]; n];
+        let mut tail = vec![[0.0; DOF + 1]; n];
+        let mut disp = vec![0.0; n];
+        let mut stored = StoredGeom::new(n, ns);
+        // Per kind (obstacle, floor, self): the smallest upper bound on a distance seen at a
+        // sample.
+        let mut upper = [f64::INFINITY; 3];
+        let category = |o: Other| match o {
+            Other::Obstacle(_) => 0,
+            Other::Floor => 1,
+            Other::Shape(_) => 2,
+        };
+        self.geom(&samples[0].1, &mut kin, &mut ga);
+        for k in 0..ns {
+            stored.push(&ga);
+            let (t, q) = samples[k];
+            let next = samples.get(k + 1);
+            let exc = next.map_or(Joints::zeros(), |(tn, qn)| motion.excursion(t, &q, *tn, qn));
+            if let Some((_, qn)) = next {
+                self.geom(qn, &mut kin, &mut gb);
+            }
+            for s in 0..n {
+                let exc_s = self.shape_excursion(s, &exc);
+                rho_bar[s] = self.interval_rho(&ga, s, &exc_s);
+                let mut acc = 0.0;
+                for j in (0..DOF).rev() {
+                    acc += exc_s[j] * rho_bar[s][j];
+                    tail[s][j] = acc;
+                }
+                disp[s] = if next.is_some() {
+                    self.pose_displacement(&ga, &gb, s)
+                } else {
+                    0.0
+                };
+            }
+            for (p, pair) in pairs.iter().enumerate() {
+                let (a, other) = (pair.a, pair.other);
+                let (m, d_ends) = match other {
+                    Other::Shape(b) => (
+                        tail[a][pair.from_a] + tail[b][pair.from_b],
+                        disp[a] + disp[b],
+                    ),
+                    _ => (tail[a][pair.from_a], disp[a]),
+                };
+                let propagated = bound[p] - moved[p];
+                // The floor's bound is its exact distance: no pending refinement.
+                let lb = if other == Other::Floor {
+                    f64::NEG_INFINITY
+                } else if propagated > m && propagated > tol {
+                    propagated
+                } else {
+                    self.lower_bound(&ga, a, other).max(propagated)
+                };
+                if lb > m && lb > tol {
+                    bound[p] = lb;
+                    let c = category(other);
+                    if lb < self.category_best(&v, other).min(upper[c]) {
+                        // A distance at a sample bounds the final minimum from above: keep
+                        // the smallest such bound of the kind, and drop what cannot beat it.
+                        let ub = self.upper_bound(&ga, a, other);
+                        upper[c] = upper[c].min(ub);
+                        if lb < upper[c] {
+                            pending.push((lb, k, p));
+                        } else if ub <= lb {
+                            // The pair's bounds meet (e.g. a ball against a cylinder's side,
+                            // where both capsules are exact): that is its distance (> tol > 0),
+                            // up to rounding.
+                            known[p].push((k, ub));
+                            self.record(&mut v, &ga, t, a, other, ub, &mut in_contact[p]);
+                        }
+                    }
+                } else {
+                    let d = self.exact(&ga, a, other);
+                    v.exact_queries += 1;
+                    bound[p] = d;
+                    known[p].push((k, d));
+                    self.record(&mut v, &ga, t, a, other, d, &mut in_contact[p]);
+                }
+                let Some(&(tn, qn)) = next else { continue };
+                // Certify the interval [k, k+1] unless the bound does.
+                if bound[p] <= m && !(bound[p] <= 0.0 && in_contact[p]) {
+                    let b = match other {
+                        Other::Shape(b) => Some(b),
+                        _ => None,
+                    };
+                    let rho = PairRho {
+                        rho_a: rho_bar[a],
+                        rho_b: b.map_or([0.0; DOF], |b| rho_bar[b]),
+                        from_a: pair.from_a,
+                        from_b: pair.from_b,
+                        skip_a: rm.shapes[a].symmetric_about_own_joint,
+                        skip_b: b.and_then(|b| rm.shapes[b].symmetric_about_own_joint),
+                    };
+                    self.bisect(
+                        &mut v,
+                        motion,
+                        &mut kin,
+                        &mut gm,
+                        (t, &q, bound[p]),
+                        (tn, &qn),
+                        pair,
+                        &rho,
+                        &mut in_contact[p],
+                        0,
+                    );
+                }
+                // The distance changes by at most the motion bound over the interval, and by
+                // at most the displacement of the poses at its ends.
+                moved[p] = d_ends.min(m);
+                cum[p * ns + k + 1] = cum[p * ns + k] + moved[p];
+            }
+            std::mem::swap(&mut ga, &mut gb);
+        }
+        // Best-first refinement of the minimum clearances over the bounded states, from a
+        // heap keyed by the bound: a popped bound is first tightened from the nearest exact
+        // distances of the same pair (minus the displacement in between) and from the
+        // bounding volumes; if it is then no longer the smallest it goes back with the new
+        // key, and only if it still lies below the best so far is the exact distance computed.
+        // Keys only grow, so the order stays best-first; the loop ends when the smallest bound
+        // reaches the largest best.
+        pending.retain(|e| e.0 < upper[category(pairs[e.2].other)]);
+        let mut heap: std::collections::BinaryHeap<std::cmp::Reverse<Pending>> = pending
+            .into_iter()
+            .map(|(lb, k, p)| std::cmp::Reverse(Pending(lb, k, p)))
+            .collect();
+        let refine_self = self.opts.self_collision;
+        while let Some(std::cmp::Reverse(Pending(lb, k, p))) = heap.pop() {
+            let worst_best = if refine_self {
+                v.min_clearance_m.max(v.min_self_clearance_m)
+            } else {
+                v.min_clearance_m
+            };
+            if lb >= worst_best {
+                break;
+            }
+            let next = heap.peek().map_or(f64::INFINITY, |e| e.0.0);
+            if let Some(t) = self.refine(
+                &mut v,
+                samples,
+                &stored,
+                &mut kin,
+                &mut gm,
+                &cum,
+                &mut known,
+                (lb, k, p),
+                next,
+            ) {
+                heap.push(std::cmp::Reverse(Pending(t, k, p)));
+            }
+        }
+        v.contacts.sort_by(|x, y| x.t.total_cmp(&y.t));
+        v.first_contact = v.contacts.first().cloned();
+        v.collision = !v.contacts.is_empty();
+        v
+    }
+
+    /// Certify or refine the interval from `a` (distance bound known) to `b` for one pair,
+    /// along `motion`.
+    #[allow(clippy::too_many_arguments)]
+    fn bisect<M: Motion + ?Sized>(
+        &self,
+        v: &mut Verdict,
+        motion: &M,
+        kin: &mut KinematicsData,
+        gm: &mut StateGeom,
+        a: (f64, &Joints, f64),
+        b: (f64, &Joints),
+        pair: &Pair,
+        rho: &PairRho,
+        in_contact: &mut bool,
+        depth: usize,
+    ) {
+        let (ta, qa, da) = a;
+        let (tb, qb) = b;
+        let m = Self::motion(rho, &motion.excursion(ta, qa, tb, qb));
+        if da > m {
+            return;
+        }
+        let (s, other) = (pair.a, pair.other);
+        let tm = 0.5 * (ta + tb);
+        let qm = motion.at(tm);
+        if m < self.opts.tolerance || depth > 40 {
+            // Too short to split further: touching if the distance is within the tolerance.
+            if da <= self.opts.tolerance && !*in_contact {
+                self.pair_geom(&qm, kin, gm, pair);
+                let d = self.exact(gm, s, other).min(0.0);
+                v.subdivisions += 1;
+                self.record(v, gm, tm, s, other, d, in_contact);
+                *in_contact = false;
+            }
+            return;
+        }
+        self.pair_geom(&qm, kin, gm, pair);
+        let dm = self.exact(gm, s, other);
+        v.exact_queries += 1;
+        v.subdivisions += 1;
+        let was = *in_contact;
+        self.record(v, gm, tm, s, other, dm, in_contact);
+        // An interior sample in contact is reported once; the end states report theirs.
+        *in_contact = was && dm <= 0.0;
+        // Left half first (an earlier first contact); when the midpoint is in contact the
+        // right half needs no search (the contact is already reported).
+        self.bisect(
+            v,
+            motion,
+            kin,
+            gm,
+            (ta, qa, da),
+            (tm, &qm),
+            pair,
+            rho,
+            in_contact,
+            depth + 1,
+        );
+        if dm > 0.0 {
+            self.bisect(
+                v,
+                motion,
+                kin,
+                gm,
+                (tm, &qm, dm),
+                (tb, qb),
+                pair,
+                rho,
+                in_contact,
+                depth + 1,
+            );
+        }
+    }
+}
