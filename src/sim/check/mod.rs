@@ -1,0 +1,183 @@
+//! Exact collision checks of an executed motion (parry3d-f64), against the true geometry:
+//! every link collision shape against every obstacle, the floor (z = 0) and every
+//! non-adjacent link, at every checked sample and, certified, between consecutive samples.
+//!
+//! **Continuous check.** Between two samples `ta < tb` the arm follows a [`Motion`]: the
+//! straight joint-space interpolation ([`PiecewiseLinear`], for [`ExactChecker::check`] and
+//! physics states) or a time-parameterized trajectory ([`TrajectoryMotion`], kinematic
+//! execution). The motion supplies `e_j`, a bound on how far joint `j` strays from its value
+//! at `ta` within the interval ([`Motion::excursion`]: `|dq_j|` for a straight piece; for the
+//! trajectory `|dq_j|` plus its chord slack `a_j h^2 / 8`, see
+//! [`Trajectory::chord_slack`]). Every configuration of the interval then lies in the box
+//! `|q_j - q_j(ta)| <= e_j`, and along the straight joint-space segment from `q(ta)` to any of
+//! them a point of a link shape moves by at most `m = sum_j e_j rho_j`, where `rho_j` bounds
+//! the point's distance from joint `j`'s axis over the box (its distance at `ta` plus what the
+//! joints after `j` can move it, by the configuration-free reach `R_k`: the lengths of the
+//! chain from joint `k` to the link plus the shape's extent). When a pair's distance at the
+//! interval's start exceeds its motion bound, no contact can happen in between; otherwise the
+//! interval is bisected, evaluating the motion itself at the midpoint, until every piece is
+//! certified or a contact is found (pieces shorter than [`CheckOptions::tolerance`] of motion
+//! count as touching when their distance is below it). So no contact between samples goes
+//! unseen, however coarse the samples.
+//!
+//! The motion bound of a pair counts only the joints that can change its distance: for two
+//! links of the arm, the joints before both (which carry them rigidly together) are left
+//! out, and a joint is left out for a shape that is a solid of revolution about that joint's
+//! axis (a cylinder coaxial with its own last joint, which turns it onto itself; or, for a
+//! link pair, the shape the earlier joints alone move when it is coaxial with the next joint,
+//! which then only turns the other link about it). Both leave every distance unchanged, so
+//! the bound stays a bound.
+//!
+//! **Culling.** Every shape and obstacle has a bounding sphere and a bounding capsule; a pair
+//! whose bound (or the last exact distance minus the motion since) exceeds the motion bound
+//! needs no exact query there. The minimum clearances are exact over the samples: bounds
+//! below the best distance of their kind are refined best-first at the end, after dropping
+//! those above the smallest upper bound seen (the distance of capsules inside the shapes).
+//!
+//! **Meshes are hollow in parry**: a link entirely inside a closed mesh has a positive distance
+//! to its surface. Mesh obstacles are built with oriented triangles and a link whose bounding
+//! centre lies inside the solid is a collision (with depth at least its distance to the
+//! surface).
+//!
+//! **Files.** `collision_model`: the robot's shapes, self pairs and bounding volumes;
+//! `checker`: the checker of one world, its obstacles and pairs; `state`: one configuration's
+//! geometry, distance bounds and exact distances; `continuous`: the certified check of a
+//! motion; `refine`: the best-first refinement of the minimum clearances; `motion`: how the
+//! arm moves between samples; `verdict`: what the check reports.
+//!
+//! Units: metres, seconds.
+//!
+//! [`Trajectory::chord_slack`]: crate::trajectory::Trajectory::chord_slack
+
+mod checker;
+mod collision_model;
+mod continuous;
+mod motion;
+mod refine;
+mod state;
+mod verdict;
+
+pub use checker::{CheckOptions, ExactChecker};
+pub use collision_model::{
+    LinkShape, RobotCollisionModel, bounding_capsule, inner_capsule, lowest_z,
+};
+pub use motion::{Motion, PiecewiseLinear, TrajectoryMotion};
+pub use state::{CheckScratch, StateClearance};
+pub use verdict::{ClearanceAt, ContactReport, Verdict};
+
+#[cfg(test)]
+mod tests {
+    use super::checker::Other;
+    use super::*;
+    use crate::math::{DOF, Iso3, Joints};
+    use crate::robot::kinematics::forward_kinematics;
+    use crate::robot::{KinematicsData, RobotModel};
+    use parry3d_f64::shape::SharedShape;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+    use std::sync::Arc;
+
+    pub(super) fn model() -> Arc<RobotCollisionModel> {
+        Arc::new(RobotCollisionModel::new(Arc::new(
+            RobotModel::rocr6().unwrap(),
+        )))
+    }
+
+    pub(super) fn random_q(rng: &mut ChaCha8Rng, robot: &RobotModel) -> Joints {
+        let (lo, hi) = (robot.lower_limits(), robot.upper_limits());
+        Joints::from_fn(|i, _| rng.random_range(lo[i]..hi[i]))
+    }
+
+    /// Distance between two robot shapes at `q`.
+    fn shape_pair_distance(rm: &RobotCollisionModel, a: usize, b: usize, q: &Joints) -> f64 {
+        let mut kin = KinematicsData::new(&rm.robot);
+        forward_kinematics(&rm.robot, &mut kin, q);
+        let (sa, sb) = (&rm.shapes[a], &rm.shapes[b]);
+        crate::scene::shape_distance(
+            &sa.shape,
+            &(kin.x_wl[sa.link] * sa.x_ls),
+            &sb.shape,
+            &(kin.x_wl[sb.link] * sb.x_ls),
+        )
+    }
+
+    /// Every joint the motion bounds leave out must really leave the distances unchanged:
+    /// a shape flagged as a solid of revolution about its own joint keeps its distance to
+    /// fixed probes when that joint turns, and so does a link pair whose bound starts after
+    /// joint `from`. A wrong flag (an off-axis or tilted shape) fails this.
+    #[test]
+    fn joints_left_out_of_the_motion_bounds_change_no_distance() {
+        let rm = model();
+        let robot = rm.robot.clone();
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let flagged: Vec<usize> = (0..rm.shapes.len())
+            .filter(|&s| rm.shapes[s].symmetric_about_own_joint.is_some())
+            .collect();
+        assert!(!flagged.is_empty(), "the ROCR6 has coaxial cylinders");
+        let probe = SharedShape::ball(0.01);
+        let mut kin = KinematicsData::new(&robot);
+        for _ in 0..200 {
+            let q = random_q(&mut rng, &robot);
+            let p = Iso3::translation(
+                rng.random_range(-0.8..0.8),
+                rng.random_range(-0.8..0.8),
+                rng.random_range(0.0..1.2),
+            );
+            for &s in &flagged {
+                let j = rm.shapes[s].symmetric_about_own_joint.unwrap();
+                let sh = &rm.shapes[s];
+                let mut dist = |q: &Joints| {
+                    forward_kinematics(&robot, &mut kin, q);
+                    crate::scene::shape_distance(
+                        &sh.shape,
+                        &(kin.x_wl[sh.link] * sh.x_ls),
+                        &probe,
+                        &p,
+                    )
+                };
+                let d0 = dist(&q);
+                let mut q1 = q;
+                q1[j] += rng.random_range(-2.0..2.0);
+                assert!(
+                    (dist(&q1) - d0).abs() < 1e-7,
+                    "{} about joint {}",
+                    sh.name,
+                    j + 1
+                );
+            }
+        }
+        let ck = ExactChecker::new(rm.clone(), &[], CheckOptions::default()).unwrap();
+        let mut shifted = 0;
+        for pair in &ck.pairs {
+            let Other::Shape(b) = pair.other else {
+                continue;
+            };
+            let from = rm.shapes[pair.a].joints.min(rm.shapes[b].joints);
+            assert!(pair.from_a >= from && pair.from_b >= from);
+            let skipped: Vec<usize> = (0..DOF)
+                .filter(|&j| j < pair.from_a.max(pair.from_b) && (j >= from))
+                .collect();
+            if !skipped.is_empty() {
+                shifted += 1;
+            }
+            for _ in 0..50 {
+                let q = random_q(&mut rng, &robot);
+                let d0 = shape_pair_distance(&rm, pair.a, b, &q);
+                // joints before `from` and the skipped joint: any rotation, same distance
+                let mut q1 = q;
+                for j in (0..from).chain(skipped.iter().copied()) {
+                    q1[j] += rng.random_range(-2.0..2.0);
+                }
+                let d1 = shape_pair_distance(&rm, pair.a, b, &q1);
+                // (parry GJK distances agree to ~1e-9 m; a wrong skip changes them by mm)
+                assert!(
+                    (d1 - d0).abs() < 1e-7,
+                    "{} / {}: {d0} vs {d1}",
+                    rm.shapes[pair.a].name,
+                    rm.shapes[b].name
+                );
+            }
+        }
+        assert!(shifted > 0, "some link pair skips a coaxial joint");
+    }
+}
