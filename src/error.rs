@@ -100,11 +100,6 @@ impl Error {
         }
     }
 
-    /// A recorder failure (until the recorder names its own).
-    pub(crate) fn runtime(msg: impl Into<String>) -> Self {
-        Error::Recorder(msg.into())
-    }
-
     /// An argument outside what the call accepts.
     pub fn invalid_argument(msg: impl Into<String>) -> Self {
         Error::InvalidArgument(msg.into())

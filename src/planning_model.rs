@@ -206,7 +206,7 @@ impl PlanningModel {
         spheres: Vec<Sphere>,
         obstacles: Vec<ObstacleEnvelope>,
     ) -> Self {
-        let given = |p: &crate::scenario::ArmPoint| ArmPoint {
+        let given = |p: &crate::scenario::ArmPointSetting| ArmPoint {
             name: format!(
                 "{} [{:.3}, {:.3}, {:.3}]",
                 robot.links[p.link].name, p.position.x, p.position.y, p.position.z

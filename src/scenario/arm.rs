@@ -3,7 +3,7 @@
 
 use super::checks::{Check, MAX_LINK_POINTS};
 use super::raw::{ArmPointSpec, ArmSpec};
-use super::{ArmPoint, ArmSettings};
+use super::{ArmPointSetting, ArmSettings};
 use crate::error::Result;
 use crate::math::Vec3;
 use crate::robot::RobotModel;
@@ -21,7 +21,7 @@ pub(super) fn resolve_arm(
         None => None,
     };
     // the points of the list `list` at key `name`
-    let read = |name: &str, list: &[ArmPointSpec]| -> Result<Vec<ArmPoint>> {
+    let read = |name: &str, list: &[ArmPointSpec]| -> Result<Vec<ArmPointSetting>> {
         if list.is_empty() {
             return Err(ck.err(name, "must hold at least one point"));
         }
@@ -39,7 +39,7 @@ pub(super) fn resolve_arm(
                 Some(t) => Some(ck.positive(&format!("{key}.thickness"), t)? * ck.scale),
                 None => None,
             };
-            out.push(ArmPoint {
+            out.push(ArmPointSetting {
                 link,
                 position,
                 thickness,

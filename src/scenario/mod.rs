@@ -66,16 +66,6 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-/// The planners a `[planner.<name>]` table may configure.
-pub const PLANNER_NAMES: [&str; 6] = [
-    "improved-apf",
-    "cartesian-apf",
-    "sampling-apf",
-    "numerical-apf",
-    "genetic",
-    "rrt-connect",
-];
-
 /// `[randomize]` resolved, in SI.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Randomization {
@@ -126,9 +116,10 @@ pub struct Endpoint {
     pub source: EndpointSource,
 }
 
-/// A point of the arm's planning model, in SI.
+/// A point of the arm given in the scenario (`[arm] points` or `extra_points`), in SI; the
+/// planning model turns it into a [`crate::planning_model::ArmPoint`].
 #[derive(Debug, Clone, PartialEq)]
-pub struct ArmPoint {
+pub struct ArmPointSetting {
     /// Link index in the model.
     pub link: usize,
     /// Position in the link frame (m).
@@ -145,9 +136,9 @@ pub struct ArmSettings {
     /// Thickness for every point (m).
     pub thickness: Option<f64>,
     /// Explicit points.
-    pub points: Option<Vec<ArmPoint>>,
+    pub points: Option<Vec<ArmPointSetting>>,
     /// Points added to the others.
-    pub extra_points: Vec<ArmPoint>,
+    pub extra_points: Vec<ArmPointSetting>,
 }
 
 /// A checked scenario in SI units.
@@ -252,10 +243,13 @@ impl Scenario {
             )?),
         };
         for name in raw.planner.keys() {
-            if !PLANNER_NAMES.contains(&name.as_str()) {
+            if !crate::planner::AVAILABLE.contains(&name.as_str()) {
                 return Err(ck.err(
                     &format!("planner.{name}"),
-                    format!("unknown planner (known: {})", PLANNER_NAMES.join(", ")),
+                    format!(
+                        "unknown planner (known: {})",
+                        crate::planner::AVAILABLE.join(", ")
+                    ),
                 ));
             }
         }
