@@ -1,0 +1,151 @@
+//! A study through the library (no command line): the observer sees every trial with the
+//! runs kept for logs, the MCAP logs are those very runs, and a cancelled study says so.
+
+use apf_arm::study::runner::{
+    CancelToken, Observer, RunOptions, Start, StudyOutput, StudySettings, run,
+};
+use apf_arm::study::trial::{McapMode, Outcome, TrialRun};
+use std::path::{Path, PathBuf};
+
+fn scenario(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenarios/{name}.toml"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("study-api-{name}"));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// Checks every finished trial and counts what the study should have logged.
+#[derive(Default)]
+struct Check {
+    start: Option<Start>,
+    trials: usize,
+    kept: Vec<String>,
+    failures: usize,
+}
+
+impl Observer for Check {
+    fn started(&mut self, s: &Start) {
+        self.start = Some(*s);
+    }
+
+    fn trial_finished(&mut self, t: &TrialRun) {
+        self.trials += 1;
+        assert_eq!(t.runs.len(), t.records.len());
+        for (r, kept) in t.records.iter().zip(&t.runs) {
+            let failed = r.outcome != Outcome::Success && r.outcome != Outcome::Invalid;
+            self.failures += failed as usize;
+            assert_eq!(kept.is_some(), failed, "trial {}: {:?}", r.trial, r.outcome);
+            let Some(run) = kept else { continue };
+            // The run kept is the one the record describes.
+            assert_eq!(run.planner, r.planner);
+            assert_eq!(run.plan.status.as_str(), r.status);
+            assert_eq!(Some(run.plan.stats.iterations as u64), r.iterations);
+            assert!(run.plan.diagnostics.is_some(), "planned with diagnostics");
+            if let Some(x) = run.executed() {
+                assert_eq!(Some(x.verdict.collision), r.collision);
+                assert_eq!(Some(x.execution.duration_s), r.exec_duration_s);
+            }
+            self.kept
+                .push(format!("trial-{}-{}.mcap", r.trial, r.planner));
+        }
+    }
+
+    fn warning(&mut self, message: &str) {
+        panic!("unexpected warning: {message}");
+    }
+}
+
+#[test]
+fn mcap_logs_hold_the_runs_the_records_describe() {
+    let out = scratch("mcap");
+    let settings = StudySettings::new(
+        scenario("conveyor-beam"),
+        24,
+        3,
+        vec!["improved-apf".into()],
+        true,
+        None,
+        McapMode::Failures,
+    )
+    .unwrap();
+    let mut check = Check::default();
+    let options = RunOptions {
+        threads: 2,
+        out: Some(out.clone()),
+        ..Default::default()
+    };
+    let StudyOutput::Finished { records, .. } = run(&settings, &options, &mut check).unwrap()
+    else {
+        panic!("the study was not cancelled")
+    };
+    assert_eq!(
+        check.start,
+        Some(Start {
+            total: 24,
+            finished_before: 0,
+            to_run: 24
+        })
+    );
+    assert_eq!((check.trials, records.len()), (24, 24));
+    assert!(check.failures > 0, "conveyor-beam has failures to log");
+    let mut kept = check.kept;
+    kept.sort();
+    let mut files: Vec<String> = std::fs::read_dir(out.join("mcap"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    files.sort();
+    assert_eq!(files, kept, "one log per failed run, nothing else");
+    for f in &files {
+        let bytes = std::fs::read(out.join("mcap").join(f)).unwrap();
+        assert!(
+            bytes.starts_with(b"\x89MCAP0\r\n"),
+            "{f} is not an MCAP file"
+        );
+    }
+    assert!(out.join("summary.json").is_file() && !out.join("journal.jsonl").exists());
+    std::fs::remove_dir_all(&out).ok();
+}
+
+#[test]
+fn a_cancelled_study_runs_no_trial_and_keeps_its_journal() {
+    let out = scratch("cancel");
+    let settings = StudySettings::new(
+        scenario("conveyor-sphere"),
+        10,
+        1,
+        vec!["improved-apf".into()],
+        true,
+        None,
+        McapMode::None,
+    )
+    .unwrap();
+    let cancel = CancelToken::new();
+    cancel.cancel();
+    let options = RunOptions {
+        threads: 1,
+        out: Some(out.clone()),
+        cancel,
+        ..Default::default()
+    };
+    match run(&settings, &options, &mut ()).unwrap() {
+        StudyOutput::Interrupted { finished, total } => assert_eq!((finished, total), (0, 10)),
+        StudyOutput::Finished { .. } => panic!("a cancelled study finished"),
+    }
+    assert!(out.join("journal.jsonl").is_file() && !out.join("summary.json").exists());
+    // and it resumes to the whole study
+    let options = RunOptions {
+        threads: 1,
+        out: Some(out.clone()),
+        resume: true,
+        ..Default::default()
+    };
+    let StudyOutput::Finished { records, .. } = run(&settings, &options, &mut ()).unwrap() else {
+        panic!("not cancelled")
+    };
+    assert_eq!(records.len(), 10);
+    std::fs::remove_dir_all(&out).ok();
+}
