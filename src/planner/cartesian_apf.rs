@@ -243,13 +243,8 @@ fn repulsion(model: &PlanningModel, p: &CartesianApfParams, x: &Vec3, r2: f64) -
                 continue;
             }
             active = true;
-            let d = d.max(p.d_min);
-            let dir = if dist_c > 1e-12 {
-                (x - model.spheres[j].center) / dist_c
-            } else {
-                Vec3::z()
-            };
-            v += p.k * (1.0 / d - inv_d0) / (d * d) * dir;
+            let (_, gain) = field::repulsive_term(p.k, d, p.d_min, inv_d0);
+            v += gain * field::away_from(x, &model.spheres[j].center, dist_c);
         }
     }
     (v, active)

@@ -108,6 +108,28 @@ pub fn clamp_norm(v: &mut Joints, max: f64) {
     }
 }
 
+/// The repulsive term of Eq. 5 and 13 at distance `d` (floored at `d_min`) with influence
+/// `1 / inv_d0`: `t = 1/d - 1/d0` (the potential is `1/2 k t^2`) and the gain
+/// `k t / d^2` of the force along the unit vector away from the sphere ([`away_from`]). The
+/// one form of the repulsion: the improved APF's, its virtual obstacle's and the Cartesian
+/// APF's.
+#[inline]
+pub(crate) fn repulsive_term(k: f64, d: f64, d_min: f64, inv_d0: f64) -> (f64, f64) {
+    let d = d.max(d_min);
+    let t = 1.0 / d - inv_d0;
+    (t, k * t / (d * d))
+}
+
+/// The unit vector from `c` to `p`, `dist_c = |p - c|` apart; world +z when they coincide.
+#[inline]
+pub(crate) fn away_from(p: &Vec3, c: &Vec3, dist_c: f64) -> Vec3 {
+    if dist_c > 1e-12 {
+        (p - c) / dist_c
+    } else {
+        Vec3::z()
+    }
+}
+
 /// A (sphere index, signed distance, distance to the centre) triple.
 pub(crate) type Term = (usize, f64, f64);
 
@@ -190,16 +212,10 @@ pub fn evaluate(
                     continue;
                 }
                 active_terms += 1;
-                let d = d.max(params.d_min);
-                let t = 1.0 / d - inv_d0;
+                let (t, mag) = repulsive_term(params.k, d, params.d_min, inv_d0);
                 u_rep += 0.5 * params.k * t * t;
                 if forces {
-                    let dir = if dist_c > 1e-12 {
-                        (p - model.spheres[j].center) / dist_c
-                    } else {
-                        Vec3::z()
-                    };
-                    let mag = params.k * t / (d * d);
+                    let dir = away_from(&p, &model.spheres[j].center, dist_c);
                     cart += mag * dir;
                     if !have_jac {
                         point_jacobian(&model.robot, &scratch.kin, pt.link, &p, &mut scratch.jac);
@@ -252,6 +268,7 @@ pub fn virtual_force(
     f_max: f64,
 ) -> Joints {
     let mut total = Joints::zeros();
+    let inv_d0 = 1.0 / d0_v;
     for (i, pt) in model.points.iter().enumerate() {
         let p = scratch.points_w[i];
         let mut point_f = Joints::zeros();
@@ -262,13 +279,8 @@ pub fn virtual_force(
             if dist > d0_v {
                 continue;
             }
-            let d = dist.max(d_min);
-            let dir = if dist > 1e-12 {
-                (p - c) / dist
-            } else {
-                Vec3::z()
-            };
-            let mag = k_v * (1.0 / d - 1.0 / d0_v) / (d * d);
+            let (_, mag) = repulsive_term(k_v, dist, d_min, inv_d0);
+            let dir = away_from(&p, &c, dist);
             if !have_jac {
                 point_jacobian(&model.robot, &scratch.kin, pt.link, &p, &mut scratch.jac);
                 have_jac = true;

@@ -276,7 +276,7 @@ impl AxisCylinder {
     /// segment between its two extreme points crosses it is in both if inside the triangle;
     /// otherwise the crossing region either meets an edge or misses the triangle. Then the
     /// boundary decides: the vertices, and each edge along which the distance falls away from
-    /// both ends ([`Self::edge_minimum`]).
+    /// both ends (`edge_minimum`).
     pub fn triangle_distance(
         &self,
         tri: &parry3d_f64::shape::Triangle,
