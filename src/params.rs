@@ -4,9 +4,16 @@
 //! file and the key path, e.g. `planner.improved-apf.d0` or `execution.physics.dt`.
 //!
 //! Shared by the planners and by execution, so neither borrows the other's checks.
+//!
+//! A parameter set may be composed of a shared set and keys of its own while its table stays
+//! flat (`[planner.numerical-apf]` holds the descent's `mu`, `d0`, ... beside its own
+//! `fd_step`): [`parse_layered`] sends each key to the part that has it, so every error still
+//! names its key.
 
 use crate::error::{Error, Result};
+use serde::Serialize;
 use serde::de::DeserializeOwned;
+use std::collections::BTreeSet;
 use std::path::Path;
 
 /// A value out of range: the key (relative to its table) and what is wrong.
@@ -46,6 +53,44 @@ pub trait CheckParams {
     fn check(&self) -> CheckResult;
 }
 
+/// A parameter set read from a table of a scenario file.
+pub trait FromTable: Sized {
+    /// Read it from `table` (`None`: no table in the file, the defaults), the table at key
+    /// path `prefix` of `file`; errors name `file` and `<prefix>.<key>`.
+    fn from_table(file: &Path, prefix: &str, table: Option<&toml::Table>) -> Result<Self>;
+}
+
+/// A parameter set that is one struct: its keys are its fields, unknown keys refused by its
+/// own `#[serde(deny_unknown_fields)]`.
+pub trait Flat: DeserializeOwned + Default + CheckParams {}
+
+impl<T: Flat> FromTable for T {
+    fn from_table(file: &Path, prefix: &str, table: Option<&toml::Table>) -> Result<Self> {
+        parse_table(file, prefix, table)
+    }
+}
+
+/// Deserialize `table` into `T` (defaults for missing keys), errors at `<prefix>.<key>`.
+fn deserialize<T: DeserializeOwned>(file: &Path, prefix: &str, table: &toml::Table) -> Result<T> {
+    serde_path_to_error::deserialize(toml::Value::Table(table.clone())).map_err(|e| {
+        let path = e.path().to_string();
+        let key = if path == "." {
+            prefix.to_string()
+        } else {
+            format!("{prefix}.{path}")
+        };
+        Error::input(file, key, e.inner().message().trim().replace('\n', " "))
+    })
+}
+
+/// Check `params`, the error at `<prefix>.<key>`.
+fn checked<T: CheckParams>(file: &Path, prefix: &str, params: T) -> Result<T> {
+    params
+        .check()
+        .map_err(|e| Error::input(file, format!("{prefix}.{}", e.key), e.msg))?;
+    Ok(params)
+}
+
 /// Parse the table at key path `prefix` of `file` into `T` (defaults for missing keys,
 /// unknown keys refused), then check it. `None` (no table in the file) gives the defaults.
 /// Errors name `file` and the key path `<prefix>.<key>`.
@@ -54,24 +99,61 @@ pub fn parse_table<T: DeserializeOwned + Default + CheckParams>(
     prefix: &str,
     table: Option<&toml::Table>,
 ) -> Result<T> {
-    let params: T = match table {
+    let params = match table {
         None => T::default(),
-        Some(t) => {
-            serde_path_to_error::deserialize(toml::Value::Table(t.clone())).map_err(|e| {
-                let path = e.path().to_string();
-                let key = if path == "." {
-                    prefix.to_string()
-                } else {
-                    format!("{prefix}.{path}")
-                };
-                Error::input(file, key, e.inner().message().trim().replace('\n', " "))
-            })?
-        }
+        Some(t) => deserialize(file, prefix, t)?,
     };
-    params
-        .check()
-        .map_err(|e| Error::input(file, format!("{prefix}.{}", e.key), e.msg))?;
-    Ok(params)
+    checked(file, prefix, params)
+}
+
+/// The keys of a parameter set: the fields `value` serializes (flattened parts included).
+/// A field that serializes to nothing (an `Option` at `None`) is not a key of it.
+pub fn keys_of<T: Serialize>(value: &T) -> BTreeSet<String> {
+    toml::Table::try_from(value)
+        .map(|t| t.keys().cloned().collect())
+        .unwrap_or_default()
+}
+
+/// Parse the flat table at `prefix` of `file` into `T`, a parameter set composed of a shared
+/// part `S` (a `#[serde(flatten)]` field of `T`, put in place by `set`) and keys of its own:
+/// the keys of `S` are read by `S` (itself flat or composed), the others by `T`; a key of
+/// neither is refused, naming every key `T` has. Then `T` is checked whole.
+pub fn parse_layered<T, S>(
+    file: &Path,
+    prefix: &str,
+    table: Option<&toml::Table>,
+    set: fn(&mut T, S),
+) -> Result<T>
+where
+    T: DeserializeOwned + Default + Serialize + CheckParams,
+    S: FromTable + Default + Serialize,
+{
+    let all = keys_of(&T::default());
+    let shared_keys = keys_of(&S::default());
+    let (mut own, mut shared) = (toml::Table::new(), toml::Table::new());
+    for (k, v) in table.into_iter().flatten() {
+        if !all.contains(k) {
+            let expected: Vec<String> = all.iter().map(|k| format!("`{k}`")).collect();
+            return Err(Error::input(
+                file,
+                format!("{prefix}.{k}"),
+                format!(
+                    "unknown field `{k}`, expected one of {}",
+                    expected.join(", ")
+                ),
+            ));
+        }
+        let part = if shared_keys.contains(k) {
+            &mut shared
+        } else {
+            &mut own
+        };
+        part.insert(k.clone(), v.clone());
+    }
+    let s = S::from_table(file, prefix, Some(&shared))?;
+    let mut params: T = deserialize(file, prefix, &own)?;
+    set(&mut params, s);
+    checked(file, prefix, params)
 }
 
 /// `Err` unless `v` is finite and > 0.
@@ -135,6 +217,58 @@ mod tests {
     fn parse(text: &str) -> Result<P> {
         let t: toml::Table = toml::from_str(text).unwrap();
         parse_table(Path::new("s.toml"), "planner.x", Some(&t))
+    }
+
+    /// `Q`: `P` shared, flattened, plus a key of its own.
+    #[derive(Debug, Default, serde::Deserialize, Serialize)]
+    #[serde(default)]
+    struct Q {
+        b: usize,
+        #[serde(flatten)]
+        p: P,
+    }
+
+    impl Flat for P {}
+
+    impl Serialize for P {
+        fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+            use serde::ser::SerializeStruct;
+            let mut st = s.serialize_struct("P", 1)?;
+            st.serialize_field("a", &self.a)?;
+            st.end()
+        }
+    }
+
+    impl CheckParams for Q {
+        fn check(&self) -> CheckResult {
+            self.p.check()?;
+            at_least_one("b", self.b)
+        }
+    }
+
+    fn parse_q(text: &str) -> Result<Q> {
+        let t: toml::Table = toml::from_str(text).unwrap();
+        parse_layered(
+            Path::new("s.toml"),
+            "planner.q",
+            Some(&t),
+            |q: &mut Q, p| q.p = p,
+        )
+    }
+
+    #[test]
+    fn a_composed_table_stays_flat_and_its_errors_name_their_keys() {
+        let q = parse_q("a = 2.0\nb = 3").unwrap();
+        assert_eq!((q.p.a, q.b), (2.0, 3));
+        let e = |text| parse_q(text).unwrap_err().to_string();
+        assert_eq!(
+            e("c = 1"),
+            "s.toml: planner.q.c: unknown field `c`, expected one of `a`, `b`"
+        );
+        assert!(e("a = \"x\"").starts_with("s.toml: planner.q.a: invalid type"));
+        assert!(e("b = \"x\"").starts_with("s.toml: planner.q.b: invalid type"));
+        assert!(e("a = -1.0").starts_with("s.toml: planner.q.a: must be a finite number >= 0"));
+        assert_eq!(e("b = 0"), "s.toml: planner.q.b: must be >= 1");
     }
 
     #[test]

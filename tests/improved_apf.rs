@@ -189,7 +189,7 @@ fn a_point_exactly_at_a_sphere_centre_gives_no_nan() {
         &s.goal.q,
         &mut scratch,
         true,
-        params.f_rep_max,
+        params.descent.f_rep_max,
     );
     assert!(
         e.u_rep.is_finite() && e.f_rep.iter().all(|v| v.is_finite()),

@@ -101,6 +101,7 @@ fn allocations_of(planner: &dyn Planner) -> (usize, usize) {
 #[test]
 fn apf_baselines_allocate_nothing_per_cycle() {
     use apf_arm::planner::cartesian_apf::{CartesianApf, CartesianApfParams};
+    use apf_arm::planner::improved_apf::DescentParams;
     use apf_arm::planner::numerical_apf::{NumericalApf, NumericalApfParams};
     use apf_arm::planner::sampling_apf::{SamplingApf, SamplingApfParams};
     let build = |cap: usize| -> Vec<Box<dyn Planner>> {
@@ -113,7 +114,10 @@ fn apf_baselines_allocate_nothing_per_cycle() {
             }),
             Box::new(NumericalApf {
                 params: NumericalApfParams {
-                    max_iterations: cap,
+                    descent: DescentParams {
+                        max_iterations: cap,
+                        ..Default::default()
+                    },
                     ..Default::default()
                 },
             }),

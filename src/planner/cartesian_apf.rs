@@ -118,6 +118,8 @@ impl Default for CartesianApfParams {
     }
 }
 
+impl crate::params::Flat for CartesianApfParams {}
+
 impl CheckParams for CartesianApfParams {
     fn check(&self) -> CheckResult {
         positive("mu", self.mu)?;

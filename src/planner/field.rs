@@ -18,12 +18,15 @@
 //! `k` in m^2 (so that `U_rep` and `U_att` are both dimensionless).
 
 use crate::math::{Jacobian3, Joints, Vec3};
+use crate::params::{CheckParams, CheckResult, Flat, ParamError, non_negative, positive};
 use crate::planning_model::PlanningModel;
 use crate::robot::KinematicsData;
 use crate::robot::kinematics::{forward_kinematics, point_jacobian};
 
-/// Parameters of the potential itself (the clamps and step rules live with each planner).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Parameters of the potential itself (the clamps and step rules live with each planner):
+/// keys of every field planner's `[planner.<name>]` table, defaults the paper's.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct FieldParams {
     /// Attractive gain `mu` (Eq. 4).
     pub mu: f64,
@@ -33,9 +36,42 @@ pub struct FieldParams {
     pub d0: f64,
     /// Floor on the distance used in the repulsive terms, m.
     pub d_min: f64,
-    /// Joint-space radius about the goal inside which the repulsion fades out, rad (0: off).
+    /// Joint-space radius about the goal inside which the repulsion fades out, rad (0: off,
+    /// the paper's field). For goals inside an obstacle's influence.
     pub goal_fade: f64,
 }
+
+impl Default for FieldParams {
+    fn default() -> Self {
+        FieldParams {
+            mu: 1.0,
+            k: 2e-5,
+            d0: 0.1,
+            d_min: 1e-3,
+            goal_fade: 0.0,
+        }
+    }
+}
+
+impl CheckParams for FieldParams {
+    /// `mu`, `d0`, `d_min` > 0, `k`, `goal_fade` >= 0, `d_min` < `d0`.
+    fn check(&self) -> CheckResult {
+        positive("mu", self.mu)?;
+        non_negative("k", self.k)?;
+        positive("d0", self.d0)?;
+        positive("d_min", self.d_min)?;
+        non_negative("goal_fade", self.goal_fade)?;
+        if self.d_min >= self.d0 {
+            return Err(ParamError::new(
+                "d_min",
+                format!("must be below d0 ({}), got {}", self.d0, self.d_min),
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl Flat for FieldParams {}
 
 /// The nearest (point, sphere) pair of an evaluation.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]

@@ -134,6 +134,8 @@ impl Default for GeneticParams {
     }
 }
 
+impl crate::params::Flat for GeneticParams {}
+
 impl CheckParams for GeneticParams {
     fn check(&self) -> CheckResult {
         let at_least = |key: &str, v: usize, min: usize| {

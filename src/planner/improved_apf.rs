@@ -32,28 +32,25 @@ use super::common::{
 use super::field::{self, FieldParams, FieldScratch, clamp_norm};
 use super::registry::Registered;
 use super::{IterationDiag, PlanOutcome, PlanStats, PlanStatus, Planner, Problem};
+use crate::error::Result;
 use crate::math::Joints;
 use crate::params::{
-    CheckParams, CheckResult, at_least_one, non_negative, positive, positive_or_inf,
+    CheckParams, CheckResult, FromTable, at_least_one, non_negative, parse_layered, positive,
+    positive_or_inf,
 };
 use serde::{Deserialize, Serialize};
+use std::path::Path;
 use std::time::Instant;
 
-/// Parameters of [`ImprovedApf`]: `[planner.improved-apf]`. All optional; SI units.
+/// The parameters of Algorithm 1's loop ([`descend`]) that the improved APF and the
+/// numerical-gradient baseline share: the potential, the clamps, the step-size rule, the
+/// stopping rules. Keys of `[planner.improved-apf]` and `[planner.numerical-apf]`; SI units.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ImprovedApfParams {
-    /// Attractive gain `mu` (Eq. 4).
-    pub mu: f64,
-    /// Repulsive gain `k` (Eq. 5), m^2.
-    pub k: f64,
-    /// Influence distance `d0` of the envelope spheres (Eq. 5), m.
-    pub d0: f64,
-    /// Floor on distances in the repulsive terms, m (keeps the push finite inside an envelope).
-    pub d_min: f64,
-    /// Fade the repulsion out within this joint-space distance of the goal, rad (0: off, the
-    /// paper's field). For goals inside an obstacle's influence; see [`field`].
-    pub goal_fade: f64,
+#[serde(default)]
+pub struct DescentParams {
+    /// The potential: `mu`, `k`, `d0`, `d_min`, `goal_fade`.
+    #[serde(flatten)]
+    pub field: FieldParams,
     /// Clamp on |F_att| (Solution 2), rad.
     pub f_att_max: f64,
     /// Clamp on each point's |F_rep| and on the total (Alg. 1 line 7 and Solution 2), rad.
@@ -73,6 +70,61 @@ pub struct ImprovedApfParams {
     pub stall_window: usize,
     /// Progress toward the goal that resets the stall window, rad.
     pub stall_progress: f64,
+    /// Scale down the repulsive step of a joint that it would push past its limit (Solution 3).
+    pub joint_limit_scaling: bool,
+    /// Cycle cap.
+    pub max_iterations: usize,
+}
+
+impl Default for DescentParams {
+    fn default() -> Self {
+        DescentParams {
+            field: FieldParams::default(),
+            f_att_max: 0.1,
+            f_rep_max: 0.1,
+            step_base: 0.5,
+            step_goal: 0.5,
+            step_obstacle: 0.5,
+            goal_tolerance: 1e-3,
+            local_min_ratio: 0.05,
+            stall_window: 50,
+            stall_progress: 1e-3,
+            joint_limit_scaling: true,
+            max_iterations: 2000,
+        }
+    }
+}
+
+impl CheckParams for DescentParams {
+    fn check(&self) -> CheckResult {
+        self.field.check()?;
+        positive_or_inf("f_att_max", self.f_att_max)?;
+        positive_or_inf("f_rep_max", self.f_rep_max)?;
+        positive("step_base", self.step_base)?;
+        non_negative("step_goal", self.step_goal)?;
+        non_negative("step_obstacle", self.step_obstacle)?;
+        positive("goal_tolerance", self.goal_tolerance)?;
+        non_negative("local_min_ratio", self.local_min_ratio)?;
+        non_negative("stall_progress", self.stall_progress)?;
+        at_least_one("stall_window", self.stall_window)?;
+        at_least_one("max_iterations", self.max_iterations)
+    }
+}
+
+impl FromTable for DescentParams {
+    fn from_table(file: &Path, prefix: &str, table: Option<&toml::Table>) -> Result<Self> {
+        parse_layered(file, prefix, table, |d: &mut DescentParams, f| d.field = f)
+    }
+}
+
+/// Parameters of [`ImprovedApf`]: `[planner.improved-apf]`, the loop's ([`DescentParams`])
+/// and the virtual obstacle's. All optional; SI units.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(default)]
+pub struct ImprovedApfParams {
+    /// The loop: potential, clamps, step size, stopping rules.
+    #[serde(flatten)]
+    pub descent: DescentParams,
     /// Use the virtual obstacle of Section 3.3.
     pub virtual_obstacle: bool,
     /// `k_v / k` (the paper: 1 to 1000).
@@ -83,70 +135,65 @@ pub struct ImprovedApfParams {
     pub virtual_hold: usize,
     /// Activations of the virtual obstacle before giving up.
     pub max_virtual: usize,
-    /// Scale down the repulsive step of a joint that it would push past its limit (Solution 3).
-    pub joint_limit_scaling: bool,
-    /// Cycle cap.
-    pub max_iterations: usize,
 }
 
 impl Default for ImprovedApfParams {
     fn default() -> Self {
         ImprovedApfParams {
-            mu: 1.0,
-            k: 2e-5,
-            d0: 0.1,
-            d_min: 1e-3,
-            goal_fade: 0.0,
-            f_att_max: 0.1,
-            f_rep_max: 0.1,
-            step_base: 0.5,
-            step_goal: 0.5,
-            step_obstacle: 0.5,
-            goal_tolerance: 1e-3,
-            local_min_ratio: 0.05,
-            stall_window: 50,
-            stall_progress: 1e-3,
+            descent: DescentParams::default(),
             virtual_obstacle: true,
             virtual_k_factor: 100.0,
             virtual_d0_factor: 3.0,
             virtual_hold: 30,
             max_virtual: 10,
-            joint_limit_scaling: true,
-            max_iterations: 2000,
         }
     }
 }
 
 impl CheckParams for ImprovedApfParams {
     fn check(&self) -> CheckResult {
-        super::params::check_field(&self.field())?;
-        positive_or_inf("f_att_max", self.f_att_max)?;
-        positive_or_inf("f_rep_max", self.f_rep_max)?;
-        positive("step_base", self.step_base)?;
-        non_negative("step_goal", self.step_goal)?;
-        non_negative("step_obstacle", self.step_obstacle)?;
-        positive("goal_tolerance", self.goal_tolerance)?;
-        non_negative("local_min_ratio", self.local_min_ratio)?;
-        non_negative("stall_progress", self.stall_progress)?;
+        self.descent.check()?;
         positive("virtual_k_factor", self.virtual_k_factor)?;
-        positive("virtual_d0_factor", self.virtual_d0_factor)?;
-        at_least_one("stall_window", self.stall_window)?;
-        at_least_one("max_iterations", self.max_iterations)?;
-        Ok(())
+        positive("virtual_d0_factor", self.virtual_d0_factor)
+    }
+}
+
+impl FromTable for ImprovedApfParams {
+    fn from_table(file: &Path, prefix: &str, table: Option<&toml::Table>) -> Result<Self> {
+        parse_layered(file, prefix, table, |p: &mut ImprovedApfParams, d| {
+            p.descent = d
+        })
     }
 }
 
 impl ImprovedApfParams {
     /// The potential's own parameters.
     pub fn field(&self) -> FieldParams {
-        FieldParams {
-            mu: self.mu,
-            k: self.k,
-            d0: self.d0,
-            d_min: self.d_min,
-            goal_fade: self.goal_fade,
-        }
+        self.descent.field
     }
+
+    /// The virtual obstacle as [`descend`] takes it (`None` when switched off).
+    fn virtual_obstacle(&self) -> Option<VirtualObstacle> {
+        self.virtual_obstacle.then_some(VirtualObstacle {
+            k_factor: self.virtual_k_factor,
+            d0_factor: self.virtual_d0_factor,
+            hold: self.virtual_hold,
+            max: self.max_virtual,
+        })
+    }
+}
+
+/// The virtual obstacle of Section 3.3, as [`descend`] takes it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct VirtualObstacle {
+    /// `k_v / k`.
+    k_factor: f64,
+    /// `d0_v / d0`.
+    d0_factor: f64,
+    /// Cycles it stays on once switched on.
+    hold: usize,
+    /// Activations before giving up.
+    max: usize,
 }
 
 /// The improved APF planner.
@@ -226,7 +273,8 @@ pub(super) struct CycleField {
 /// evaluation at `q`.
 pub(super) fn descend(
     problem: &Problem,
-    p: &ImprovedApfParams,
+    p: &DescentParams,
+    virtual_obstacle: Option<VirtualObstacle>,
     diagnostics: bool,
     mut field_at: impl FnMut(&Joints, &mut FieldScratch) -> CycleField,
 ) -> PlanOutcome {
@@ -247,7 +295,7 @@ pub(super) fn descend(
     let mut q = problem.start;
     let mut watch = ProgressWatch::default();
     let mut virtual_left = 0usize;
-    let (k_v, d0_v) = (p.k * p.virtual_k_factor, p.d0 * p.virtual_d0_factor);
+    let (k, d0, d_min) = (p.field.k, p.field.d0, p.field.d_min);
     let mut status = PlanStatus::IterationLimit;
     let mut message = None;
     for it in 0..p.max_iterations {
@@ -275,11 +323,11 @@ pub(super) fn descend(
             }
         };
         if virtual_left == 0 && stalled {
-            if p.virtual_obstacle
-                && stats.virtual_activations < p.max_virtual
+            if let Some(v) = virtual_obstacle
+                && stats.virtual_activations < v.max
                 && !m.obstacles.is_empty()
             {
-                virtual_left = p.virtual_hold.max(1);
+                virtual_left = v.hold.max(1);
                 stats.virtual_activations += 1;
                 watch.reset(it, goal_dist);
             } else {
@@ -290,8 +338,9 @@ pub(super) fn descend(
         }
         let mut f_vir = Joints::zeros();
         let virtual_on = virtual_left > 0;
-        if virtual_on {
-            f_vir = field::virtual_force(m, &mut scratch, k_v, d0_v, p.d_min, p.f_rep_max);
+        if let (true, Some(v)) = (virtual_on, virtual_obstacle) {
+            let (k_v, d0_v) = (k * v.k_factor, d0 * v.d0_factor);
+            f_vir = field::virtual_force(m, &mut scratch, k_v, d0_v, d_min, p.f_rep_max);
             clamp_norm(&mut f_vir, p.f_rep_max);
             virtual_left -= 1;
         }
@@ -301,7 +350,7 @@ pub(super) fn descend(
             p.step_obstacle,
             goal_dist,
             cycle.nearest,
-            p.d0,
+            d0,
         );
         let push = f_rep + f_vir;
         let next = limited_step(m, &q, lambda, &f_att, &push, p.joint_limit_scaling);
@@ -332,24 +381,32 @@ impl Planner for ImprovedApf {
     fn plan(&self, problem: &Problem) -> PlanOutcome {
         let p = &self.params;
         let fp = p.field();
-        descend(problem, p, problem.diagnostics, |q, scratch| {
-            let e = field::evaluate(
-                problem.model,
-                &fp,
-                q,
-                &problem.goal,
-                scratch,
-                true,
-                p.f_rep_max,
-            );
-            CycleField {
-                f_att: e.f_att,
-                f_rep: e.f_rep,
-                active: e.active_terms > 0,
-                nearest: e.nearest.map(|n| n.distance),
-                evaluations: 1,
-                eval: Some(e),
-            }
-        })
+        let f_rep_max = p.descent.f_rep_max;
+        let virtual_obstacle = p.virtual_obstacle();
+        descend(
+            problem,
+            &p.descent,
+            virtual_obstacle,
+            problem.diagnostics,
+            |q, scratch| {
+                let e = field::evaluate(
+                    problem.model,
+                    &fp,
+                    q,
+                    &problem.goal,
+                    scratch,
+                    true,
+                    f_rep_max,
+                );
+                CycleField {
+                    f_att: e.f_att,
+                    f_rep: e.f_rep,
+                    active: e.active_terms > 0,
+                    nearest: e.nearest.map(|n| n.distance),
+                    evaluations: 1,
+                    eval: Some(e),
+                }
+            },
+        )
     }
 }

@@ -27,77 +27,33 @@
 //! evaluated, never added to the path. Units: rad, m, `k` in m^2.
 
 use super::field::{self, FieldParams, FieldScratch};
-use super::improved_apf::{CycleField, ImprovedApfParams, descend};
+use super::improved_apf::{CycleField, DescentParams, descend};
 use super::registry::Registered;
 use super::{PlanOutcome, Planner, Problem};
+use crate::error::Result;
 use crate::math::{DOF, Joints};
-use crate::params::{
-    CheckParams, CheckResult, at_least_one, non_negative, positive, positive_or_inf,
-};
+use crate::params::{CheckParams, CheckResult, FromTable, parse_layered, positive};
 use serde::{Deserialize, Serialize};
+use std::path::Path;
 
-/// Parameters of [`NumericalApf`]: `[planner.numerical-apf]`. All optional; SI units. The
-/// defaults of the keys shared with `[planner.improved-apf]` are the improved APF's.
+/// Parameters of [`NumericalApf`]: `[planner.numerical-apf]`, its difference step and the
+/// loop's ([`DescentParams`], the improved APF's keys and defaults but the virtual
+/// obstacle's). All optional; SI units.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(default)]
 pub struct NumericalApfParams {
     /// Central-difference step `eps`, rad.
     pub fd_step: f64,
-    /// Attractive gain `mu` (Eq. 4).
-    pub mu: f64,
-    /// Repulsive gain `k` (Eq. 5), m^2.
-    pub k: f64,
-    /// Influence distance `d0` (Eq. 5), m.
-    pub d0: f64,
-    /// Floor on distances in the repulsive terms, m.
-    pub d_min: f64,
-    /// Fade the repulsion out within this joint-space distance of the goal, rad (0: off).
-    pub goal_fade: f64,
-    /// Clamp on |F_att|, rad.
-    pub f_att_max: f64,
-    /// Clamp on the total |F_rep|, rad.
-    pub f_rep_max: f64,
-    /// `e1` of Eq. 12: the base step size.
-    pub step_base: f64,
-    /// `e2` of Eq. 12, 1/rad.
-    pub step_goal: f64,
-    /// `e3` of Eq. 12, 1/m.
-    pub step_obstacle: f64,
-    /// Goal tolerance on |q - q_goal|, rad.
-    pub goal_tolerance: f64,
-    /// Local-minimum threshold, relative: `|F_att + F_rep| < local_min_ratio * |F_att|`.
-    pub local_min_ratio: f64,
-    /// Cycles without `stall_progress` toward the goal that count as a local minimum.
-    pub stall_window: usize,
-    /// Progress toward the goal that resets the stall window, rad.
-    pub stall_progress: f64,
-    /// Solution 3: scale down a joint's repulsive step that would pass its limit.
-    pub joint_limit_scaling: bool,
-    /// Cycle cap.
-    pub max_iterations: usize,
+    /// The loop: potential, clamps, step size, stopping rules.
+    #[serde(flatten)]
+    pub descent: DescentParams,
 }
 
 impl Default for NumericalApfParams {
     fn default() -> Self {
-        let f = ImprovedApfParams::default();
         NumericalApfParams {
             fd_step: 1e-6,
-            mu: f.mu,
-            k: f.k,
-            d0: f.d0,
-            d_min: f.d_min,
-            goal_fade: f.goal_fade,
-            f_att_max: f.f_att_max,
-            f_rep_max: f.f_rep_max,
-            step_base: f.step_base,
-            step_goal: f.step_goal,
-            step_obstacle: f.step_obstacle,
-            goal_tolerance: f.goal_tolerance,
-            local_min_ratio: f.local_min_ratio,
-            stall_window: f.stall_window,
-            stall_progress: f.stall_progress,
-            joint_limit_scaling: f.joint_limit_scaling,
-            max_iterations: f.max_iterations,
+            descent: DescentParams::default(),
         }
     }
 }
@@ -105,18 +61,15 @@ impl Default for NumericalApfParams {
 impl CheckParams for NumericalApfParams {
     fn check(&self) -> CheckResult {
         positive("fd_step", self.fd_step)?;
-        super::params::check_field(&self.field())?;
-        positive_or_inf("f_att_max", self.f_att_max)?;
-        positive_or_inf("f_rep_max", self.f_rep_max)?;
-        positive("step_base", self.step_base)?;
-        non_negative("step_goal", self.step_goal)?;
-        non_negative("step_obstacle", self.step_obstacle)?;
-        positive("goal_tolerance", self.goal_tolerance)?;
-        non_negative("local_min_ratio", self.local_min_ratio)?;
-        non_negative("stall_progress", self.stall_progress)?;
-        at_least_one("stall_window", self.stall_window)?;
-        at_least_one("max_iterations", self.max_iterations)?;
-        Ok(())
+        self.descent.check()
+    }
+}
+
+impl FromTable for NumericalApfParams {
+    fn from_table(file: &Path, prefix: &str, table: Option<&toml::Table>) -> Result<Self> {
+        parse_layered(file, prefix, table, |p: &mut NumericalApfParams, d| {
+            p.descent = d
+        })
     }
 }
 
@@ -139,31 +92,7 @@ impl Registered for NumericalApf {
 impl NumericalApfParams {
     /// The potential's own parameters.
     pub fn field(&self) -> FieldParams {
-        self.descent().field()
-    }
-
-    /// The loop's parameters: the improved APF's, with these values and no virtual obstacle.
-    fn descent(&self) -> ImprovedApfParams {
-        ImprovedApfParams {
-            mu: self.mu,
-            k: self.k,
-            d0: self.d0,
-            d_min: self.d_min,
-            goal_fade: self.goal_fade,
-            f_att_max: self.f_att_max,
-            f_rep_max: self.f_rep_max,
-            step_base: self.step_base,
-            step_goal: self.step_goal,
-            step_obstacle: self.step_obstacle,
-            goal_tolerance: self.goal_tolerance,
-            local_min_ratio: self.local_min_ratio,
-            stall_window: self.stall_window,
-            stall_progress: self.stall_progress,
-            virtual_obstacle: false,
-            joint_limit_scaling: self.joint_limit_scaling,
-            max_iterations: self.max_iterations,
-            ..ImprovedApfParams::default()
-        }
+        self.descent.field
     }
 }
 
@@ -221,7 +150,7 @@ impl Planner for NumericalApf {
     fn plan(&self, problem: &Problem) -> PlanOutcome {
         let p = &self.params;
         let fp = p.field();
-        descend(problem, &p.descent(), false, |q, scratch| {
+        descend(problem, &p.descent, None, false, |q, scratch| {
             numerical_gradient(problem, &fp, p.fd_step, q, scratch)
         })
     }

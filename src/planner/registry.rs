@@ -9,8 +9,7 @@ use super::{
     numerical_apf::NumericalApf, rrt_connect::RrtConnect, sampling_apf::SamplingApf,
 };
 use crate::error::{Error, Result};
-use crate::params::CheckParams;
-use serde::de::DeserializeOwned;
+use crate::params::FromTable;
 use std::path::Path;
 
 /// A planner the registry builds from its `[planner.<NAME>]` table.
@@ -18,7 +17,7 @@ pub trait Registered: Planner + Sized + 'static {
     /// Its name.
     const NAME: &'static str;
     /// Its parameters (`[planner.<NAME>]`: every key optional, unknown keys refused).
-    type Params: DeserializeOwned + Default + CheckParams;
+    type Params: FromTable;
     /// The planner with these parameters.
     fn with_params(params: Self::Params) -> Self;
 }

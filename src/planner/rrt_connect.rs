@@ -66,6 +66,8 @@ impl Default for RrtConnectParams {
     }
 }
 
+impl crate::params::Flat for RrtConnectParams {}
+
 impl CheckParams for RrtConnectParams {
     fn check(&self) -> CheckResult {
         positive("range", self.range)?;

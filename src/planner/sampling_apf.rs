@@ -15,26 +15,28 @@
 //! - `IterationLimit` after `max_iterations` cycles.
 //!
 //! Counting: `field_evaluations` = `potential()` calls, `3^n` per cycle when no candidate is
-//! outside the limits. Units: rad; the field's parameters as in
-//! [`ImprovedApfParams`], whose defaults they copy so
-//! that the two planners descend the identical field.
+//! outside the limits. Units: rad; the field's parameters are [`FieldParams`], the improved
+//! APF's, so that the two planners descend the identical field.
 
 use super::common::{check_endpoints, conclude, stall_status};
 use super::field::{self, FieldParams, FieldScratch};
-use super::improved_apf::ImprovedApfParams;
 use super::registry::Registered;
 use super::{PlanOutcome, PlanStats, PlanStatus, Planner, Problem};
+use crate::error::Result;
 use crate::math::{DOF, Joints};
-use crate::params::{CheckParams, CheckResult, at_least_one, positive};
+use crate::params::{CheckParams, CheckResult, FromTable, at_least_one, parse_layered, positive};
 use serde::{Deserialize, Serialize};
+use std::path::Path;
 use std::time::Instant;
 
 /// `3^DOF`: candidates per cycle.
 pub const CANDIDATES: usize = 3usize.pow(DOF as u32);
 
-/// Parameters of [`SamplingApf`]: `[planner.sampling-apf]`. All optional; SI units.
+/// Parameters of [`SamplingApf`]: `[planner.sampling-apf]`, its lattice and stopping rule and
+/// the potential's ([`FieldParams`], the improved APF's keys and defaults, so that the two
+/// planners descend the identical field). All optional; SI units.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(default)]
 pub struct SamplingApfParams {
     /// Lattice step `h` of every joint, rad.
     pub h: f64,
@@ -42,30 +44,18 @@ pub struct SamplingApfParams {
     pub goal_tolerance: f64,
     /// Cycle cap.
     pub max_iterations: usize,
-    /// Attractive gain `mu` (Eq. 4); default as the improved APF.
-    pub mu: f64,
-    /// Repulsive gain `k` (Eq. 5), m^2; default as the improved APF.
-    pub k: f64,
-    /// Influence distance `d0` (Eq. 5), m; default as the improved APF.
-    pub d0: f64,
-    /// Floor on distances in the repulsive terms, m; default as the improved APF.
-    pub d_min: f64,
-    /// Fade the repulsion out within this joint-space distance of the goal, rad (0: off).
-    pub goal_fade: f64,
+    /// The potential: `mu`, `k`, `d0`, `d_min`, `goal_fade`.
+    #[serde(flatten)]
+    pub field: FieldParams,
 }
 
 impl Default for SamplingApfParams {
     fn default() -> Self {
-        let f = ImprovedApfParams::default();
         SamplingApfParams {
             h: 0.05,
             goal_tolerance: 0.065,
             max_iterations: 2000,
-            mu: f.mu,
-            k: f.k,
-            d0: f.d0,
-            d_min: f.d_min,
-            goal_fade: f.goal_fade,
+            field: FieldParams::default(),
         }
     }
 }
@@ -74,22 +64,23 @@ impl CheckParams for SamplingApfParams {
     fn check(&self) -> CheckResult {
         positive("h", self.h)?;
         positive("goal_tolerance", self.goal_tolerance)?;
-        super::params::check_field(&self.field())?;
-        at_least_one("max_iterations", self.max_iterations)?;
-        Ok(())
+        self.field.check()?;
+        at_least_one("max_iterations", self.max_iterations)
+    }
+}
+
+impl FromTable for SamplingApfParams {
+    fn from_table(file: &Path, prefix: &str, table: Option<&toml::Table>) -> Result<Self> {
+        parse_layered(file, prefix, table, |p: &mut SamplingApfParams, f| {
+            p.field = f
+        })
     }
 }
 
 impl SamplingApfParams {
     /// The potential's own parameters.
     pub fn field(&self) -> FieldParams {
-        FieldParams {
-            mu: self.mu,
-            k: self.k,
-            d0: self.d0,
-            d_min: self.d_min,
-            goal_fade: self.goal_fade,
-        }
+        self.field
     }
 }
 
