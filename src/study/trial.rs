@@ -290,43 +290,31 @@ impl StudyContext {
             max_tracking_error_rad: None,
             exec_duration_s: None,
         };
-        let mut records = Vec::with_capacity(self.planners.len());
-        let mut runs = Vec::with_capacity(self.planners.len());
+        // a trial no planner runs on: one record per planner from `record`, no runs kept
+        let unplanned = |record: &dyn Fn(&str) -> TrialRecord| -> Vec<TrialRecord> {
+            self.planners.iter().map(|p| record(p.name())).collect()
+        };
         if let Some(why) = invalid {
-            for p in &self.planners {
-                records.push(TrialRecord {
-                    message: Some(why.clone()),
-                    ..base(p.name())
-                });
-                runs.push(None);
-            }
-            return TrialRun {
-                records,
-                trial,
-                model: None,
-                runs,
-            };
+            let records = unplanned(&|name| TrialRecord {
+                message: Some(why.clone()),
+                ..base(name)
+            });
+            return self.unplanned_run(trial, records);
         }
         let checker = match checker {
             Ok(c) => c,
             Err(e) => {
-                for p in &self.planners {
-                    records.push(TrialRecord {
-                        outcome: Outcome::ExecutionError,
-                        status: "execution_error".into(),
-                        message: Some(e.clone()),
-                        ..base(p.name())
-                    });
-                    runs.push(None);
-                }
-                return TrialRun {
-                    records,
-                    trial,
-                    model: None,
-                    runs,
-                };
+                let records = unplanned(&|name| TrialRecord {
+                    outcome: Outcome::ExecutionError,
+                    status: "execution_error".into(),
+                    message: Some(e.clone()),
+                    ..base(name)
+                });
+                return self.unplanned_run(trial, records);
             }
         };
+        let mut records = Vec::with_capacity(self.planners.len());
+        let mut runs = Vec::with_capacity(self.planners.len());
         let model = PlanningModel::with_obstacles(&self.scenario, &trial.obstacles);
         let start = trial.start.unwrap_or(self.scenario.start.q);
         let world = JudgedWorld {
@@ -372,6 +360,18 @@ impl StudyContext {
             trial,
             model: Some(model),
             runs,
+        }
+    }
+}
+
+impl StudyContext {
+    /// A trial no planner ran on (invalid, or no checker for its world): its records only.
+    fn unplanned_run(&self, trial: Trial, records: Vec<TrialRecord>) -> TrialRun {
+        TrialRun {
+            runs: vec![None; records.len()],
+            records,
+            trial,
+            model: None,
         }
     }
 }
