@@ -29,8 +29,13 @@ pub enum Error {
         msg: String,
     },
     /// A planner name that no planner has.
-    #[error("unknown planner {0:?} (available: {avail})", avail = crate::planner::registry::names().join(", "))]
-    UnknownPlanner(String),
+    #[error("unknown planner {name:?} (available: {})", available.join(", "))]
+    UnknownPlanner {
+        /// The name asked for.
+        name: String,
+        /// The names there are.
+        available: Vec<String>,
+    },
     /// A planner named twice where each runs once.
     #[error("{0:?} is listed twice (each planner runs once per trial)")]
     DuplicatePlanner(String),

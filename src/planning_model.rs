@@ -1,12 +1,28 @@
-//! The planning model: what the planners see of the world (the paper's model).
+//! The planning model: what the planners see of the world. Two of them, named, and chosen
+//! per scenario (`[arm] model`) or per planner configuration:
 //!
-//! - the obstacles as sphere envelopes (grouped per obstacle, ordered so that neighbours in
-//!   a series are adjacent);
-//! - the arm as points fixed to its links, each with a thickness `r2`: by default every joint
-//!   origin that moves (elbow, wrist 1, wrist 2, flange) plus `link_points` points evenly
-//!   spaced on each segment between consecutive joint origins, starting at the shoulder
-//!   (default 1: the midpoints). Thickness defaults to the largest lateral radius of the
-//!   link's URDF collision shapes.
+//! - **`paper`**, the paper's model (the reproduction's): the obstacles as one sphere or a
+//!   series of spheres along the long axis ([`crate::scene::Obstacle::envelope`]); the arm as
+//!   points fixed to its links, each with a thickness `r2`: by default every joint origin
+//!   that moves (elbow, wrist 1, wrist 2, flange) plus `link_points` points evenly spaced on
+//!   each segment between consecutive joint origins, starting at the shoulder (default 1: the
+//!   midpoints), thickness the largest lateral radius of the link's URDF collision shapes. No
+//!   floor, no self pairs. It misses parts of the links (the forearm's middle, the wrist
+//!   offset) and swells flat obstacles into large spheres: a choice for the reproduction.
+//! - **`spheres`**, the world that judges the plans: every moving link's collision shapes
+//!   (the tool and a gripper's included) covered by spheres that stick out at most
+//!   `[arm] tolerance` beyond them (plus `[arm] margin`), the obstacles covered within their
+//!   `envelope.tolerance` ([`crate::scene::Obstacle::cover`]), the floor (`z = 0`, which the
+//!   exact checker checks), and the pairs of arm spheres whose links may touch each other
+//!   (the exact checker's self pairs).
+//!
+//! Either way an arm sphere `p` (centre, radius `r2`) is repelled, per obstacle, by the
+//! envelope sphere nearest to it and by the nearest of that sphere's neighbours
+//! ([`PlanningModel::neighbours`]): in a series the spheres before and after it (the paper's
+//! rule), in a covering the spheres that overlap it, which generalizes the rule to tilings
+//! of any shape. The floor repels every arm sphere straight up (within the planner's
+//! `floor_d0`). The virtual obstacle of the improved APF sits at the centre of the sphere
+//! enclosing an obstacle's envelope ([`ObstacleEnvelope::enclosing`]).
 //!
 //! The true geometry ([`crate::scene`]) is kept apart on purpose: only the physics world and
 //! the exact checker see it. Units: metres.
@@ -16,20 +32,98 @@ use crate::math::{Joints, Vec3};
 use crate::robot::RobotModel;
 use crate::robot::model::LinkJoint;
 use crate::scenario::{ArmSettings, Scenario};
+use crate::sim::check::{CheckOptions, ExactChecker, RobotCollisionModel};
 use std::ops::Range;
 use std::sync::Arc;
 
-/// A point of the arm that the repulsive field acts on.
+/// Which planning model.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum ModelKind {
+    /// The paper's: joint points, one sphere or a series per obstacle, no floor.
+    Paper,
+    /// Spheres covering the arm's and the obstacles' true geometry, the floor, self pairs.
+    #[default]
+    Spheres,
+}
+
+impl ModelKind {
+    /// Lower-case name, as in scenario files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ModelKind::Paper => "paper",
+            ModelKind::Spheres => "spheres",
+        }
+    }
+}
+
+/// A point of the arm that the repulsive field acts on: a joint point with its thickness
+/// (paper model) or a sphere covering part of a link (spheres model).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ArmPoint {
-    /// A readable name, e.g. `link3 origin` or `link2 1/2`.
+    /// A readable name, e.g. `link3 origin`, `link2 1/2` or `link3/forearm #2`.
     pub name: String,
     /// Index of the link it is fixed to.
     pub link: usize,
     /// Position in the link frame (m).
     pub p_l: Vec3,
-    /// Thickness r2 (m).
+    /// Thickness r2 (m): the sphere's radius.
     pub radius: f64,
+    /// The collision shape it covers (index into the robot's collision shapes, as
+    /// [`RobotCollisionModel::shapes`] lists them), in the spheres model.
+    pub shape: Option<usize>,
+}
+
+/// Arm points that act as one: per obstacle only the group's point nearest to it is repelled
+/// (and the lowest by the floor), and the group's repulsion is clamped as a whole. In the
+/// paper model every point is its own group (the paper's per-point rule); in the spheres
+/// model a group is a link's spheres, so a link is pushed by its closest approach, however
+/// many spheres cover it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointGroup {
+    /// Its points (indices into [`PlanningModel::points`]), all on `link`.
+    pub points: Range<usize>,
+    /// The link they are fixed to.
+    pub link: usize,
+    /// A sphere holding the group's spheres, in the link frame: centre (m) ...
+    pub bound_center: Vec3,
+    /// ... and radius (m).
+    pub bound_radius: f64,
+}
+
+/// Groups of consecutive points on one link (`per_link`), or one group per point.
+pub fn point_groups(points: &[ArmPoint], per_link: bool) -> Vec<PointGroup> {
+    let mut groups: Vec<PointGroup> = Vec::new();
+    let mut start = 0;
+    for i in 1..=points.len() {
+        let split = i == points.len()
+            || !per_link
+            || points[i].link != points[start].link
+            || points[i].shape.is_none();
+        if !split {
+            continue;
+        }
+        let members = &points[start..i];
+        let centres: Vec<Vec3> = members.iter().map(|p| p.p_l).collect();
+        let c = match members {
+            [one] => one.p_l,
+            _ => minimal_bounding_sphere(&centres).map_or(members[0].p_l, |s| s.center),
+        };
+        let r = members
+            .iter()
+            .map(|p| (p.p_l - c).norm() + p.radius)
+            .fold(0.0, f64::max);
+        groups.push(PointGroup {
+            points: start..i,
+            link: points[start].link,
+            bound_center: c,
+            bound_radius: r,
+        });
+        start = i;
+    }
+    groups
 }
 
 /// One obstacle as the planners see it.
@@ -47,18 +141,49 @@ pub struct ObstacleEnvelope {
 /// What the planners see.
 #[derive(Debug, Clone)]
 pub struct PlanningModel {
+    /// Which model it is.
+    pub kind: ModelKind,
     /// The robot (kinematics, limits).
     pub robot: Arc<RobotModel>,
-    /// The repelled points of the arm.
+    /// The repelled points (spheres) of the arm.
     pub points: Vec<ArmPoint>,
+    /// The points grouped as they act ([`PointGroup`]).
+    pub groups: Vec<PointGroup>,
     /// Every envelope sphere.
     pub spheres: Vec<Sphere>,
+    /// `neighbours[j]`: the spheres of sphere `j`'s obstacle adjacent to it (the second
+    /// repulsive term): `j - 1` and `j + 1` in a series, the overlapping spheres in a
+    /// covering.
+    pub neighbours: Vec<Vec<usize>>,
     /// The obstacles, as ranges of spheres.
     pub obstacles: Vec<ObstacleEnvelope>,
+    /// Height of the floor plane (m), when the model has a floor (the spheres model).
+    pub floor: Option<f64>,
+    /// Pairs of arm points (indices into `points`, `a < b`) on links that may touch each
+    /// other (the exact checker's self pairs); empty in the paper model.
+    pub self_pairs: Vec<(usize, usize)>,
+    /// The true world (the exact checker of the robot and these obstacles), for planners that
+    /// check validity in the true geometry (`checker = "exact"`); `None` when built from
+    /// parts.
+    pub exact: Option<Arc<ExactChecker>>,
     /// Lower joint limits (rad).
     pub lower: Joints,
     /// Upper joint limits (rad).
     pub upper: Joints,
+}
+
+/// A point given in the scenario (`[arm] points` or `extra_points`).
+fn given_point(robot: &RobotModel, p: &crate::scenario::ArmPointSetting) -> ArmPoint {
+    ArmPoint {
+        name: format!(
+            "{} [{:.3}, {:.3}, {:.3}]",
+            robot.links[p.link].name, p.position.x, p.position.y, p.position.z
+        ),
+        link: p.link,
+        p_l: p.position,
+        radius: p.thickness.unwrap_or_else(|| link_thickness(robot, p.link)),
+        shape: None,
+    }
 }
 
 /// The largest lateral radius of a link's collision shapes (m), 0 when it has none.
@@ -141,6 +266,7 @@ pub fn default_points(robot: &RobotModel, link_points: usize) -> Vec<ArmPoint> {
                     link: parent,
                     p_l: p_a + (p_b - p_a) * t,
                     radius: link_thickness(robot, parent),
+                    shape: None,
                 });
             }
         }
@@ -149,6 +275,7 @@ pub fn default_points(robot: &RobotModel, link_points: usize) -> Vec<ArmPoint> {
             link,
             p_l: Vec3::zeros(),
             radius: link_thickness(robot, link),
+            shape: None,
         });
         prev = Some(link);
     }
@@ -176,64 +303,167 @@ fn origin_in(robot: &RobotModel, a: usize, b: usize) -> Vec3 {
     pose_in_ancestor(robot, b, a).map_or(Vec3::zeros(), |x| x.inverse().translation.vector)
 }
 
+/// Spheres covering every collision shape of every moving link (link frames), within
+/// `tolerance` and grown by `margin` (m).
+pub fn covering_points(
+    collision: &RobotCollisionModel,
+    tolerance: f64,
+    margin: f64,
+) -> Vec<ArmPoint> {
+    let robot = &collision.robot;
+    let mut points = Vec::new();
+    for (si, shape) in collision.shapes.iter().enumerate() {
+        if robot.links[shape.link].num_ancestor_joints == 0 {
+            continue;
+        }
+        let (kind, x_ls) = &shape.kind;
+        for (k, s) in crate::scene::cover_link_shape(kind, tolerance)
+            .into_iter()
+            .enumerate()
+        {
+            points.push(ArmPoint {
+                name: format!("{} #{k}", shape.name),
+                link: shape.link,
+                p_l: x_ls.transform_point(&s.center.into()).coords,
+                radius: s.radius + margin,
+                shape: Some(si),
+            });
+        }
+    }
+    points
+}
+
+/// Which model a planner sees, and the obstacles' envelope in it.
+fn obstacle_spheres(kind: ModelKind, o: &crate::scene::Obstacle) -> &[Sphere] {
+    match kind {
+        ModelKind::Paper => &o.envelope,
+        ModelKind::Spheres => &o.cover,
+    }
+}
+
 impl PlanningModel {
-    /// The planning model of a scenario.
+    /// The planning model of a scenario, of the kind its `[arm] model` names.
     pub fn from_scenario(s: &Scenario) -> PlanningModel {
         Self::with_obstacles(s, &s.obstacles)
     }
 
     /// The planning model of a scenario's robot and arm settings among `list` (a trial's
-    /// jittered obstacles).
+    /// jittered obstacles), of the kind its `[arm] model` names.
     pub fn with_obstacles(s: &Scenario, list: &[crate::scene::Obstacle]) -> PlanningModel {
+        Self::of_kind(s, list, s.arm.model)
+    }
+
+    /// The planning model `planner` plans in (its own, or the scenario's) among `list`.
+    pub fn for_planner(
+        s: &Scenario,
+        list: &[crate::scene::Obstacle],
+        planner: &dyn crate::planner::Planner,
+    ) -> PlanningModel {
+        Self::of_kind(s, list, planner.model().unwrap_or(s.arm.model))
+    }
+
+    /// The planning model of `kind` for a scenario's robot and arm settings among `list`.
+    pub fn of_kind(
+        s: &Scenario,
+        list: &[crate::scene::Obstacle],
+        kind: ModelKind,
+    ) -> PlanningModel {
         let mut spheres = Vec::new();
+        let mut neighbours = Vec::new();
         let mut obstacles = Vec::new();
         for o in list {
             let start = spheres.len();
-            spheres.extend_from_slice(&o.envelope);
+            let own = obstacle_spheres(kind, o);
+            spheres.extend_from_slice(own);
+            let end = spheres.len();
+            // a covering's neighbours: the spheres that overlap (a series': `new` gives them)
+            if kind == ModelKind::Spheres {
+                neighbours.extend((start..end).map(|j| {
+                    (start..end)
+                        .filter(|&i| {
+                            i != j
+                                && (spheres[i].center - spheres[j].center).norm()
+                                    < spheres[i].radius + spheres[j].radius
+                        })
+                        .collect::<Vec<usize>>()
+                }));
+            }
             obstacles.push(ObstacleEnvelope {
                 name: o.name.clone(),
-                spheres: start..spheres.len(),
-                enclosing: enclosing_sphere(&o.envelope),
+                spheres: start..end,
+                enclosing: enclosing_sphere(own),
             });
         }
-        PlanningModel::new(s.robot.clone(), &s.arm, spheres, obstacles)
+        let mut m = PlanningModel::new(s.robot.clone(), &s.arm, spheres, obstacles);
+        m.exact = ExactChecker::new(s.collision.clone(), list, CheckOptions::default())
+            .ok()
+            .map(Arc::new);
+        if kind == ModelKind::Spheres {
+            m.kind = kind;
+            m.neighbours = neighbours;
+            m.points = covering_points(&s.collision, s.arm.tolerance, s.arm.margin);
+            m.points
+                .extend(s.arm.extra_points.iter().map(|p| given_point(&s.robot, p)));
+            m.groups = point_groups(&m.points, true);
+            m.floor = Some(0.0);
+            let pairs: std::collections::BTreeSet<(usize, usize)> =
+                s.collision.self_pairs.iter().copied().collect();
+            for a in 0..m.points.len() {
+                for b in a + 1..m.points.len() {
+                    if let (Some(sa), Some(sb)) = (m.points[a].shape, m.points[b].shape)
+                        && (pairs.contains(&(sa, sb)) || pairs.contains(&(sb, sa)))
+                    {
+                        m.self_pairs.push((a, b));
+                    }
+                }
+            }
+        }
+        m
     }
 
-    /// Build from parts.
+    /// Build the paper model from parts: the arm points of `arm`, the envelope `spheres`
+    /// grouped into `obstacles` as series (neighbours `j - 1`, `j + 1`), no floor.
     pub fn new(
         robot: Arc<RobotModel>,
         arm: &ArmSettings,
         spheres: Vec<Sphere>,
         obstacles: Vec<ObstacleEnvelope>,
     ) -> Self {
-        let given = |p: &crate::scenario::ArmPointSetting| ArmPoint {
-            name: format!(
-                "{} [{:.3}, {:.3}, {:.3}]",
-                robot.links[p.link].name, p.position.x, p.position.y, p.position.z
-            ),
-            link: p.link,
-            p_l: p.position,
-            radius: p
-                .thickness
-                .unwrap_or_else(|| link_thickness(&robot, p.link)),
-        };
         let mut points = match &arm.points {
-            Some(list) => list.iter().map(given).collect(),
+            Some(list) => list.iter().map(|p| given_point(&robot, p)).collect(),
             None => default_points(&robot, arm.link_points.unwrap_or(1)),
         };
-        points.extend(arm.extra_points.iter().map(given));
+        points.extend(arm.extra_points.iter().map(|p| given_point(&robot, p)));
         if let Some(t) = arm.thickness {
             for p in &mut points {
                 p.radius = t;
             }
         }
+        let neighbours = obstacles
+            .iter()
+            .flat_map(|o| {
+                let r = o.spheres.clone();
+                r.clone().map(move |j| {
+                    [j.wrapping_sub(1), j + 1]
+                        .into_iter()
+                        .filter(|i| r.contains(i))
+                        .collect()
+                })
+            })
+            .collect();
         let lower = robot.lower_limits();
         let upper = robot.upper_limits();
         PlanningModel {
+            kind: ModelKind::Paper,
+            groups: point_groups(&points, false),
             robot,
             points,
             spheres,
+            neighbours,
             obstacles,
+            floor: None,
+            self_pairs: Vec::new(),
+            exact: None,
             lower,
             upper,
         }

@@ -16,6 +16,7 @@ use crate::error::Result;
 use crate::math::Joints;
 use crate::metrics::{PathMetrics, path_metrics};
 use crate::planner::{PlanOutcome, PlanStatus, Planner, Problem};
+use crate::planning_model::ModelKind;
 use crate::robot::RobotModel;
 use crate::scenario::Scenario;
 use crate::scene::Obstacle;
@@ -40,7 +41,7 @@ pub struct Judge {
 
 impl Judge {
     /// The judge of `scenario`: its `[execution]` table parsed and checked, `mode` (when
-    /// given) overriding the table's, the collision model of its robot built.
+    /// given) overriding the table's, with the scenario's robot collision model.
     pub fn new(scenario: &Scenario, mode: Option<Mode>) -> Result<Judge> {
         let mut settings =
             ExecutionSettings::from_table(&scenario.file, scenario.execution.as_ref())?;
@@ -49,7 +50,7 @@ impl Judge {
         }
         Ok(Judge {
             settings,
-            collision: Arc::new(RobotCollisionModel::new(scenario.robot.clone())),
+            collision: scenario.collision.clone(),
         })
     }
 
@@ -152,6 +153,21 @@ impl Executed {
     }
 }
 
+/// The endpoints (`start`, `goal`) of `scenario` in contact with an obstacle, the floor or
+/// the arm itself in the true geometry, each with its first contact.
+pub fn endpoint_contacts(scenario: &Scenario) -> Result<Vec<(&'static str, ContactReport)>> {
+    let checker = ExactChecker::new(
+        scenario.collision.clone(),
+        &scenario.obstacles,
+        CheckOptions::default(),
+    )
+    .map_err(crate::Error::Internal)?;
+    Ok([("start", scenario.start.q), ("goal", scenario.goal.q)]
+        .into_iter()
+        .filter_map(|(which, q)| checker.check(&[(0.0, q)]).first_contact.map(|c| (which, c)))
+        .collect())
+}
+
 /// What a run did after planning.
 #[derive(Debug, Clone)]
 pub enum RunExecution {
@@ -168,11 +184,13 @@ pub enum RunExecution {
 #[derive(Debug, Clone)]
 pub struct Run {
     /// The planner's name.
-    pub planner: &'static str,
+    pub planner: String,
     /// The planner's parameters (for logs).
     pub params: serde_json::Value,
     /// The seed of the planner's random stream.
     pub seed: u64,
+    /// The planning model it planned in.
+    pub model: ModelKind,
     /// The plan.
     pub plan: PlanOutcome,
     /// Metrics of the planned path in the planning model.
@@ -234,9 +252,10 @@ pub fn execute_plan(
         _ => RunExecution::NotExecuted,
     };
     Run {
-        planner: planner.name(),
+        planner: planner.name().to_string(),
         params: planner.params_json(),
         seed: problem.seed,
+        model: problem.model.kind,
         plan,
         metrics,
         execution,

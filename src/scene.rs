@@ -74,6 +74,32 @@ impl MeshCollider {
     }
 }
 
+impl MeshCollider {
+    /// Signed distance from `p` (in the mesh's frame as loaded) to the closed mesh (m,
+    /// negative inside).
+    pub fn signed_distance(&self, p: &Vec3) -> f64 {
+        let pt = to_glam(p);
+        let proj = self
+            .0
+            .project_point(&parry3d_f64::math::Pose::IDENTITY, pt, true);
+        let d = (proj.point - pt).length();
+        if proj.is_inside {
+            -self.depth(p).max(d)
+        } else {
+            d
+        }
+    }
+
+    /// Distance from `p` inside the mesh to its surface (m).
+    fn depth(&self, p: &Vec3) -> f64 {
+        let pt = to_glam(p);
+        let proj = self
+            .0
+            .project_point(&parry3d_f64::math::Pose::IDENTITY, pt, false);
+        (proj.point - pt).length()
+    }
+}
+
 impl std::fmt::Debug for MeshCollider {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let n = self.0.as_trimesh().map_or(0, |t| t.num_triangles());
@@ -81,15 +107,199 @@ impl std::fmt::Debug for MeshCollider {
     }
 }
 
-/// A true obstacle with its planning envelope.
+/// A true obstacle with its planning envelopes.
 #[derive(Debug, Clone)]
 pub struct Obstacle {
     /// Name (from the scenario, or `obstacle<i>`).
     pub name: String,
     /// True geometry.
     pub shape: ObstacleShape,
-    /// Sphere envelope the planners see, ordered so that neighbours are adjacent.
+    /// The paper model's sphere envelope (one sphere, or a series along the long axis),
+    /// ordered so that neighbours in a series are adjacent.
     pub envelope: Vec<Sphere>,
+    /// The spheres model's envelope: spheres covering the shape within a tolerance
+    /// ([`crate::covering`]); neighbours are the spheres that overlap.
+    pub cover: Vec<Sphere>,
+}
+
+impl Obstacle {
+    /// An obstacle with the paper model's `envelope` and the covering of its shape within
+    /// `tolerance` (m) grown by `margin` (m).
+    pub fn new(
+        name: impl Into<String>,
+        shape: ObstacleShape,
+        envelope: Vec<Sphere>,
+        tolerance: f64,
+        margin: f64,
+    ) -> Obstacle {
+        let cover = covering(&shape, tolerance)
+            .into_iter()
+            .map(|s| Sphere {
+                center: s.center,
+                radius: s.radius + margin,
+            })
+            .collect();
+        Obstacle {
+            name: name.into(),
+            shape,
+            envelope,
+            cover,
+        }
+    }
+}
+
+/// The solid of a link's collision primitive, in the primitive's frame.
+pub fn link_solid(kind: &ShapeKind) -> crate::covering::Solid {
+    use crate::covering::Solid;
+    match *kind {
+        ShapeKind::Cylinder { radius, length } => Solid::Cylinder {
+            radius,
+            half_length: 0.5 * length,
+        },
+        ShapeKind::Capsule { radius, length } => Solid::Capsule {
+            radius,
+            half_length: 0.5 * length,
+        },
+        ShapeKind::Box { half_extents } => Solid::Box { half_extents },
+        ShapeKind::Sphere { radius } => Solid::Ball { radius },
+    }
+}
+
+/// Spheres (in the primitive's frame) covering a link's collision primitive within
+/// `tolerance` (m).
+pub fn cover_link_shape(kind: &ShapeKind, tolerance: f64) -> Vec<Sphere> {
+    crate::covering::cover(&link_solid(kind), tolerance)
+}
+
+/// How far `spheres` (in the primitive's frame) stick out beyond a link's primitive (m).
+pub fn link_shape_excess(kind: &ShapeKind, spheres: &[Sphere]) -> f64 {
+    crate::covering::excess(&link_solid(kind), spheres)
+}
+
+/// How far `spheres` (world frame) stick out beyond an obstacle (m): estimated by sampling
+/// each sphere's surface.
+pub fn cover_excess(shape: &ObstacleShape, spheres: &[Sphere]) -> f64 {
+    use crate::covering::excess;
+    let local = |pose: &Iso3| -> Vec<Sphere> {
+        spheres
+            .iter()
+            .map(|s| Sphere {
+                center: pose.inverse_transform_point(&s.center.into()).coords,
+                radius: s.radius,
+            })
+            .collect()
+    };
+    match shape {
+        ObstacleShape::Ball { center, radius } => {
+            let pose = Iso3::translation(center.x, center.y, center.z);
+            excess(
+                &crate::covering::Solid::Ball { radius: *radius },
+                &local(&pose),
+            )
+        }
+        ObstacleShape::Cuboid { pose, half_extents } => excess(
+            &crate::covering::Solid::Box {
+                half_extents: *half_extents,
+            },
+            &local(pose),
+        ),
+        ObstacleShape::Cylinder {
+            pose,
+            radius,
+            length,
+        } => excess(
+            &crate::covering::Solid::Cylinder {
+                radius: *radius,
+                half_length: 0.5 * length,
+            },
+            &local(pose),
+        ),
+        ObstacleShape::Mesh { .. } => {
+            crate::covering::mesh::excess_by_sampling(spheres, &|p| shape_signed_distance(shape, p))
+        }
+    }
+}
+
+/// Signed distance from a point to an obstacle (m, negative inside): closed forms for the
+/// primitives, parry's solid projection onto a mesh (oriented: inside counts).
+pub fn shape_signed_distance(shape: &ObstacleShape, p: &Vec3) -> f64 {
+    use crate::covering::Solid;
+    let local = |pose: &Iso3| pose.inverse_transform_point(&(*p).into()).coords;
+    match shape {
+        ObstacleShape::Ball { center, radius } => (p - center).norm() - radius,
+        ObstacleShape::Cuboid { pose, half_extents } => Solid::Box {
+            half_extents: *half_extents,
+        }
+        .signed_distance(&local(pose)),
+        ObstacleShape::Cylinder {
+            pose,
+            radius,
+            length,
+        } => Solid::Cylinder {
+            radius: *radius,
+            half_length: 0.5 * length,
+        }
+        .signed_distance(&local(pose)),
+        ObstacleShape::Mesh {
+            collider,
+            placement,
+            ..
+        } => {
+            let q = placement.inverse_transform_point(&(*p).into()).coords;
+            collider.signed_distance(&q)
+        }
+    }
+}
+
+/// Spheres (world frame) covering `shape` within `tolerance` (m): [`crate::covering::cover`]
+/// of the primitive in its own frame, placed; a mesh's surface by
+/// [`crate::covering::mesh::cover_surface`].
+pub fn covering(shape: &ObstacleShape, tolerance: f64) -> Vec<Sphere> {
+    use crate::covering::{Solid, cover};
+    let placed = |solid: Solid, pose: &Iso3| -> Vec<Sphere> {
+        cover(&solid, tolerance)
+            .into_iter()
+            .map(|s| Sphere {
+                center: pose.transform_point(&s.center.into()).coords,
+                radius: s.radius,
+            })
+            .collect()
+    };
+    match shape {
+        ObstacleShape::Ball { center, radius } => vec![Sphere {
+            center: *center,
+            radius: *radius,
+        }],
+        ObstacleShape::Cuboid { pose, half_extents } => placed(
+            Solid::Box {
+                half_extents: *half_extents,
+            },
+            pose,
+        ),
+        ObstacleShape::Cylinder {
+            pose,
+            radius,
+            length,
+        } => placed(
+            Solid::Cylinder {
+                radius: *radius,
+                half_length: 0.5 * length,
+            },
+            pose,
+        ),
+        ObstacleShape::Mesh { mesh, .. } => {
+            let (lo, hi) = mesh.aabb();
+            // interior candidates: about 20 across the largest extent, never finer than t
+            let grid = ((hi - lo).max() / 20.0).max(tolerance);
+            crate::covering::mesh::cover_surface(
+                &mesh.vertices,
+                &mesh.triangles,
+                tolerance,
+                grid,
+                &|p| shape_signed_distance(shape, p),
+            )
+        }
+    }
 }
 
 impl ObstacleShape {

@@ -4,9 +4,11 @@ use super::{Exit, print_json};
 use apf_arm::error::Result;
 use apf_arm::math::fmt_vec;
 use apf_arm::math::{Joints, quat_xyzw, rpy_from_rot};
+use apf_arm::planning_model::{ArmPoint, covering_points};
 use apf_arm::robot::kinematics::tool_pose;
+use apf_arm::run::endpoint_contacts;
 use apf_arm::scenario::{Endpoint, EndpointSource, Scenario};
-use apf_arm::scene::ObstacleShape;
+use apf_arm::scene::{ObstacleShape, cover_excess, link_shape_excess};
 use clap::Args;
 use serde_json::{Value, json};
 use std::path::PathBuf;
@@ -75,20 +77,82 @@ pub fn obstacles_json(s: &Scenario) -> Vec<Value> {
                     "aabb": {"min": mesh.aabb().0.as_slice(), "max": mesh.aabb().1.as_slice()},
                 }),
             };
-            let env: Vec<Value> = o
-                .envelope
-                .iter()
-                .map(|sp| json!({"center": sp.center.as_slice(), "radius": sp.radius}))
-                .collect();
-            json!({"name": o.name, "shape": o.shape.kind(), "geometry": geom, "envelope": env})
+            let list = |l: &[apf_arm::envelope::Sphere]| -> Vec<Value> {
+                l.iter()
+                    .map(|sp| json!({"center": sp.center.as_slice(), "radius": sp.radius}))
+                    .collect()
+            };
+            json!({
+                "name": o.name,
+                "shape": o.shape.kind(),
+                "geometry": geom,
+                "envelope": list(&o.envelope),
+                "cover": {
+                    "count": o.cover.len(),
+                    "excess_m": cover_excess(&o.shape, &o.cover),
+                    "spheres": list(&o.cover),
+                },
+            })
         })
         .collect()
+}
+
+/// The arm spheres of the spheres model, per link, and the worst excess over the shapes.
+fn arm_json(s: &Scenario) -> Value {
+    let points = covering_points(&s.collision, s.arm.tolerance, s.arm.margin);
+    let spheres: Vec<Value> = points
+        .iter()
+        .map(|p| {
+            json!({
+                "link": s.robot.links[p.link].name,
+                "shape": p.shape.map(|i| s.collision.shapes[i].name.clone()),
+                "center": p.p_l.as_slice(),
+                "radius": p.radius,
+            })
+        })
+        .collect();
+    json!({
+        "model": s.arm.model.as_str(),
+        "tolerance_m": s.arm.tolerance,
+        "margin_m": s.arm.margin,
+        "count": points.len(),
+        "excess_m": arm_excess(s, &points),
+        "spheres": spheres,
+    })
+}
+
+/// The worst distance from the arm spheres to the shape each covers (m).
+fn arm_excess(s: &Scenario, points: &[ArmPoint]) -> f64 {
+    s.collision
+        .shapes
+        .iter()
+        .enumerate()
+        .map(|(i, sh)| {
+            let (kind, x_ls) = &sh.kind;
+            let own: Vec<apf_arm::envelope::Sphere> = points
+                .iter()
+                .filter(|p| p.shape == Some(i))
+                .map(|p| apf_arm::envelope::Sphere {
+                    center: x_ls.inverse_transform_point(&p.p_l.into()).coords,
+                    radius: p.radius,
+                })
+                .collect();
+            link_shape_excess(kind, &own)
+        })
+        .fold(0.0, f64::max)
 }
 
 /// Run `inspect`.
 pub fn run(a: InspectArgs) -> Result<Exit> {
     let s = Scenario::load(&a.scenario)?;
+    let contacts = endpoint_contacts(&s)?;
     if a.json {
+        let contact = |which: &str| {
+            contacts
+                .iter()
+                .find(|(w, _)| *w == which)
+                .map(|(_, c)| serde_json::to_value(c).unwrap_or_default())
+        };
         print_json(&json!({
             "name": s.name,
             "description": s.description,
@@ -99,8 +163,16 @@ pub fn run(a: InspectArgs) -> Result<Exit> {
             "robot": {"name": s.robot.name, "urdf": s.robot.urdf_path.display().to_string()},
             "start": endpoint_json(&s, &s.start),
             "goal": endpoint_json(&s, &s.goal),
+            "start_contact": contact("start"),
+            "goal_contact": contact("goal"),
+            "arm": arm_json(&s),
             "obstacles": obstacles_json(&s),
             "planners": s.planners.keys().collect::<Vec<_>>(),
+            "configurations": s.configs.iter().map(|(n, c)| json!({
+                "name": n,
+                "algorithm": c.algorithm,
+                "model": c.model.unwrap_or(s.arm.model).as_str(),
+            })).collect::<Vec<_>>(),
         }))?;
         return Ok(Exit::Ok);
     }
@@ -137,6 +209,37 @@ pub fn run(a: InspectArgs) -> Result<Exit> {
             fmt_vec(p.as_slice(), 4)
         );
     }
+    for (which, c) in &contacts {
+        println!(
+            "{which:<6} IN COLLISION in the true geometry: {} touches {} ({:.1} mm deep)",
+            c.link,
+            c.obstacle,
+            c.depth_m * 1e3
+        );
+    }
+    let points = covering_points(&s.collision, s.arm.tolerance, s.arm.margin);
+    println!(
+        "planning model {} (the scenario's; a [planners.<name>] may choose another)",
+        s.arm.model.as_str()
+    );
+    println!(
+        "  arm: {} spheres covering the links within {:.1} mm (worst excess {:.1} mm){}",
+        points.len(),
+        s.arm.tolerance * 1e3,
+        arm_excess(&s, &points) * 1e3,
+        if s.arm.margin > 0.0 {
+            format!(", grown by {:.1} mm", s.arm.margin * 1e3)
+        } else {
+            String::new()
+        }
+    );
+    for (n, c) in &s.configs {
+        println!(
+            "  configuration {n}: {} in the {} model",
+            c.algorithm,
+            c.model.unwrap_or(s.arm.model).as_str()
+        );
+    }
     println!("{} obstacle(s):", s.obstacles.len());
     for o in &s.obstacles {
         let desc = match &o.shape {
@@ -165,9 +268,15 @@ pub fn run(a: InspectArgs) -> Result<Exit> {
             }
         };
         println!("  {:<12} {desc}", o.name);
+        println!(
+            "  {:<12}   spheres model: {} covering spheres, worst excess {:.1} mm",
+            "",
+            o.cover.len(),
+            cover_excess(&o.shape, &o.cover) * 1e3
+        );
         for sp in &o.envelope {
             println!(
-                "  {:<12}   envelope sphere at {} r {:.4}",
+                "  {:<12}   paper model: envelope sphere at {} r {:.4}",
                 "",
                 fmt_vec(sp.center.as_slice(), 4),
                 sp.radius

@@ -74,7 +74,7 @@ impl Exit {
 pub fn error_code(e: &Error) -> u8 {
     match e {
         Error::Input { .. }
-        | Error::UnknownPlanner(_)
+        | Error::UnknownPlanner { .. }
         | Error::DuplicatePlanner(_)
         | Error::InvalidArgument(_)
         | Error::Output { .. } => 2,
@@ -138,21 +138,10 @@ pub fn print_json(value: &serde_json::Value) -> Result<()> {
     Ok(())
 }
 
-/// Check a `--planners` list: every name known, none twice.
-pub fn planner_list(names: &[String]) -> Result<()> {
-    for (i, p) in names.iter().enumerate() {
-        if names[..i].contains(p) {
-            return Err(usage(format!(
-                "--planners: {}",
-                Error::DuplicatePlanner(p.clone())
-            )));
-        }
-        if !apf_arm::planner::AVAILABLE.contains(&p.as_str()) {
-            return Err(usage(format!(
-                "--planners: {}",
-                Error::UnknownPlanner(p.clone())
-            )));
-        }
+/// An error about the planners named by `flag`, as a usage error naming the flag.
+pub fn planner_flag(flag: &str, e: Error) -> Error {
+    match e {
+        Error::UnknownPlanner { .. } | Error::DuplicatePlanner(_) => usage(format!("{flag}: {e}")),
+        e => e,
     }
-    Ok(())
 }

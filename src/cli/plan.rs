@@ -1,12 +1,14 @@
 //! `apf-arm plan SCENARIO`: plan once (or N times for timing) and report the metrics.
 
-use super::{Exit, print_json};
+use super::{Exit, planner_flag, print_json};
 use apf_arm::error::{Error, Result};
 use apf_arm::math::fmt_vec;
 use apf_arm::planner::{self, PlanOutcome, Problem};
 use apf_arm::planning_model::PlanningModel;
 use apf_arm::record::run::{RunScene, write_run};
-use apf_arm::run::{Executed, Judge, JudgedWorld, RunExecution, execute_plan, finite, touched};
+use apf_arm::run::{
+    Executed, Judge, JudgedWorld, RunExecution, endpoint_contacts, execute_plan, finite, touched,
+};
 use apf_arm::scenario::Scenario;
 use apf_arm::sim::execute::Mode;
 use apf_arm::stats::percentile;
@@ -19,8 +21,9 @@ use std::path::PathBuf;
 pub struct PlanArgs {
     /// The scenario file (TOML).
     pub scenario: PathBuf,
-    /// The planner.
-    #[arg(long, default_value = "improved-apf", value_parser = clap::builder::PossibleValuesParser::new(planner::AVAILABLE))]
+    /// The planner: a built-in one (improved-apf, cartesian-apf, sampling-apf, numerical-apf,
+    /// genetic, rrt-connect) or a configuration of the scenario's `[planners.<name>]`.
+    #[arg(long, default_value = "improved-apf")]
     pub planner: String,
     /// Print JSON instead of a table.
     #[arg(long)]
@@ -52,8 +55,19 @@ pub struct PlanArgs {
 /// Run `plan`.
 pub fn run(a: PlanArgs) -> Result<Exit> {
     let scenario = Scenario::load(&a.scenario)?;
-    let model = PlanningModel::from_scenario(&scenario);
-    let planner = planner::from_scenario(&a.planner, &scenario)?;
+    let planner =
+        planner::from_scenario(&a.planner, &scenario).map_err(|e| planner_flag("--planner", e))?;
+    let model = PlanningModel::for_planner(&scenario, &scenario.obstacles, planner.as_ref());
+    // the start and the goal must be clear in the true geometry, whatever the model says
+    if let Some((which, c)) = endpoint_contacts(&scenario)?.into_iter().next() {
+        eprintln!(
+            "error: the {which} is in collision in the true geometry: {} touches {} ({:.1} mm deep)",
+            c.link,
+            c.obstacle,
+            c.depth_m * 1e3
+        );
+        return Ok(Exit::Failed);
+    }
     let problem = Problem {
         model: &model,
         start: scenario.start.q,

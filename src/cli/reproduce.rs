@@ -2,7 +2,7 @@
 //! side, the paper's tables beside ours; with `--out DIR` a report (report.md, results.json,
 //! PNG figures) and with `--mcap` one MCAP log per experiment and planner.
 
-use super::{Exit, print_json, usage};
+use super::{Exit, planner_flag, print_json, usage};
 use apf_arm::error::Result;
 use apf_arm::output::{ensure_dir, write_atomic};
 use apf_arm::planner::{self, PlanStatus, Planner};
@@ -46,7 +46,7 @@ pub struct ReproduceArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Planners to run, comma-separated (default: all).
-    #[arg(long, value_delimiter = ',', value_parser = clap::builder::PossibleValuesParser::new(planner::AVAILABLE))]
+    #[arg(long, value_delimiter = ',')]
     pub planners: Option<Vec<String>>,
     /// Directory holding sphere.toml and beam.toml (default: ./scenarios, else the
     /// scenarios of the source tree this binary was built from).
@@ -115,7 +115,9 @@ pub fn run(a: ReproduceArgs) -> Result<Exit> {
         let scenario = Scenario::load(&dir.join(e.scenario_file()))?;
         let planners = names
             .iter()
-            .map(|n| planner::from_scenario(n, &scenario))
+            .map(|n| {
+                planner::from_scenario(n, &scenario).map_err(|e| planner_flag("--planners", e))
+            })
             .collect::<Result<Vec<Box<dyn Planner>>>>()?;
         loaded.push((*e, scenario, planners));
     }

@@ -3,7 +3,7 @@
 //! [`apf_arm::study::runner::run`]; this file parses, shows progress, handles Ctrl-C and
 //! prints.
 
-use super::{Exit, planner_list, print_json, usage};
+use super::{Exit, planner_flag, print_json, usage};
 use apf_arm::error::Result;
 use apf_arm::study::runner::{
     CancelToken, Observer, RunOptions, Start, StudyOutput, StudySettings, run as run_study,
@@ -150,7 +150,6 @@ pub fn run(a: StudyArgs) -> Result<Exit> {
     if settings.mcap != trial::McapMode::None && out.is_none() {
         return Err(usage("--mcap needs --out DIR"));
     }
-    planner_list(&settings.planners)?;
     let cancel = CancelToken::new();
     let on_interrupt = cancel.clone();
     let _ = ctrlc::set_handler(move || {
@@ -184,7 +183,7 @@ pub fn run(a: StudyArgs) -> Result<Exit> {
     };
     let output = run_study(&settings, &options, &mut progress);
     progress.bar.finish_and_clear();
-    let summary = match output? {
+    let summary = match output.map_err(|e| planner_flag("--planners", e))? {
         StudyOutput::Interrupted { finished, total } => {
             match &out {
                 Some(dir) => eprintln!(

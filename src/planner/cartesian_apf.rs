@@ -61,6 +61,8 @@ pub struct CartesianApfParams {
     pub d0: f64,
     /// Floor on distances in the repulsive term, m.
     pub d_min: f64,
+    /// Influence distance of the floor, m (planning models with a floor only).
+    pub floor_d0: f64,
     /// Clamp on |v_rep|, m/s.
     pub v_rep_max: f64,
     /// Thickness `r2` of the tool point, m (absent: that of the planning model's arm point
@@ -100,6 +102,7 @@ impl Default for CartesianApfParams {
             k: 2e-6,
             d0: 0.1,
             d_min: 1e-3,
+            floor_d0: 0.05,
             v_rep_max: 0.2,
             tool_thickness: None,
             k_rot: 4.0,
@@ -127,6 +130,7 @@ impl CheckParams for CartesianApfParams {
         non_negative("k", self.k)?;
         positive("d0", self.d0)?;
         positive("d_min", self.d_min)?;
+        positive("floor_d0", self.floor_d0)?;
         positive_or_inf("v_rep_max", self.v_rep_max)?;
         if let Some(t) = self.tool_thickness {
             non_negative("tool_thickness", t)?;
@@ -205,8 +209,13 @@ fn arm_clearance(model: &PlanningModel, scratch: &FieldScratch) -> Option<(f64, 
     let mut worst: Option<(f64, usize)> = None;
     for (i, pt) in model.points.iter().enumerate() {
         let p = (scratch.kin.x_wl[pt.link] * nalgebra::Point3::from(pt.p_l)).coords;
-        for s in &model.spheres {
-            let c = (p - s.center).norm() - s.radius - pt.radius;
+        let floor = model.floor.map(|z0| p.z - z0 - pt.radius);
+        for c in model
+            .spheres
+            .iter()
+            .map(|s| (p - s.center).norm() - s.radius - pt.radius)
+            .chain(floor)
+        {
             if c < 0.0 && worst.is_none_or(|w| c < w.0) {
                 worst = Some((c, i));
             }
@@ -249,11 +258,20 @@ fn repulsion(model: &PlanningModel, p: &CartesianApfParams, x: &Vec3, r2: f64) -
             v += gain * field::away_from(x, &model.spheres[j].center, dist_c);
         }
     }
+    // the floor, straight up, within its own influence distance
+    if let Some(z0) = model.floor {
+        let d = x.z - z0 - r2;
+        if d <= p.floor_d0 {
+            active = true;
+            let (_, gain) = field::repulsive_term(p.k, d, p.d_min, 1.0 / p.floor_d0);
+            v += gain * Vec3::z();
+        }
+    }
     (v, active)
 }
 
 impl Planner for CartesianApf {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         Self::NAME
     }
 

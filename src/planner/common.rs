@@ -115,17 +115,8 @@ pub fn check_endpoints(
     scratch: &mut FieldScratch,
 ) -> Option<(PlanStatus, String)> {
     let m = problem.model;
-    if !crate::math::all_finite(problem.start.as_slice()) || !m.within_limits(&problem.start) {
-        return Some((
-            PlanStatus::InvalidStart,
-            "start outside the joint limits".into(),
-        ));
-    }
-    if !crate::math::all_finite(problem.goal.as_slice()) || !m.within_limits(&problem.goal) {
-        return Some((
-            PlanStatus::InvalidGoal,
-            "goal outside the joint limits".into(),
-        ));
+    if let Some(bad) = check_limits(problem) {
+        return Some(bad);
     }
     let c = field::clearance(m, &problem.start, scratch);
     if c < 0.0 {
@@ -139,6 +130,25 @@ pub fn check_endpoints(
         return Some((
             PlanStatus::InvalidGoal,
             format!("goal inside an envelope sphere ({:.1} mm)", c * 1e3),
+        ));
+    }
+    None
+}
+
+/// The endpoints are finite and within the joint limits (for planners that check the rest
+/// of their validity in the true geometry).
+pub fn check_limits(problem: &Problem) -> Option<(PlanStatus, String)> {
+    let m = problem.model;
+    if !crate::math::all_finite(problem.start.as_slice()) || !m.within_limits(&problem.start) {
+        return Some((
+            PlanStatus::InvalidStart,
+            "start outside the joint limits".into(),
+        ));
+    }
+    if !crate::math::all_finite(problem.goal.as_slice()) || !m.within_limits(&problem.goal) {
+        return Some((
+            PlanStatus::InvalidGoal,
+            "goal outside the joint limits".into(),
         ));
     }
     None

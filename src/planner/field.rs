@@ -39,6 +39,10 @@ pub struct FieldParams {
     /// Joint-space radius about the goal inside which the repulsion fades out, rad (0: off,
     /// the paper's field). For goals inside an obstacle's influence.
     pub goal_fade: f64,
+    /// Influence distance of the floor, m (planning models with a floor only). Smaller than
+    /// `d0` by default (0.05 m), so that picks and places just above the floor (a conveyor's
+    /// 0.1 m) sit outside its influence and the goal stays a minimum of the field.
+    pub floor_d0: f64,
 }
 
 impl Default for FieldParams {
@@ -49,6 +53,7 @@ impl Default for FieldParams {
             d0: 0.1,
             d_min: 1e-3,
             goal_fade: 0.0,
+            floor_d0: 0.05,
         }
     }
 }
@@ -61,6 +66,7 @@ impl CheckParams for FieldParams {
         positive("d0", self.d0)?;
         positive("d_min", self.d_min)?;
         non_negative("goal_fade", self.goal_fade)?;
+        positive("floor_d0", self.floor_d0)?;
         if self.d_min >= self.d0 {
             return Err(ParamError::new(
                 "d_min",
@@ -169,7 +175,9 @@ pub(crate) fn away_from(p: &Vec3, c: &Vec3, dist_c: f64) -> Vec3 {
 /// A (sphere index, signed distance, distance to the centre) triple.
 pub(crate) type Term = (usize, f64, f64);
 
-/// The nearest sphere of obstacle `o` to point `p` and its nearer neighbour in the series.
+/// The nearest sphere of obstacle `o` to point `p` (signed distance `|p - c| - r - r2`) and
+/// the nearest of that sphere's neighbours ([`PlanningModel::neighbours`]: in a series the
+/// spheres before and after it, in a covering the spheres that overlap it).
 #[inline]
 pub(crate) fn nearest_pair(
     model: &PlanningModel,
@@ -179,7 +187,7 @@ pub(crate) fn nearest_pair(
 ) -> (Term, Option<Term>) {
     let range = model.obstacles[o].spheres.clone();
     let mut best = (range.start, f64::INFINITY, 0.0);
-    for j in range.clone() {
+    for j in range {
         let s = &model.spheres[j];
         let dist_c = (p - s.center).norm();
         let d = dist_c - s.radius - r2;
@@ -188,17 +196,23 @@ pub(crate) fn nearest_pair(
         }
     }
     let mut adj: Option<Term> = None;
-    for j in [best.0.wrapping_sub(1), best.0 + 1] {
-        if j >= range.start && j < range.end {
-            let s = &model.spheres[j];
-            let dist_c = (p - s.center).norm();
-            let d = dist_c - s.radius - r2;
-            if adj.is_none_or(|a| d < a.1) {
-                adj = Some((j, d, dist_c));
-            }
+    for &j in &model.neighbours[best.0] {
+        let s = &model.spheres[j];
+        let dist_c = (p - s.center).norm();
+        let d = dist_c - s.radius - r2;
+        if adj.is_none_or(|a| d < a.1) {
+            adj = Some((j, d, dist_c));
         }
     }
     (best, adj)
+}
+
+/// A lower bound on the distance from an arm sphere at `p` (radius `r2`) to obstacle `o`'s
+/// envelope: the distance to the sphere enclosing it.
+#[inline]
+fn obstacle_bound(model: &PlanningModel, o: usize, p: &Vec3, r2: f64) -> f64 {
+    let e = &model.obstacles[o].enclosing;
+    (p - e.center).norm() - e.radius - r2
 }
 
 /// Evaluate the field at `q`: potentials, the attractive force, and (when `forces`) the
@@ -223,18 +237,33 @@ pub fn evaluate(
     let mut active_terms = 0;
     let inv_d0 = 1.0 / params.d0;
     for (i, pt) in model.points.iter().enumerate() {
-        let p = scratch.kin.x_wl[pt.link] * nalgebra::Point3::from(pt.p_l);
-        let p = p.coords;
-        scratch.points_w[i] = p;
+        scratch.points_w[i] = (scratch.kin.x_wl[pt.link] * nalgebra::Point3::from(pt.p_l)).coords;
         scratch.point_force[i] = Vec3::zeros();
-        let mut cart = Vec3::zeros();
-        let mut point_f = Joints::zeros();
-        let mut have_jac = false;
+    }
+    for g in &model.groups {
+        let x = &scratch.kin.x_wl[g.link];
+        let c = (x * nalgebra::Point3::from(g.bound_center)).coords;
+        let mut group_f = Joints::zeros();
+        let mut acted = false;
         for o in 0..model.obstacles.len() {
             if model.obstacles[o].spheres.is_empty() {
                 continue;
             }
-            let (best, adj) = nearest_pair(model, o, &p, pt.radius);
+            // an obstacle out of reach (beyond d0) that cannot be the nearest either
+            let bound = obstacle_bound(model, o, &c, g.bound_radius);
+            if bound > params.d0 && nearest.is_some_and(|n| bound >= n.distance) {
+                continue;
+            }
+            // the group's point nearest to the obstacle, and its pair of spheres
+            let mut act: Option<(usize, Term, Option<Term>)> = None;
+            for i in g.points.clone() {
+                let (best, adj) =
+                    nearest_pair(model, o, &scratch.points_w[i], model.points[i].radius);
+                if act.is_none_or(|a| best.1 < a.1.1) {
+                    act = Some((i, best, adj));
+                }
+            }
+            let Some((i, best, adj)) = act else { continue };
             if nearest.is_none_or(|n| best.1 < n.distance) {
                 nearest = Some(Nearest {
                     distance: best.1,
@@ -243,6 +272,8 @@ pub fn evaluate(
                     obstacle: o,
                 });
             }
+            let p = scratch.points_w[i];
+            let mut have_jac = false;
             for (j, d, dist_c) in std::iter::once(best).chain(adj) {
                 if d > params.d0 {
                     continue;
@@ -252,24 +283,50 @@ pub fn evaluate(
                 u_rep += 0.5 * params.k * t * t;
                 if forces {
                     let dir = away_from(&p, &model.spheres[j].center, dist_c);
-                    cart += mag * dir;
+                    scratch.point_force[i] += mag * dir;
                     if !have_jac {
-                        point_jacobian(&model.robot, &scratch.kin, pt.link, &p, &mut scratch.jac);
+                        point_jacobian(&model.robot, &scratch.kin, g.link, &p, &mut scratch.jac);
                         have_jac = true;
                     }
-                    point_f += scratch.jac.transpose() * (mag * dir);
+                    group_f += scratch.jac.transpose() * (mag * dir);
+                    acted = true;
                 }
             }
         }
-        if forces && have_jac {
-            let n = point_f.norm();
+        if let Some(z0) = model.floor
+            && c.z - g.bound_radius - z0 <= params.floor_d0
+        {
+            // the group's lowest point
+            let lowest = g.points.clone().min_by(|&a, &b| {
+                let h = |i: usize| scratch.points_w[i].z - model.points[i].radius;
+                h(a).total_cmp(&h(b))
+            });
+            if let Some(i) = lowest {
+                let p = scratch.points_w[i];
+                let d = p.z - z0 - model.points[i].radius;
+                if d <= params.floor_d0 {
+                    active_terms += 1;
+                    let (t, mag) = repulsive_term(params.k, d, params.d_min, 1.0 / params.floor_d0);
+                    u_rep += 0.5 * params.k * t * t;
+                    if forces {
+                        scratch.point_force[i] += mag * Vec3::z();
+                        point_jacobian(&model.robot, &scratch.kin, g.link, &p, &mut scratch.jac);
+                        group_f += scratch.jac.transpose() * (mag * Vec3::z());
+                        acted = true;
+                    }
+                }
+            }
+        }
+        if forces && acted {
+            let n = group_f.norm();
             if n > f_rep_max && n > 0.0 {
                 let s = f_rep_max / n;
-                point_f *= s;
-                cart *= s;
+                group_f *= s;
+                for i in g.points.clone() {
+                    scratch.point_force[i] *= s;
+                }
             }
-            scratch.point_force[i] = cart;
-            f_rep += point_f;
+            f_rep += group_f;
         }
     }
     if params.goal_fade > 0.0 {
@@ -340,16 +397,35 @@ pub fn potential(
     evaluate(model, params, q, goal, scratch, false, f64::INFINITY).u()
 }
 
-/// Minimum signed distance between the arm points and the envelope spheres at `q` (m;
-/// negative inside), without the influence cut-off. Infinity without obstacles.
+/// Minimum signed distance between the arm points and the envelope spheres, and the floor
+/// when the model has one, at `q` (m; negative inside), without the influence cut-off.
+/// Infinity without obstacles or floor. The arm's own pairs are not included (see
+/// [`self_clearance`]).
 pub fn clearance(model: &PlanningModel, q: &Joints, scratch: &mut FieldScratch) -> f64 {
     forward_kinematics(&model.robot, &mut scratch.kin, q);
     let mut best = f64::INFINITY;
-    for pt in &model.points {
+    for (i, pt) in model.points.iter().enumerate() {
         let p = (scratch.kin.x_wl[pt.link] * nalgebra::Point3::from(pt.p_l)).coords;
+        scratch.points_w[i] = p;
         for s in &model.spheres {
             best = best.min((p - s.center).norm() - s.radius - pt.radius);
         }
+        if let Some(z0) = model.floor {
+            best = best.min(p.z - z0 - pt.radius);
+        }
+    }
+    best
+}
+
+/// Minimum distance between the arm spheres of the model's self pairs at the configuration
+/// of the last [`clearance`] call (m; negative when they overlap; infinity without pairs).
+pub fn self_clearance(model: &PlanningModel, scratch: &FieldScratch) -> f64 {
+    let mut best = f64::INFINITY;
+    for &(a, b) in &model.self_pairs {
+        let d = (scratch.points_w[a] - scratch.points_w[b]).norm()
+            - model.points[a].radius
+            - model.points[b].radius;
+        best = best.min(d);
     }
     best
 }

@@ -36,17 +36,18 @@
 //!   per child), elite 2: textbook real-coded GA values;
 //! - `t1 = t2 = 1 s`, `max_velocity` 3 rad/s: only `v_v * t` shapes the path.
 //!
-//! Status: `Reached` when the best individual's sampled path is collision-free in the sphere
-//! model: every consecutive pair of samples passes the motion check of
-//! [`ValidityChecker`] (clearance >= 0, every `check_resolution` rad). Otherwise
+//! Status: `Reached` when the best individual's sampled path is valid: every consecutive pair
+//! of samples passes the motion check of [`ValidityChecker`] (clearance >= `margin`, every
+//! `check_resolution` rad) in the true geometry (`checker = "exact"`, the default) or in the
+//! planning model (`checker = "model"`). Otherwise
 //! `IterationLimit` when the run ended at `generations`, `LocalMinimum` when it ended early by
 //! stagnation. Counting: `iterations` = generations run, `field_evaluations` = validity
 //! checks (clearance calls). The returned path is the best individual's sampled path (start
 //! and goal exact).
 
-use super::common::check_endpoints;
+use super::common::{check_endpoints, check_limits};
 use super::registry::Registered;
-use super::validity::ValidityChecker;
+use super::validity::{Checker, ValidityChecker};
 use super::{PlanOutcome, PlanStats, PlanStatus, Planner, Problem};
 use crate::math::{DOF, Joints};
 use crate::params::{CheckParams, CheckResult, ParamError, non_negative, positive};
@@ -105,6 +106,13 @@ pub struct GeneticParams {
     pub tool_weight: f64,
     /// Resolution of the final motion check of the best path, rad of the largest joint move.
     pub check_resolution: f64,
+    /// What the final check of the best path is made against: `"exact"` (default: the true
+    /// geometry, certified between samples) or `"model"` (the planning model's spheres). The
+    /// fitness always takes the model's clearances (some 4e5 per plan).
+    pub checker: Checker,
+    /// Clearance the final check requires, m (default: 10 mm exact, 0 in the model; see
+    /// [`Checker::default_margin`]).
+    pub margin: Option<f64>,
 }
 
 impl Default for GeneticParams {
@@ -130,6 +138,8 @@ impl Default for GeneticParams {
             penalty_margin: 0.01,
             tool_weight: 0.0,
             check_resolution: 0.02,
+            checker: Checker::Exact,
+            margin: None,
         }
     }
 }
@@ -178,6 +188,9 @@ impl CheckParams for GeneticParams {
         non_negative("penalty_margin", self.penalty_margin)?;
         non_negative("tool_weight", self.tool_weight)?;
         positive("check_resolution", self.check_resolution)?;
+        if let Some(m) = self.margin {
+            non_negative("margin", m)?;
+        }
         Ok(())
     }
 }
@@ -320,7 +333,7 @@ impl Genetic {
 }
 
 impl Planner for Genetic {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         Self::NAME
     }
 
@@ -338,7 +351,11 @@ impl Planner for Genetic {
             PlanOutcome::finished(t0, status, path, stats, None, message)
         };
         let mut scratch = super::field::FieldScratch::new(m);
-        if let Some((status, msg)) = check_endpoints(problem, &mut scratch) {
+        let endpoints = match p.checker {
+            Checker::Model => check_endpoints(problem, &mut scratch),
+            Checker::Exact => check_limits(problem),
+        };
+        if let Some((status, msg)) = endpoints {
             return finish(status, vec![start], stats, Some(msg));
         }
         let mut checker = ValidityChecker::new(m, 0.0, p.check_resolution);
@@ -433,7 +450,17 @@ impl Planner for Genetic {
             .unwrap_or(0);
         let mut path = Vec::with_capacity(2 * p.samples_per_segment + 1);
         sample_path(m, p, &start, &goal, &pop[best], &mut path);
-        let valid = path.windows(2).all(|w| checker.motion_valid(&w[0], &w[1]));
+        let margin = p.margin.unwrap_or(p.checker.default_margin());
+        let valid = match ValidityChecker::of_kind(p.checker, m, margin, p.check_resolution) {
+            Some(mut last) => {
+                // the model's own start check is check_endpoints'; the true geometry's is here
+                let ok = (p.checker == Checker::Model || last.is_valid(&start))
+                    && path.windows(2).all(|w| last.motion_valid(&w[0], &w[1]));
+                checker.checks += last.checks;
+                ok
+            }
+            None => false,
+        };
         stats.field_evaluations = checker.checks;
         let (status, message) = if valid {
             (PlanStatus::Reached, None)

@@ -368,7 +368,7 @@ pub(super) fn descend(
 }
 
 impl Planner for ImprovedApf {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         Self::NAME
     }
 

@@ -208,8 +208,13 @@ impl PlanOutcome {
 
 /// A motion planner over the planning model.
 pub trait Planner: Send + Sync {
-    /// Its name (as in `[planner.<name>]` and `--planner`).
-    fn name(&self) -> &'static str;
+    /// Its name (as in `[planner.<name>]`, `[planners.<name>]` and `--planner`).
+    fn name(&self) -> &str;
+    /// The planning model it plans in, when it names one (a configuration's `model`);
+    /// `None`: the scenario's (`[arm] model`).
+    fn model(&self) -> Option<crate::planning_model::ModelKind> {
+        None
+    }
     /// Plan from `problem.start` to `problem.goal`.
     fn plan(&self, problem: &Problem) -> PlanOutcome;
     /// Its parameters, as JSON (for reports and logs).
@@ -219,12 +224,82 @@ pub trait Planner: Send + Sync {
 /// The planners this build provides, by name (from [`registry::PLANNERS`]).
 pub const AVAILABLE: [&str; registry::PLANNERS.len()] = registry::NAMES;
 
-/// Build the planner `name` with the parameters of the scenario's `[planner.<name>]` table.
+/// Build the planner `name`: a configuration of the scenario (`[planners.<name>]`: an
+/// algorithm with its parameters and a planning model), or a built-in planner with the
+/// parameters of the scenario's `[planner.<name>]` table.
 pub fn from_scenario(
     name: &str,
     scenario: &crate::scenario::Scenario,
 ) -> crate::Result<Box<dyn Planner>> {
-    registry::build_named(name, &scenario.file, scenario.planners.get(name))
+    match scenario.configs.get(name) {
+        Some(c) => Ok(Box::new(Configured {
+            name: name.to_string(),
+            model: c.model,
+            inner: registry::build_named(
+                &c.algorithm,
+                &scenario.file,
+                &format!("planners.{name}"),
+                Some(&c.table),
+            )?,
+        })),
+        None => registry::build_named(
+            name,
+            &scenario.file,
+            &format!("planner.{name}"),
+            scenario.planners.get(name),
+        )
+        .map_err(|e| match e {
+            crate::Error::UnknownPlanner { name, .. } => crate::Error::UnknownPlanner {
+                name,
+                available: names(scenario),
+            },
+            e => e,
+        }),
+    }
+}
+
+/// The planners a scenario can name: the built-in ones, then its configurations.
+pub fn names(scenario: &crate::scenario::Scenario) -> Vec<String> {
+    AVAILABLE
+        .iter()
+        .map(|s| s.to_string())
+        .chain(scenario.configs.keys().cloned())
+        .collect()
+}
+
+/// A named configuration of a built-in planner (`[planners.<name>]`).
+pub struct Configured {
+    /// The configuration's name.
+    pub name: String,
+    /// Its planning model, if it names one.
+    pub model: Option<crate::planning_model::ModelKind>,
+    /// The planner, with the configuration's parameters.
+    pub inner: Box<dyn Planner>,
+}
+
+impl Planner for Configured {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn model(&self) -> Option<crate::planning_model::ModelKind> {
+        self.model
+    }
+
+    fn plan(&self, problem: &Problem) -> PlanOutcome {
+        self.inner.plan(problem)
+    }
+
+    fn params_json(&self) -> serde_json::Value {
+        let mut v = self.inner.params_json();
+        if let Some(o) = v.as_object_mut() {
+            o.insert("algorithm".into(), self.inner.name().into());
+            if let Some(m) = self.model {
+                o.insert("model".into(), m.as_str().into());
+            }
+        }
+        v
+    }
 }
 
 #[cfg(test)]

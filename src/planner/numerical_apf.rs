@@ -139,7 +139,7 @@ fn numerical_gradient(
 }
 
 impl Planner for NumericalApf {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         Self::NAME
     }
 

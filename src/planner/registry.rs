@@ -3,7 +3,6 @@
 //!
 //! Each planner's name is its [`Registered::NAME`], written once in its own file.
 
-use super::params::parse_params;
 use super::{
     Planner, cartesian_apf::CartesianApf, genetic::Genetic, improved_apf::ImprovedApf,
     numerical_apf::NumericalApf, rrt_connect::RrtConnect, sampling_apf::SamplingApf,
@@ -22,8 +21,8 @@ pub trait Registered: Planner + Sized + 'static {
     fn with_params(params: Self::Params) -> Self;
 }
 
-/// Builds a planner from the parameter table of a file.
-type Build = fn(&Path, Option<&toml::Table>) -> Result<Box<dyn Planner>>;
+/// Builds a planner from the parameter table at a key path of a file.
+type Build = fn(&Path, &str, Option<&toml::Table>) -> Result<Box<dyn Planner>>;
 
 /// One planner of the registry.
 #[derive(Clone, Copy)]
@@ -33,11 +32,13 @@ pub struct Entry {
     build: Build,
 }
 
-fn build<P: Registered>(file: &Path, table: Option<&toml::Table>) -> Result<Box<dyn Planner>> {
-    Ok(Box::new(P::with_params(parse_params(
-        file,
-        P::NAME,
-        table,
+fn build<P: Registered>(
+    file: &Path,
+    prefix: &str,
+    table: Option<&toml::Table>,
+) -> Result<Box<dyn Planner>> {
+    Ok(Box::new(P::with_params(P::Params::from_table(
+        file, prefix, table,
     )?)))
 }
 
@@ -74,16 +75,20 @@ pub fn names() -> &'static [&'static str] {
     &NAMES
 }
 
-/// Build the planner `name` with the parameters of `table` (from `file`; errors name
-/// `planner.<name>.<key>`), or [`Error::UnknownPlanner`].
+/// Build the built-in planner `name` with the parameters of `table`, the table at key path
+/// `prefix` of `file` (errors name `<prefix>.<key>`), or [`Error::UnknownPlanner`].
 pub fn build_named(
     name: &str,
     file: &Path,
+    prefix: &str,
     table: Option<&toml::Table>,
 ) -> Result<Box<dyn Planner>> {
     let e = PLANNERS
         .iter()
         .find(|e| e.name == name)
-        .ok_or_else(|| Error::UnknownPlanner(name.to_string()))?;
-    (e.build)(file, table)
+        .ok_or_else(|| Error::UnknownPlanner {
+            name: name.to_string(),
+            available: NAMES.iter().map(|s| s.to_string()).collect(),
+        })?;
+    (e.build)(file, prefix, table)
 }

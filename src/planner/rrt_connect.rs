@@ -7,9 +7,11 @@
 //! state (repeated steps toward it until it is reached or a step is invalid). Then the trees
 //! swap roles. When a connection succeeds the two branches make the path.
 //!
-//! Validity is the sphere model's ([`ValidityChecker`]): a state is valid iff
-//! `clearance >= margin`; a step is valid iff its states every `resolution` rad of the largest
-//! joint move are. The path is then shortened by `shortcut_attempts` random shortcuts (two
+//! Validity ([`ValidityChecker`]) is checked in the true geometry (`checker = "exact"`, the
+//! default, as MoveIt validates OMPL's plans) or in the planning model's spheres
+//! (`checker = "model"`): a state is valid iff `clearance >= margin`; a step is valid iff its
+//! states every `resolution` rad of the largest joint move are (and, exact, the certified
+//! continuous check finds no contact along it). The path is then shortened by `shortcut_attempts` random shortcuts (two
 //! waypoints drawn at random, the path between them replaced by the straight motion when that
 //! motion is valid) and, with `interpolate`, re-interpolated so that consecutive waypoints are
 //! at most `range` apart.
@@ -21,9 +23,9 @@
 //! the goal exactly); otherwise `IterationLimit`, with the path from the start to the start
 //! tree's state nearest to the goal. Units: rad, m.
 
-use super::common::check_endpoints;
+use super::common::{check_endpoints, check_limits};
 use super::registry::Registered;
-use super::validity::ValidityChecker;
+use super::validity::{Checker, ValidityChecker};
 use super::{PlanOutcome, PlanStats, PlanStatus, Planner, Problem};
 use crate::math::{DOF, Joints};
 use crate::params::{CheckParams, CheckResult, ParamError, at_least_one, non_negative, positive};
@@ -42,8 +44,12 @@ pub struct RrtConnectParams {
     pub goal_bias: f64,
     /// Cap on extend iterations.
     pub max_iterations: usize,
-    /// Required clearance of a valid state, m.
-    pub margin: f64,
+    /// What validity is checked against: `"exact"` (default: the true geometry, certified
+    /// between states) or `"model"` (the planning model's spheres).
+    pub checker: Checker,
+    /// Required clearance of a valid state, m (default: 10 mm exact, 0 in the model; see
+    /// [`Checker::default_margin`]).
+    pub margin: Option<f64>,
     /// Motion-check resolution, rad of the largest joint move.
     pub resolution: f64,
     /// Random shortcut attempts after a path is found (0: none).
@@ -58,7 +64,8 @@ impl Default for RrtConnectParams {
             range: 0.3,
             goal_bias: 0.05,
             max_iterations: 10_000,
-            margin: 0.0,
+            checker: Checker::Exact,
+            margin: None,
             resolution: 0.02,
             shortcut_attempts: 100,
             interpolate: true,
@@ -78,7 +85,9 @@ impl CheckParams for RrtConnectParams {
             ));
         }
         at_least_one("max_iterations", self.max_iterations)?;
-        non_negative("margin", self.margin)?;
+        if let Some(m) = self.margin {
+            non_negative("margin", m)?;
+        }
         positive("resolution", self.resolution)?;
         Ok(())
     }
@@ -218,7 +227,7 @@ impl RrtConnect {
 }
 
 impl Planner for RrtConnect {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         Self::NAME
     }
 
@@ -236,17 +245,33 @@ impl Planner for RrtConnect {
             PlanOutcome::finished(t0, status, path, stats, None, message)
         };
         let mut scratch = super::field::FieldScratch::new(m);
-        if let Some((status, msg)) = check_endpoints(problem, &mut scratch) {
+        let endpoints = match p.checker {
+            Checker::Model => check_endpoints(problem, &mut scratch),
+            Checker::Exact => check_limits(problem),
+        };
+        if let Some((status, msg)) = endpoints {
             return finish(status, vec![start], stats, Some(msg));
         }
-        let mut checker = ValidityChecker::new(m, p.margin, p.resolution);
+        let margin = p.margin.unwrap_or(p.checker.default_margin());
+        let Some(mut checker) = ValidityChecker::of_kind(p.checker, m, margin, p.resolution) else {
+            return finish(
+                PlanStatus::InvalidStart,
+                vec![start],
+                stats,
+                Some("checker = \"exact\" needs the true world, which this model lacks".into()),
+            );
+        };
+        let where_ = match p.checker {
+            Checker::Exact => "in the true geometry",
+            Checker::Model => "in the planning model",
+        };
         if !checker.is_valid(&start) {
             stats.field_evaluations = checker.checks;
             return finish(
                 PlanStatus::InvalidStart,
                 vec![start],
                 stats,
-                Some(format!("start closer than the margin {} m", p.margin)),
+                Some(format!("start closer than the margin {margin} m {where_}")),
             );
         }
         if !checker.is_valid(&goal) {
@@ -255,7 +280,7 @@ impl Planner for RrtConnect {
                 PlanStatus::InvalidGoal,
                 vec![start],
                 stats,
-                Some(format!("goal closer than the margin {} m", p.margin)),
+                Some(format!("goal closer than the margin {margin} m {where_}")),
             );
         }
         let mut rng = ChaCha8Rng::seed_from_u64(problem.seed);

@@ -115,7 +115,7 @@ fn offset(mut c: usize, h: f64) -> Joints {
 const CENTRE: usize = (CANDIDATES - 1) / 2;
 
 impl Planner for SamplingApf {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         Self::NAME
     }
 

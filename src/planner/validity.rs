@@ -1,17 +1,54 @@
-//! State and motion validity over the planning model's sphere model, for the sampling-based
-//! and evolutionary baselines (RRT-Connect, the genetic algorithm).
+//! State and motion validity for the sampling-based and evolutionary baselines (RRT-Connect,
+//! the genetic algorithm), in the planning model's spheres (`checker = "model"`) or in the
+//! true geometry (`checker = "exact"`).
 //!
-//! A state `q` is valid iff it lies within the joint limits and
-//! [`field::clearance`]`(q) >= margin` (m): every arm point, grown by its thickness, stays
-//! `margin` outside every envelope sphere. A motion `a -> b` (straight line in joint space) is
+//! **Model.**
+//! A state `q` is valid iff it lies within the joint limits and its clearance is at least
+//! `margin` (m): every arm point, grown by its thickness, stays `margin` outside every
+//! envelope sphere and above the floor ([`field::clearance`]), and the arm spheres of every
+//! self pair of the model stay `margin` apart ([`field::self_clearance`]). A motion `a -> b` (straight line in joint space) is
 //! valid iff the states along it are, checked every `resolution` rad of the largest joint
 //! move (`ceil(|b - a|_inf / resolution)` states after `a`, `b` included). Every clearance
 //! evaluation counts as one validity check ([`ValidityChecker::checks`]), the figure the
 //! planners report as `field_evaluations`.
+//!
+//! **Exact.** The same rules against the true geometry the executed plan is judged in: a
+//! state's clearance is the exact checker's ([`ExactChecker::check_state`]: every link shape
+//! to every obstacle, the floor and the self pairs; a state in contact has a clearance just
+//! below zero), and a motion is valid iff its states every `resolution` rad are clear by
+//! `margin` and the certified continuous check ([`ExactChecker::check`]) finds no contact
+//! anywhere along it (one more check per motion). The margin between the resolution samples
+//! is not certified, contact-freedom is.
 
 use super::field::{self, FieldScratch};
 use crate::math::Joints;
 use crate::planning_model::PlanningModel;
+use crate::sim::check::{CheckScratch, ExactChecker};
+
+/// Which geometry a validity checker checks against: `checker = "model"` or `"exact"` of
+/// `[planner.rrt-connect]` and `[planner.genetic]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Checker {
+    /// The true geometry, with the exact checker (the default).
+    #[default]
+    Exact,
+    /// The planning model's spheres.
+    Model,
+}
+
+impl Checker {
+    /// The default clearance margin of this checker (m): 10 mm in the true geometry, to keep
+    /// the executed motion clear although it tracks the plan only to within a few
+    /// milliradians (a 5 mrad tracking error moves a point 2 m of chain away from the joints
+    /// by 10 mm); 0 in the model (OMPL's default: the model's spheres already stick out).
+    pub fn default_margin(self) -> f64 {
+        match self {
+            Checker::Exact => 0.01,
+            Checker::Model => 0.0,
+        }
+    }
+}
 
 /// A validity checker with its own scratch buffers and check counter.
 #[derive(Debug, Clone)]
@@ -24,6 +61,7 @@ pub struct ValidityChecker<'a> {
     /// Clearance evaluations so far.
     pub checks: usize,
     scratch: FieldScratch,
+    exact: Option<(&'a ExactChecker, CheckScratch)>,
 }
 
 impl<'a> ValidityChecker<'a> {
@@ -35,7 +73,25 @@ impl<'a> ValidityChecker<'a> {
             resolution,
             checks: 0,
             scratch: FieldScratch::new(model),
+            exact: None,
         }
+    }
+
+    /// A checker of `kind` for `model` (the exact one checks against the model's true
+    /// world, [`PlanningModel::exact`]); `None` when `kind` is exact and the model holds no
+    /// true world.
+    pub fn of_kind(
+        kind: Checker,
+        model: &'a PlanningModel,
+        margin: f64,
+        resolution: f64,
+    ) -> Option<Self> {
+        let mut c = Self::new(model, margin, resolution);
+        if kind == Checker::Exact {
+            let world = model.exact.as_deref()?;
+            c.exact = Some((world, world.scratch()));
+        }
+        Some(c)
     }
 
     /// The model checked against.
@@ -43,20 +99,34 @@ impl<'a> ValidityChecker<'a> {
         self.model
     }
 
-    /// Clearance of `q` in the sphere model (m; negative inside an envelope); one check.
+    /// Clearance of `q` in the sphere model (m; negative inside an envelope, under the
+    /// floor or with a self pair overlapping); one check.
     #[inline]
     pub fn clearance(&mut self, q: &Joints) -> f64 {
         self.checks += 1;
-        field::clearance(self.model, q, &mut self.scratch)
+        if let Some((world, scratch)) = self.exact.as_mut() {
+            let c = world.check_state(q, scratch);
+            if c.collision {
+                return -f64::MIN_POSITIVE;
+            }
+            return c
+                .min_clearance_m
+                .min(c.min_floor_clearance_m)
+                .min(c.min_self_clearance_m);
+        }
+        let c = field::clearance(self.model, q, &mut self.scratch);
+        c.min(field::self_clearance(self.model, &self.scratch))
     }
 
     /// World position of the tool origin at the state of the last [`Self::clearance`] call
     /// (m; no new kinematics).
     #[inline]
     pub fn last_tool_position(&self) -> crate::math::Vec3 {
-        self.scratch.kin.x_wl[self.model.robot.tool_link]
-            .translation
-            .vector
+        let kin = match &self.exact {
+            Some((_, scratch)) => scratch.kinematics(),
+            None => &self.scratch.kin,
+        };
+        kin.x_wl[self.model.robot.tool_link].translation.vector
     }
 
     /// `true` when `q` is within the joint limits and clear by `margin`; one check for a
@@ -77,6 +147,15 @@ impl<'a> ValidityChecker<'a> {
     pub fn motion_valid(&mut self, a: &Joints, b: &Joints) -> bool {
         let n = self.motion_steps(a, b);
         let d = b - a;
-        (1..=n).all(|s| self.is_valid(&(a + d * (s as f64 / n as f64))))
+        if !(1..=n).all(|s| self.is_valid(&(a + d * (s as f64 / n as f64)))) {
+            return false;
+        }
+        match &self.exact {
+            Some((world, _)) => {
+                self.checks += 1;
+                !world.check(&[(0.0, *a), (1.0, *b)]).collision
+            }
+            None => true,
+        }
     }
 }

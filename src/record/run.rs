@@ -36,7 +36,7 @@ pub fn log_run(rec: &mut Recorder, scene: RunScene, run: &Run) -> Result<()> {
     rec.log_setup(
         scene.scenario,
         scene.model,
-        run.planner,
+        &run.planner,
         &run.params,
         run.seed,
         scene.trial,

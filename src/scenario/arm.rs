@@ -3,9 +3,10 @@
 
 use super::checks::{Check, MAX_LINK_POINTS};
 use super::raw::{ArmPointSpec, ArmSpec};
-use super::{ArmPointSetting, ArmSettings};
+use super::{ArmPointSetting, ArmSettings, DEFAULT_TOLERANCE};
 use crate::error::Result;
 use crate::math::Vec3;
+use crate::planning_model::ModelKind;
 use crate::robot::RobotModel;
 
 pub(super) fn resolve_arm(
@@ -15,6 +16,34 @@ pub(super) fn resolve_arm(
 ) -> Result<ArmSettings> {
     let Some(spec) = spec else {
         return Ok(ArmSettings::default());
+    };
+    let model = spec.model.unwrap_or(ModelKind::Spheres);
+    // keys of one model only
+    let only = |key: &str, present: bool, m: ModelKind| -> Result<()> {
+        if present && model != m {
+            return Err(ck.err(
+                &format!("arm.{key}"),
+                format!(
+                    "only with model = \"{}\" (this file's arm model is \"{}\")",
+                    m.as_str(),
+                    model.as_str()
+                ),
+            ));
+        }
+        Ok(())
+    };
+    only("tolerance", spec.tolerance.is_some(), ModelKind::Spheres)?;
+    only("margin", spec.margin.is_some(), ModelKind::Spheres)?;
+    only("link_points", spec.link_points.is_some(), ModelKind::Paper)?;
+    only("thickness", spec.thickness.is_some(), ModelKind::Paper)?;
+    only("points", spec.points.is_some(), ModelKind::Paper)?;
+    let tolerance = match spec.tolerance {
+        Some(t) => ck.positive("arm.tolerance", t)? * ck.scale,
+        None => DEFAULT_TOLERANCE,
+    };
+    let margin = match spec.margin {
+        Some(m) => ck.non_negative("arm.margin", m)? * ck.scale,
+        None => 0.0,
     };
     let thickness = match spec.thickness {
         Some(t) => Some(ck.positive("arm.thickness", t)? * ck.scale),
@@ -64,6 +93,9 @@ pub(super) fn resolve_arm(
         ));
     }
     Ok(ArmSettings {
+        model,
+        tolerance,
+        margin,
         link_points: spec.link_points,
         thickness,
         points,

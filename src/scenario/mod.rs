@@ -37,6 +37,7 @@
 
 mod arm;
 mod checks;
+mod configs;
 mod endpoints;
 mod obstacles;
 mod randomize;
@@ -52,6 +53,7 @@ pub use raw::{
 
 use arm::resolve_arm;
 use checks::Check;
+use configs::resolve_configs;
 use endpoints::resolve_endpoint;
 use obstacles::{check_clear_of_base, resolve_obstacle};
 use randomize::resolve_randomize;
@@ -59,9 +61,11 @@ use randomize::resolve_randomize;
 use crate::envelope::Sphere;
 use crate::error::{Error, Result};
 use crate::math::{Iso3, Joints, Vec3};
+use crate::planning_model::ModelKind;
 use crate::robot::ik::IkSolver;
 use crate::robot::{RobotModel, urdf};
 use crate::scene::Obstacle;
+use crate::sim::check::RobotCollisionModel;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -129,8 +133,15 @@ pub struct ArmPointSetting {
 }
 
 /// The arm's planning-model settings, in SI.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ArmSettings {
+    /// Which planning model (the scenario's default; a planner configuration may choose
+    /// another).
+    pub model: ModelKind,
+    /// Spheres model: how far the arm spheres may stick out beyond the link shapes (m).
+    pub tolerance: f64,
+    /// Spheres model: added to every arm sphere's radius (m).
+    pub margin: f64,
     /// Extra points per segment.
     pub link_points: Option<usize>,
     /// Thickness for every point (m).
@@ -139,6 +150,36 @@ pub struct ArmSettings {
     pub points: Option<Vec<ArmPointSetting>>,
     /// Points added to the others.
     pub extra_points: Vec<ArmPointSetting>,
+}
+
+/// A named planner configuration, `[planners.<name>]`: a built-in algorithm, its parameters
+/// (on top of the algorithm's defaults; `[planner.<algorithm>]` is not inherited) and the
+/// planning model it plans in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannerConfig {
+    /// The built-in planner (`algorithm = "improved-apf"`).
+    pub algorithm: String,
+    /// Its planning model (`model = "paper" | "spheres"`); `None`: the scenario's.
+    pub model: Option<ModelKind>,
+    /// The algorithm's parameters (checked by its parameter parser).
+    pub table: toml::Table,
+}
+
+/// Default [`ArmSettings::tolerance`] and of the obstacles' covering envelopes (m).
+pub const DEFAULT_TOLERANCE: f64 = 0.01;
+
+impl Default for ArmSettings {
+    fn default() -> Self {
+        ArmSettings {
+            model: ModelKind::Spheres,
+            tolerance: DEFAULT_TOLERANCE,
+            margin: 0.0,
+            link_points: None,
+            thickness: None,
+            points: None,
+            extra_points: Vec::new(),
+        }
+    }
 }
 
 /// A checked scenario in SI units.
@@ -158,6 +199,9 @@ pub struct Scenario {
     pub units: Units,
     /// The robot.
     pub robot: Arc<RobotModel>,
+    /// The robot's collision shapes and self pairs, as the exact checker and the spheres
+    /// model use them (built once per scenario).
+    pub collision: Arc<RobotCollisionModel>,
     /// Start.
     pub start: Endpoint,
     /// Goal.
@@ -168,6 +212,8 @@ pub struct Scenario {
     pub arm: ArmSettings,
     /// Raw planner tables (checked by each planner's parameter parser).
     pub planners: BTreeMap<String, toml::Table>,
+    /// Named planner configurations (`[planners.<name>]`).
+    pub configs: BTreeMap<String, PlannerConfig>,
     /// Randomization for studies, if the file has `[randomize]`.
     pub randomize: Option<Randomization>,
     /// The start's IK reference and yaw, if it was given as a pose (defaults for `[randomize]`).
@@ -253,11 +299,13 @@ impl Scenario {
                 ));
             }
         }
+        let configs = resolve_configs(&ck, &raw.planners)?;
         use sha2::Digest;
         let hash = sha2::Sha256::digest(text.as_bytes())
             .iter()
             .map(|b| format!("{b:02x}"))
             .collect();
+        let robot = Arc::new(robot);
         let scenario = Scenario {
             name: raw.name,
             description: raw.description,
@@ -265,12 +313,14 @@ impl Scenario {
             text: text.to_string(),
             hash,
             units: raw.units,
-            robot: Arc::new(robot),
+            collision: Arc::new(RobotCollisionModel::new(robot.clone())),
+            robot,
             start,
             goal,
             obstacles,
             arm,
             planners: raw.planner,
+            configs,
             randomize,
             start_ik_reference,
             execution: raw.execution,
@@ -278,13 +328,14 @@ impl Scenario {
         Ok(scenario)
     }
 
-    /// Check every `[planner.<name>]` table (with the parameter parser of that planner) and
+    /// Check every `[planner.<name>]` and `[planners.<name>]` table (with the parameter parser
+    /// of that planner) and
     /// the `[execution]` table. [`Scenario::from_str`] keeps them raw for the planner and
     /// execution constructors; [`Scenario::load`] calls this, so that every command refuses
     /// a typo in any of them, not only the command that builds that planner.
     pub fn check_tables(&self) -> Result<()> {
         crate::sim::execute::ExecutionSettings::from_table(&self.file, self.execution.as_ref())?;
-        for name in self.planners.keys() {
+        for name in self.planners.keys().chain(self.configs.keys()) {
             crate::planner::from_scenario(name, self)?;
         }
         Ok(())

@@ -1,6 +1,7 @@
 //! `[[obstacles]]` resolved: each shape with the keys it takes, in metres, with its sphere
 //! envelope (automatic or explicit), and refused if it overlaps the robot's fixed base.
 
+use super::DEFAULT_TOLERANCE;
 use super::checks::{Check, MAX_ENVELOPE_COUNT};
 use super::raw::{ObstacleSpec, ScaleSpec, ShapeName};
 use crate::envelope::{self, SeriesOptions, Sphere};
@@ -186,12 +187,20 @@ pub(super) fn resolve_obstacle(
             )
         }
     };
+    let tolerance = match env.tolerance {
+        Some(t) => ck.positive(&k("envelope.tolerance"), t)? * ck.scale,
+        None => DEFAULT_TOLERANCE,
+    };
     let envelope = match &env.spheres {
         Some(list) => {
-            if env.count.is_some() || env.overlap.is_some() || env.margin.is_some() {
+            if env.count.is_some()
+                || env.overlap.is_some()
+                || env.margin.is_some()
+                || env.tolerance.is_some()
+            {
                 return Err(ck.err(
                     &k("envelope"),
-                    "explicit spheres cannot be combined with count, overlap or margin",
+                    "explicit spheres cannot be combined with count, overlap, margin or tolerance",
                 ));
             }
             if list.is_empty() {
@@ -215,10 +224,15 @@ pub(super) fn resolve_obstacle(
             })
             .collect(),
     };
-    Ok(Obstacle {
-        name,
-        shape,
-        envelope,
+    // explicit spheres are both models' envelope; otherwise the spheres model covers the shape
+    Ok(match env.spheres {
+        Some(_) => Obstacle {
+            name,
+            shape,
+            cover: envelope.clone(),
+            envelope,
+        },
+        None => Obstacle::new(name, shape, envelope, tolerance, margin),
     })
 }
 

@@ -100,6 +100,9 @@ pub struct EnvelopeSpec {
     pub overlap: Option<f64>,
     /// Added to every automatic sphere's radius (file units, default 0).
     pub margin: Option<f64>,
+    /// The spheres model's envelope (a covering hugging the shape): how far it may stick out
+    /// beyond the shape (file units, default 10 mm).
+    pub tolerance: Option<f64>,
 }
 
 /// `[[obstacles]]` as written. Which keys are allowed depends on `shape`.
@@ -158,6 +161,16 @@ pub struct ArmPointSpec {
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ArmSpec {
+    /// The planning model: `"spheres"` (default: spheres covering every link's collision
+    /// shapes, envelopes hugging the obstacles, the floor, self pairs) or `"paper"` (the
+    /// paper's: joint points with a thickness, one sphere or a series per obstacle).
+    pub model: Option<crate::planning_model::ModelKind>,
+    /// `model = "spheres"`: how far the arm spheres may stick out beyond the link shapes
+    /// (file units; default 10 mm).
+    pub tolerance: Option<f64>,
+    /// `model = "spheres"`: added to every arm sphere's radius (file units; default 0), e.g.
+    /// for tracking error.
+    pub margin: Option<f64>,
     /// Extra points evenly spaced on each segment between consecutive joint points
     /// (default 1: the midpoints).
     pub link_points: Option<usize>,
@@ -196,6 +209,10 @@ pub struct ScenarioFile {
     /// Planner parameter tables, `[planner.<name>]`.
     #[serde(default)]
     pub planner: BTreeMap<String, toml::Table>,
+    /// Named planner configurations, `[planners.<name>]`: `algorithm`, optional `model`, and
+    /// that algorithm's parameters.
+    #[serde(default)]
+    pub planners: BTreeMap<String, toml::Table>,
     /// Randomization of Monte-Carlo studies (`[randomize]`).
     pub randomize: Option<RandomizeSpec>,
     /// Execution settings (`[execution]`).

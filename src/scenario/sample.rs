@@ -123,7 +123,7 @@ pub fn sample_trial(
     }
 }
 
-/// Move and turn an obstacle (and its envelope) by a random jitter.
+/// Move and turn an obstacle (and its envelopes) by a random jitter.
 fn jitter(o: &Obstacle, r: &Randomization, rng: &mut ChaCha8Rng) -> Obstacle {
     let j = r.obstacle_jitter;
     let d = Vec3::new(
@@ -206,18 +206,19 @@ fn jitter(o: &Obstacle, r: &Randomization, rng: &mut ChaCha8Rng) -> Obstacle {
             }
         }
     };
-    let envelope = o
-        .envelope
-        .iter()
-        .map(|s| Sphere {
-            center: moved(&s.center),
-            radius: s.radius,
-        })
-        .collect();
+    let move_all = |list: &[Sphere]| -> Vec<Sphere> {
+        list.iter()
+            .map(|s| Sphere {
+                center: moved(&s.center),
+                radius: s.radius,
+            })
+            .collect()
+    };
     Obstacle {
         name: o.name.clone(),
         shape,
-        envelope,
+        envelope: move_all(&o.envelope),
+        cover: move_all(&o.cover),
     }
 }
 

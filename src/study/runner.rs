@@ -423,12 +423,12 @@ pub fn run(
 /// Write `DIR/trial-<index>-<planner>.mcap` for each run the trial kept; what could not be
 /// written comes back as warnings.
 fn write_logs(ctx: &StudyContext, dir: &Path, run: &TrialRun) -> Vec<String> {
-    let Some(model) = &run.model else {
-        return Vec::new();
-    };
     let mut warnings = Vec::new();
     let mut scenario: Option<Scenario> = None;
     for r in run.runs.iter().flatten() {
+        let Some(model) = run.models.iter().find(|m| m.kind == r.model) else {
+            continue;
+        };
         let scenario = scenario.get_or_insert_with(|| Scenario {
             obstacles: run.trial.obstacles.clone(),
             ..ctx.scenario.clone()

@@ -219,8 +219,9 @@ pub struct TrialRun {
     pub records: Vec<TrialRecord>,
     /// The sampled trial.
     pub trial: Trial,
-    /// The planning model of the trial (absent when the trial was invalid).
-    pub model: Option<PlanningModel>,
+    /// The planning models of the trial, one per kind its planners plan in (none when the
+    /// trial was invalid).
+    pub models: Vec<PlanningModel>,
     /// The runs kept (per planner, as asked by [`McapMode`]): the very runs the records describe.
     pub runs: Vec<Option<Run>>,
 }
@@ -315,7 +316,18 @@ impl StudyContext {
         };
         let mut records = Vec::with_capacity(self.planners.len());
         let mut runs = Vec::with_capacity(self.planners.len());
-        let model = PlanningModel::with_obstacles(&self.scenario, &trial.obstacles);
+        // one model per kind the planners plan in, built once
+        let mut models: Vec<PlanningModel> = Vec::new();
+        for p in &self.planners {
+            let kind = p.model().unwrap_or(self.scenario.arm.model);
+            if !models.iter().any(|m| m.kind == kind) {
+                models.push(PlanningModel::of_kind(
+                    &self.scenario,
+                    &trial.obstacles,
+                    kind,
+                ));
+            }
+        }
         let start = trial.start.unwrap_or(self.scenario.start.q);
         let world = JudgedWorld {
             judge: &self.judge,
@@ -323,8 +335,10 @@ impl StudyContext {
             obstacles: &trial.obstacles,
         };
         for (pi, p) in self.planners.iter().enumerate() {
+            let kind = p.model().unwrap_or(self.scenario.arm.model);
+            let model = models.iter().find(|m| m.kind == kind).unwrap_or(&models[0]);
             let problem = Problem {
-                model: &model,
+                model,
                 start,
                 goal: trial.goal,
                 seed: planner_seed(self.seed, index, pi),
@@ -358,7 +372,7 @@ impl StudyContext {
         TrialRun {
             records,
             trial,
-            model: Some(model),
+            models,
             runs,
         }
     }
@@ -371,7 +385,7 @@ impl StudyContext {
             runs: vec![None; records.len()],
             records,
             trial,
-            model: None,
+            models: Vec::new(),
         }
     }
 }

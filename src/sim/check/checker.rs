@@ -37,6 +37,7 @@ impl Default for CheckOptions {
 }
 
 /// The exact checker for one world (robot + obstacles).
+#[derive(Clone)]
 pub struct ExactChecker {
     pub(super) robot: Arc<RobotCollisionModel>,
     pub(super) obstacles: Vec<ObstacleGeom>,
@@ -228,5 +229,17 @@ impl ExactChecker {
             }
         }
         v
+    }
+}
+
+impl std::fmt::Debug for ExactChecker {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "ExactChecker({} shapes, {} obstacles, {} pairs)",
+            self.robot.shapes.len(),
+            self.obstacles.len(),
+            self.pairs.len()
+        )
     }
 }

@@ -262,3 +262,14 @@ pub(super) fn box_capsule(h: &Vec3, x: &Iso3) -> ([Vec3; 2], f64) {
     let at = |v: Vec3| (x * nalgebra::Point3::from(v)).coords;
     ([at(-e), at(e)], r)
 }
+
+impl std::fmt::Debug for RobotCollisionModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "RobotCollisionModel({} shapes, {} self pairs)",
+            self.shapes.len(),
+            self.self_pairs.len()
+        )
+    }
+}

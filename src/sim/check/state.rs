@@ -19,6 +19,7 @@ fn segment_distance(a: &[Vec3; 2], b: &[Vec3; 2]) -> f64 {
 }
 
 /// Scratch per evaluated state: world poses of the shapes.
+#[derive(Clone)]
 pub(super) struct StateGeom {
     /// World pose of each shape.
     pub(super) x: Vec<Iso3>,
@@ -48,6 +49,7 @@ impl StateGeom {
 }
 
 /// Reusable buffers of [`ExactChecker::check_state`].
+#[derive(Clone)]
 pub struct CheckScratch {
     kin: KinematicsData,
     g: StateGeom,
@@ -67,6 +69,19 @@ pub struct StateClearance {
     pub min_self_clearance_m: f64,
     /// Exact distance queries made.
     pub exact_queries: usize,
+}
+
+impl std::fmt::Debug for CheckScratch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("CheckScratch")
+    }
+}
+
+impl CheckScratch {
+    /// The kinematics of the configuration last checked.
+    pub fn kinematics(&self) -> &KinematicsData {
+        &self.kin
+    }
 }
 
 impl ExactChecker {
