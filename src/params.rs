@@ -106,12 +106,13 @@ pub fn parse_table<T: DeserializeOwned + Default + CheckParams>(
     checked(file, prefix, params)
 }
 
-/// The keys of a parameter set: the fields `value` serializes (flattened parts included).
-/// A field that serializes to nothing (an `Option` at `None`) is not a key of it.
+/// The keys of a parameter set: the fields `value` serializes (flattened parts included,
+/// `Option` fields at `None` too).
 pub fn keys_of<T: Serialize>(value: &T) -> BTreeSet<String> {
-    toml::Table::try_from(value)
-        .map(|t| t.keys().cloned().collect())
-        .unwrap_or_default()
+    match serde_json::to_value(value) {
+        Ok(serde_json::Value::Object(m)) => m.keys().cloned().collect(),
+        _ => BTreeSet::new(),
+    }
 }
 
 /// Parse the flat table at `prefix` of `file` into `T`, a parameter set composed of a shared

@@ -580,8 +580,75 @@ fn envelope_count_too_large() {
 fn arm_link_points_too_large() {
     inspect(
         "link-points",
-        &format!("{BASE}\n[arm]\nlink_points = 4000000000\n"),
+        &format!("{BASE}\n[arm]\nmodel = \"paper\"\nlink_points = 4000000000\n"),
         &["s.toml: arm.link_points: must be at most 100"],
+    );
+}
+
+#[test]
+fn arm_keys_of_the_other_model() {
+    inspect(
+        "paper-key-in-spheres",
+        &format!("{BASE}\n[arm]\nlink_points = 2\n"),
+        &["s.toml: arm.link_points: only with model = \"paper\""],
+    );
+    inspect(
+        "spheres-key-in-paper",
+        &format!("{BASE}\n[arm]\nmodel = \"paper\"\ntolerance = 5\n"),
+        &["s.toml: arm.tolerance: only with model = \"spheres\""],
+    );
+    inspect(
+        "unknown-model",
+        &format!("{BASE}\n[arm]\nmodel = \"voxels\"\n"),
+        &["s.toml: arm.model: ", "unknown variant `voxels`"],
+    );
+    inspect(
+        "zero-tolerance",
+        &format!("{BASE}\n[arm]\ntolerance = 0\n"),
+        &["s.toml: arm.tolerance: must be"],
+    );
+}
+
+#[test]
+fn envelope_tolerance_out_of_range() {
+    inspect(
+        "envelope-tolerance",
+        &BASE.replace("radius = 75", "radius = 75\nenvelope = { tolerance = -1 }"),
+        &["s.toml: obstacles[0].envelope.tolerance: must be"],
+    );
+}
+
+#[test]
+fn planner_configurations_are_checked() {
+    inspect(
+        "config-no-algorithm",
+        &format!("{BASE}\n[planners.fast]\nmax_iterations = 10\n"),
+        &["s.toml: planners.fast.algorithm: missing"],
+    );
+    inspect(
+        "config-unknown-algorithm",
+        &format!("{BASE}\n[planners.fast]\nalgorithm = \"dijkstra\"\n"),
+        &["s.toml: planners.fast.algorithm: unknown planner \"dijkstra\""],
+    );
+    inspect(
+        "config-unknown-key",
+        &format!("{BASE}\n[planners.fast]\nalgorithm = \"improved-apf\"\nspeed = 2\n"),
+        &["s.toml: planners.fast.speed: unknown field `speed`"],
+    );
+    inspect(
+        "config-bad-model",
+        &format!("{BASE}\n[planners.fast]\nalgorithm = \"improved-apf\"\nmodel = \"exact\"\n"),
+        &["s.toml: planners.fast.model: must be \"paper\" or \"spheres\""],
+    );
+    inspect(
+        "config-shadows-builtin",
+        &format!("{BASE}\n[planners.genetic]\nalgorithm = \"genetic\"\n"),
+        &["s.toml: planners.genetic: \"genetic\" is a built-in planner"],
+    );
+    inspect(
+        "checker-unknown",
+        &format!("{BASE}\n[planner.rrt-connect]\nchecker = \"voxels\"\n"),
+        &["s.toml: planner.rrt-connect.checker: unknown variant `voxels`"],
     );
 }
 
@@ -962,7 +1029,7 @@ fn planner_listed_twice() {
 fn unknown_planner_flag_of_plan() {
     Case::scenario("plan-planner", BASE).refuses(
         &["plan", "s.toml", "--planner", "dijkstra"],
-        &["invalid value 'dijkstra' for '--planner"],
+        &["--planner: unknown planner \"dijkstra\" (available: improved-apf"],
     );
 }
 

@@ -44,6 +44,7 @@ fn ball(name: &str, c: Vec3, r: f64) -> Obstacle {
             radius: r,
         },
         envelope: vec![],
+        cover: vec![],
     }
 }
 
@@ -55,6 +56,7 @@ fn cuboid(name: &str, c: Vec3, half: Vec3) -> Obstacle {
             half_extents: half,
         },
         envelope: vec![],
+        cover: vec![],
     }
 }
 
@@ -125,6 +127,7 @@ fn cylinder(name: &str, c: Vec3, radius: f64, length: f64) -> Obstacle {
             length,
         },
         envelope: vec![],
+        cover: vec![],
     }
 }
 
@@ -161,9 +164,9 @@ fn distances_match_analytic_cylinder_cases() {
     assert!(c.depth_m > 0.004 && c.depth_m < 0.0051, "{}", c.depth_m);
 }
 
-/// A thin vertical rod through the forearm between its planning points: the sphere model (the
+/// A thin vertical rod through the forearm between its planning points: the paper model (the
 /// points with their thickness against the rod's envelope spheres) says clear; the true forearm
-/// cylinder passes through the rod.
+/// cylinder passes through the rod, and the spheres model, which covers the forearm, sees it.
 #[test]
 fn a_thin_obstacle_between_planning_points_is_caught() {
     let (robot, q) = start();
@@ -181,16 +184,22 @@ fn a_thin_obstacle_between_planning_points_is_caught() {
         g = (q + Joints::repeat(0.1)).as_slice(),
     );
     let s = Scenario::from_str(&text, Path::new("rod.toml")).unwrap();
+    let spheres = PlanningModel::from_scenario(&s);
+    let mut scratch = FieldScratch::new(&spheres);
+    let c = clearance(&spheres, &q, &mut scratch);
+    assert!(c < 0.0, "the spheres model must see the rod, got {c}");
+    let text = format!("{text}[arm]\nmodel = \"paper\"\n");
+    let s = Scenario::from_str(&text, Path::new("rod.toml")).unwrap();
     let model = PlanningModel::from_scenario(&s);
     let mut scratch = FieldScratch::new(&model);
     let c = clearance(&model, &q, &mut scratch);
-    assert!(c > 0.0, "the sphere model must say clear, got {c}");
+    assert!(c > 0.0, "the paper model must say clear, got {c}");
     let v = checker(&robot, &s.obstacles).check(&[(0.0, q)]);
     assert!(v.collision, "the forearm passes through the rod");
     assert!(v.first_contact.unwrap().link.starts_with("link3/"));
     // A point added on the forearm where the rod is: now the sphere model sees it too.
     let text = format!(
-        "{text}[arm]\nextra_points = [{{ link = \"link3\", position = [{}, 0, 0] }}]\n",
+        "{text}extra_points = [{{ link = \"link3\", position = [{}, 0, 0] }}]\n",
         -0.253 * 0.35
     );
     let s = Scenario::from_str(&text, Path::new("rod.toml")).unwrap();
@@ -232,6 +241,7 @@ fn tunnelling_through_a_thin_plate_between_samples_is_caught() {
             half_extents: Vec3::new(0.001, 0.03, 0.03),
         },
         envelope: vec![],
+        cover: vec![],
     };
     let ck = checker(&robot, std::slice::from_ref(&plate));
     let ends_a = ck.check(&[(0.0, q)]);
@@ -267,6 +277,7 @@ fn a_link_inside_a_closed_mesh_is_a_collision() {
         name: "box-mesh".into(),
         shape: ObstacleShape::mesh(Arc::new(world), "cube.obj".into(), pose).unwrap(),
         envelope: vec![],
+        cover: vec![],
     };
     let v = checker(&robot, &[o]).check(&[(0.0, q)]);
     assert!(v.collision);

@@ -88,6 +88,7 @@ shape = "ball"
 center = [0.1525, 0.0, 0.3451]
 radius = 0.03
 [arm]
+model = "paper"
 points = [
   { link = "link2", position = [-0.27, 0, 0], thickness = 0.05 },
   { link = "link3", position = [-0.1265, 0, 0.06165] },

@@ -156,6 +156,7 @@ fn an_obstacle_grazed_in_physics_is_a_contact_and_deflects_nothing() {
             radius: r,
         },
         envelope: vec![],
+        cover: vec![],
     };
     let obstacles = [ball];
     let ck = checker(&s.robot, &obstacles);
@@ -300,6 +301,7 @@ fn ball(name: &str, center: Vec3, radius: f64) -> Obstacle {
         name: name.into(),
         shape: ObstacleShape::Ball { center, radius },
         envelope: vec![],
+        cover: vec![],
     }
 }
 

@@ -342,7 +342,11 @@ fn field_evaluations_per_cycle_are_exact() {
     // The GA: (2s - 1) checks per individual evaluated, plus the final motion check of the
     // best path when it reached the goal.
     use apf_arm::planner::genetic::{Genetic, GeneticParams};
-    let gp = GeneticParams::default();
+    use apf_arm::planner::validity::Checker;
+    let gp = GeneticParams {
+        checker: Checker::Model,
+        ..Default::default()
+    };
     let o = Genetic { params: gp }.plan(&problem(&model, s.start.q, s.goal.q, 3));
     assert_eq!(o.status, PlanStatus::Reached);
     let checker = ValidityChecker::new(&model, 0.0, gp.check_resolution);
@@ -471,10 +475,13 @@ fn genetic_segments_meet_the_boundary_conditions() {
 
 #[test]
 fn planner_tables_are_parsed_with_defaults_and_unknown_keys_refused() {
+    // sphere.toml without its own planner tables (each case below adds one)
     let base = std::fs::read_to_string(
         Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/sphere.toml"),
     )
-    .unwrap();
+    .unwrap()
+    .replace("[planner.rrt-connect]\nchecker = \"model\"\n", "")
+    .replace("[planner.genetic]\nchecker = \"model\"\n", "");
     let cases = [
         ("sampling-apf", "h = 0.1", "h", 0.1),
         ("numerical-apf", "fd_step = 1e-4", "fd_step", 1e-4),

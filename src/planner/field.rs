@@ -37,12 +37,28 @@ pub struct FieldParams {
     /// Floor on the distance used in the repulsive terms, m.
     pub d_min: f64,
     /// Joint-space radius about the goal inside which the repulsion fades out, rad (0: off,
-    /// the paper's field). For goals inside an obstacle's influence.
-    pub goal_fade: f64,
+    /// the paper's field). For goals inside an obstacle's influence. Default: 0 in the paper
+    /// model, [`SPHERES_GOAL_FADE`] in the spheres model, where the arm's spheres reach out
+    /// to the link surfaces and picks and places near obstacles and the floor often lie
+    /// within `d0` of them (the goal must stay the field's minimum).
+    pub goal_fade: Option<f64>,
     /// Influence distance of the floor, m (planning models with a floor only). Smaller than
     /// `d0` by default (0.05 m), so that picks and places just above the floor (a conveyor's
     /// 0.1 m) sit outside its influence and the goal stays a minimum of the field.
     pub floor_d0: f64,
+}
+
+/// The default `goal_fade` of the spheres model, rad.
+pub const SPHERES_GOAL_FADE: f64 = 0.2;
+
+impl FieldParams {
+    /// The goal fade in effect in a model of `kind` (rad).
+    pub fn goal_fade_in(&self, kind: crate::planning_model::ModelKind) -> f64 {
+        self.goal_fade.unwrap_or(match kind {
+            crate::planning_model::ModelKind::Paper => 0.0,
+            crate::planning_model::ModelKind::Spheres => SPHERES_GOAL_FADE,
+        })
+    }
 }
 
 impl Default for FieldParams {
@@ -52,7 +68,7 @@ impl Default for FieldParams {
             k: 2e-5,
             d0: 0.1,
             d_min: 1e-3,
-            goal_fade: 0.0,
+            goal_fade: None,
             floor_d0: 0.05,
         }
     }
@@ -65,7 +81,9 @@ impl CheckParams for FieldParams {
         non_negative("k", self.k)?;
         positive("d0", self.d0)?;
         positive("d_min", self.d_min)?;
-        non_negative("goal_fade", self.goal_fade)?;
+        if let Some(g) = self.goal_fade {
+            non_negative("goal_fade", g)?;
+        }
         positive("floor_d0", self.floor_d0)?;
         if self.d_min >= self.d0 {
             return Err(ParamError::new(
@@ -329,10 +347,11 @@ pub fn evaluate(
             f_rep += group_f;
         }
     }
-    if params.goal_fade > 0.0 {
+    let goal_fade = params.goal_fade_in(model.kind);
+    if goal_fade > 0.0 {
         let rho = diff.norm();
-        if rho < params.goal_fade {
-            let g2 = params.goal_fade * params.goal_fade;
+        if rho < goal_fade {
+            let g2 = goal_fade * goal_fade;
             let s = rho * rho / g2;
             // F = -grad(s U_rep) = s F_rep - U_rep grad s, grad s = 2 (q - q_goal) / g^2.
             f_rep = f_rep * s - diff * (2.0 * u_rep / g2);
@@ -350,8 +369,10 @@ pub fn evaluate(
 }
 
 /// The virtual obstacle's force (Eq. 16-17) at the configuration of the last [`evaluate`]
-/// call (no new kinematics): every point within `d0_v` of an obstacle's enveloping-sphere
-/// centre is pushed away from it with gain `k_v`; each point's share clamped to `f_max`.
+/// call (no new kinematics): per point group ([`PlanningModel::groups`]: every point in the
+/// paper model), its point nearest to an obstacle's enveloping-sphere centre, when within
+/// `d0_v` of it, is pushed away from it with gain `k_v`; each group's share clamped to
+/// `f_max`.
 pub fn virtual_force(
     model: &PlanningModel,
     scratch: &mut FieldScratch,
@@ -362,26 +383,30 @@ pub fn virtual_force(
 ) -> Joints {
     let mut total = Joints::zeros();
     let inv_d0 = 1.0 / d0_v;
-    for (i, pt) in model.points.iter().enumerate() {
-        let p = scratch.points_w[i];
-        let mut point_f = Joints::zeros();
-        let mut have_jac = false;
+    for g in &model.groups {
+        let mut group_f = Joints::zeros();
         for o in &model.obstacles {
             let c = o.enclosing.center;
-            let dist = (p - c).norm();
+            // the group's point nearest to the virtual obstacle
+            let Some((i, dist)) = g
+                .points
+                .clone()
+                .map(|i| (i, (scratch.points_w[i] - c).norm()))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+            else {
+                continue;
+            };
             if dist > d0_v {
                 continue;
             }
+            let p = scratch.points_w[i];
             let (_, mag) = repulsive_term(k_v, dist, d_min, inv_d0);
             let dir = away_from(&p, &c, dist);
-            if !have_jac {
-                point_jacobian(&model.robot, &scratch.kin, pt.link, &p, &mut scratch.jac);
-                have_jac = true;
-            }
-            point_f += scratch.jac.transpose() * (mag * dir);
+            point_jacobian(&model.robot, &scratch.kin, g.link, &p, &mut scratch.jac);
+            group_f += scratch.jac.transpose() * (mag * dir);
         }
-        clamp_norm(&mut point_f, f_max);
-        total += point_f;
+        clamp_norm(&mut group_f, f_max);
+        total += group_f;
     }
     total
 }

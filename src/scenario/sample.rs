@@ -239,22 +239,24 @@ mod tests {
         (s, r)
     }
 
-    /// A moved cylinder moves with its envelope: its surface stays inside the moved spheres,
+    /// A moved cylinder moves with its envelopes: its surface stays inside the moved spheres,
     /// and its parry collider's axis ends are the pose's.
     #[test]
     fn a_moved_cylinder_moves_with_its_envelope() {
         let (_, r) = conveyor_mesh_turning();
         let pose = crate::math::iso_from_xyz_rpy([0.3, -0.3, 0.2], [0.4, 0.9, -0.2]);
         let (radius, length) = (0.05, 0.3);
-        let o = Obstacle {
-            name: "pipe".into(),
-            shape: ObstacleShape::Cylinder {
+        let o = Obstacle::new(
+            "pipe",
+            ObstacleShape::Cylinder {
                 pose,
                 radius,
                 length,
             },
-            envelope: crate::envelope::cylinder_series(&pose, radius, length, &Default::default()),
-        };
+            crate::envelope::cylinder_series(&pose, radius, length, &Default::default()),
+            0.01,
+            0.0,
+        );
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         for _ in 0..5 {
             let moved = jitter(&o, &r, &mut rng);
@@ -268,10 +270,12 @@ mod tests {
                     let z = -0.5 * length + length * i as f64 / 10.0;
                     let p =
                         (x * nalgebra::Point3::new(radius * a.cos(), radius * a.sin(), z)).coords;
-                    assert!(
-                        moved.envelope.iter().any(|sp| sp.contains(&p, 1e-12)),
-                        "{p:?} outside the moved envelope"
-                    );
+                    for (which, list) in [("envelope", &moved.envelope), ("cover", &moved.cover)] {
+                        assert!(
+                            list.iter().any(|sp| sp.contains(&p, 1e-12)),
+                            "{p:?} outside the moved {which}"
+                        );
+                    }
                 }
             }
             let (shape, xs) = moved.shape.to_parry().unwrap();

@@ -365,6 +365,7 @@ mod tests {
                 radius: 0.05,
             },
             envelope: vec![],
+            cover: vec![],
         };
         let ck = ExactChecker::new(rm.clone(), &[ball], CheckOptions::default()).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(11);
@@ -399,6 +400,7 @@ mod tests {
                 radius: 0.08,
             },
             envelope: vec![],
+            cover: vec![],
         };
         let ck = ExactChecker::new(rm.clone(), &[ball], CheckOptions::default()).unwrap();
         let mut scratch = ck.scratch();
