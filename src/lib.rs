@@ -66,6 +66,7 @@ pub mod run;
 pub mod scenario;
 pub mod scene;
 pub mod sim;
+pub mod sphere_tree;
 pub mod stats;
 pub mod study;
 pub mod trajectory;

@@ -33,6 +33,7 @@ use crate::robot::RobotModel;
 use crate::robot::model::LinkJoint;
 use crate::scenario::{ArmSettings, Scenario};
 use crate::sim::check::{CheckOptions, ExactChecker, RobotCollisionModel};
+use crate::sphere_tree::SphereTree;
 use std::ops::Range;
 use std::sync::Arc;
 
@@ -91,6 +92,8 @@ pub struct PointGroup {
     pub bound_center: Vec3,
     /// ... and radius (m).
     pub bound_radius: f64,
+    /// A bounding-sphere tree over its points (link frame), for groups of many spheres.
+    pub tree: Option<SphereTree>,
 }
 
 /// Groups of consecutive points on one link (`per_link`), or one group per point.
@@ -115,11 +118,19 @@ pub fn point_groups(points: &[ArmPoint], per_link: bool) -> Vec<PointGroup> {
             .iter()
             .map(|p| (p.p_l - c).norm() + p.radius)
             .fold(0.0, f64::max);
+        let spheres: Vec<Sphere> = points
+            .iter()
+            .map(|p| Sphere {
+                center: p.p_l,
+                radius: p.radius,
+            })
+            .collect();
         groups.push(PointGroup {
             points: start..i,
             link: points[start].link,
             bound_center: c,
             bound_radius: r,
+            tree: (members.len() > 1).then(|| SphereTree::new(&spheres, start..i)),
         });
         start = i;
     }
@@ -136,6 +147,9 @@ pub struct ObstacleEnvelope {
     /// The sphere enveloping the whole obstacle: its centre is the virtual obstacle of the
     /// paper's Section 3.3.
     pub enclosing: Sphere,
+    /// A bounding-sphere tree over its spheres for the nearest-sphere query (the spheres
+    /// model's coverings); `None`: a linear scan (the paper's few spheres).
+    pub tree: Option<SphereTree>,
 }
 
 /// What the planners see.
@@ -392,6 +406,7 @@ impl PlanningModel {
                 name: o.name.clone(),
                 spheres: start..end,
                 enclosing: enclosing_sphere(own),
+                tree: (kind == ModelKind::Spheres).then(|| SphereTree::new(&spheres, start..end)),
             });
         }
         let mut m = PlanningModel::new(s.robot.clone(), &s.arm, spheres, obstacles);

@@ -115,10 +115,13 @@ pub struct Nearest {
 pub struct FieldScratch {
     /// Kinematics of the last evaluated configuration.
     pub kin: KinematicsData,
-    /// World positions of the arm points at the last evaluated configuration.
+    /// World positions of the arm points at the last evaluated configuration (of the groups
+    /// an obstacle or the floor was near, after [`evaluate`]; of all after [`clearance`]).
     pub points_w: Vec<Vec3>,
     /// Cartesian repulsive force on each point (before `J^T`), last evaluation.
     pub point_force: Vec<Vec3>,
+    /// The point trees' nodes placed in the world during a query.
+    placed: crate::sphere_tree::PlacedNodes,
     jac: Jacobian3,
 }
 
@@ -129,6 +132,7 @@ impl FieldScratch {
             kin: KinematicsData::new(&model.robot),
             points_w: vec![Vec3::zeros(); model.points.len()],
             point_force: vec![Vec3::zeros(); model.points.len()],
+            placed: Default::default(),
             jac: Jacobian3::zeros(),
         }
     }
@@ -193,16 +197,10 @@ pub(crate) fn away_from(p: &Vec3, c: &Vec3, dist_c: f64) -> Vec3 {
 /// A (sphere index, signed distance, distance to the centre) triple.
 pub(crate) type Term = (usize, f64, f64);
 
-/// The nearest sphere of obstacle `o` to point `p` (signed distance `|p - c| - r - r2`) and
-/// the nearest of that sphere's neighbours ([`PlanningModel::neighbours`]: in a series the
-/// spheres before and after it, in a covering the spheres that overlap it).
+/// The nearest sphere of obstacle `o` to point `p` (signed distance `|p - c| - r - r2`),
+/// by a linear scan (the first on ties).
 #[inline]
-pub(crate) fn nearest_pair(
-    model: &PlanningModel,
-    o: usize,
-    p: &Vec3,
-    r2: f64,
-) -> (Term, Option<Term>) {
+pub(crate) fn nearest_sphere(model: &PlanningModel, o: usize, p: &Vec3, r2: f64) -> Term {
     let range = model.obstacles[o].spheres.clone();
     let mut best = (range.start, f64::INFINITY, 0.0);
     for j in range {
@@ -213,16 +211,50 @@ pub(crate) fn nearest_pair(
             best = (j, d, dist_c);
         }
     }
+    best
+}
+
+/// The nearest to `p` of sphere `j`'s neighbours ([`PlanningModel::neighbours`]: in a series
+/// the spheres before and after it, in a covering the spheres that overlap it): the second
+/// repulsive term.
+#[inline]
+pub(crate) fn nearest_neighbour(
+    model: &PlanningModel,
+    j: usize,
+    p: &Vec3,
+    r2: f64,
+) -> Option<Term> {
     let mut adj: Option<Term> = None;
-    for &j in &model.neighbours[best.0] {
-        let s = &model.spheres[j];
+    for &k in &model.neighbours[j] {
+        let s = &model.spheres[k];
         let dist_c = (p - s.center).norm();
         let d = dist_c - s.radius - r2;
         if adj.is_none_or(|a| d < a.1) {
-            adj = Some((j, d, dist_c));
+            adj = Some((k, d, dist_c));
         }
     }
-    (best, adj)
+    adj
+}
+
+/// The nearest sphere of obstacle `o` to point `p` and the nearest of its neighbours.
+#[inline]
+pub(crate) fn nearest_pair(
+    model: &PlanningModel,
+    o: usize,
+    p: &Vec3,
+    r2: f64,
+) -> (Term, Option<Term>) {
+    let best = nearest_sphere(model, o, p, r2);
+    (best, nearest_neighbour(model, best.0, p, r2))
+}
+
+/// Put the points of group `g` in the world (at the kinematics in `scratch`).
+#[inline]
+fn place(model: &PlanningModel, g: &crate::planning_model::PointGroup, scratch: &mut FieldScratch) {
+    let x = &scratch.kin.x_wl[g.link];
+    for i in g.points.clone() {
+        scratch.points_w[i] = (x * nalgebra::Point3::from(model.points[i].p_l)).coords;
+    }
 }
 
 /// A lower bound on the distance from an arm sphere at `p` (radius `r2`) to obstacle `o`'s
@@ -254,15 +286,14 @@ pub fn evaluate(
     let mut nearest: Option<Nearest> = None;
     let mut active_terms = 0;
     let inv_d0 = 1.0 / params.d0;
-    for (i, pt) in model.points.iter().enumerate() {
-        scratch.points_w[i] = (scratch.kin.x_wl[pt.link] * nalgebra::Point3::from(pt.p_l)).coords;
-        scratch.point_force[i] = Vec3::zeros();
-    }
+    scratch.point_force.fill(Vec3::zeros());
     for g in &model.groups {
-        let x = &scratch.kin.x_wl[g.link];
+        let x = scratch.kin.x_wl[g.link];
         let c = (x * nalgebra::Point3::from(g.bound_center)).coords;
         let mut group_f = Joints::zeros();
         let mut acted = false;
+        // the group's points in the world, computed when some obstacle or the floor needs them
+        let mut placed = false;
         for o in 0..model.obstacles.len() {
             if model.obstacles[o].spheres.is_empty() {
                 continue;
@@ -272,15 +303,45 @@ pub fn evaluate(
             if bound > params.d0 && nearest.is_some_and(|n| bound >= n.distance) {
                 continue;
             }
-            // the group's point nearest to the obstacle, and its pair of spheres
-            let mut act: Option<(usize, Term, Option<Term>)> = None;
-            for i in g.points.clone() {
-                let (best, adj) =
-                    nearest_pair(model, o, &scratch.points_w[i], model.points[i].radius);
-                if act.is_none_or(|a| best.1 < a.1.1) {
-                    act = Some((i, best, adj));
+            // the group's point nearest to the obstacle and its nearest sphere: by the two
+            // trees when both have one; else point by point, skipping a point that cannot beat
+            // the best so far (its bound to the obstacle's enclosing sphere)
+            let mut act: Option<(usize, Term)> = None;
+            if let (Some(gt), Some(ot)) = (&g.tree, &model.obstacles[o].tree) {
+                // pairs that matter: within d0 (the terms), or nearer than the nearest yet
+                let above = nearest.map_or(f64::INFINITY, |n| n.distance.max(params.d0.next_up()));
+                if let Some((i, j, d)) = gt.closest_pair(&x, ot, above, &mut scratch.placed) {
+                    scratch.points_w[i] = (x * nalgebra::Point3::from(model.points[i].p_l)).coords;
+                    let dist_c = (scratch.points_w[i] - model.spheres[j].center).norm();
+                    act = Some((i, (j, d, dist_c)));
+                }
+            } else {
+                if !placed {
+                    place(model, g, scratch);
+                    placed = true;
+                }
+                for i in g.points.clone() {
+                    let (p, r2) = (scratch.points_w[i], model.points[i].radius);
+                    let above = act.map_or(f64::INFINITY, |a| a.1.1);
+                    if obstacle_bound(model, o, &p, r2) >= above {
+                        continue;
+                    }
+                    let found = match &model.obstacles[o].tree {
+                        Some(tree) => tree
+                            .nearest(&p, r2, above)
+                            .map(|(j, d)| (j, d, (p - model.spheres[j].center).norm())),
+                        None => Some(nearest_sphere(model, o, &p, r2)).filter(|b| b.1 < above),
+                    };
+                    if let Some(b) = found {
+                        act = Some((i, b));
+                    }
                 }
             }
+            let act = act.map(|(i, best)| {
+                let adj =
+                    nearest_neighbour(model, best.0, &scratch.points_w[i], model.points[i].radius);
+                (i, best, adj)
+            });
             let Some((i, best, adj)) = act else { continue };
             if nearest.is_none_or(|n| best.1 < n.distance) {
                 nearest = Some(Nearest {
@@ -314,6 +375,9 @@ pub fn evaluate(
         if let Some(z0) = model.floor
             && c.z - g.bound_radius - z0 <= params.floor_d0
         {
+            if !placed {
+                place(model, g, scratch);
+            }
             // the group's lowest point
             let lowest = g.points.clone().min_by(|&a, &b| {
                 let h = |i: usize| scratch.points_w[i].z - model.points[i].radius;
@@ -384,6 +448,10 @@ pub fn virtual_force(
     let mut total = Joints::zeros();
     let inv_d0 = 1.0 / d0_v;
     for g in &model.groups {
+        let x = &scratch.kin.x_wl[g.link];
+        for i in g.points.clone() {
+            scratch.points_w[i] = (x * nalgebra::Point3::from(model.points[i].p_l)).coords;
+        }
         let mut group_f = Joints::zeros();
         for o in &model.obstacles {
             let c = o.enclosing.center;
