@@ -1,0 +1,333 @@
+//! The spheres planning model sees the world that judges the plans: its arm spheres contain
+//! every link shape and its envelopes every obstacle (within their tolerances), the floor
+//! repels, a start in collision in the true geometry is refused naming the contact, and named
+//! configurations plan in the model they name.
+
+use apf_arm::covering::Solid;
+use apf_arm::math::{Joints, Vec3};
+use apf_arm::planner::field::{FieldScratch, clearance, evaluate};
+use apf_arm::planning_model::{ModelKind, PlanningModel};
+use apf_arm::robot::model::ShapeKind;
+use apf_arm::scenario::Scenario;
+use apf_arm::scene::{ObstacleShape, cover_excess, link_shape_excess, link_solid};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::path::Path;
+
+mod common;
+
+fn scenario(name: &str) -> Scenario {
+    Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenarios/{name}.toml")))
+        .unwrap()
+}
+
+/// Points on the surface of a solid in its own frame (and a few inside).
+fn surface_points(solid: &Solid, rng: &mut ChaCha8Rng, n: usize) -> Vec<Vec3> {
+    let mut out = Vec::with_capacity(n);
+    while out.len() < n {
+        let p = match *solid {
+            Solid::Ball { radius } => {
+                let d = Vec3::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                );
+                if d.norm() < 1e-6 {
+                    continue;
+                }
+                d.normalize() * radius
+            }
+            Solid::Box { half_extents: h } => {
+                let mut p = Vec3::new(
+                    rng.random_range(-h.x..=h.x),
+                    rng.random_range(-h.y..=h.y),
+                    rng.random_range(-h.z..=h.z),
+                );
+                let axis = rng.random_range(0..3usize);
+                p[axis] = if rng.random_bool(0.5) {
+                    h[axis]
+                } else {
+                    -h[axis]
+                };
+                p
+            }
+            Solid::Cylinder {
+                radius,
+                half_length,
+            }
+            | Solid::Capsule {
+                radius,
+                half_length,
+            } => {
+                let a = rng.random_range(0.0..std::f64::consts::TAU);
+                let z = rng.random_range(-half_length..=half_length);
+                if rng.random_bool(0.7) {
+                    Vec3::new(radius * a.cos(), radius * a.sin(), z)
+                } else {
+                    let r = radius * rng.random_range(0.0f64..=1.0).sqrt();
+                    let end = if rng.random_bool(0.5) {
+                        half_length
+                    } else {
+                        -half_length
+                    };
+                    Vec3::new(r * a.cos(), r * a.sin(), end)
+                }
+            }
+        };
+        out.push(p);
+    }
+    out
+}
+
+#[test]
+fn the_arm_spheres_contain_every_link_shape_within_the_tolerance() {
+    let s = scenario("conveyor-beam");
+    let model = PlanningModel::of_kind(&s, &s.obstacles, ModelKind::Spheres);
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    for (si, shape) in s.collision.shapes.iter().enumerate() {
+        if s.robot.links[shape.link].num_ancestor_joints == 0 {
+            continue;
+        }
+        let (kind, x_ls) = &shape.kind;
+        let own: Vec<_> = model
+            .points
+            .iter()
+            .filter(|p| p.shape == Some(si))
+            .collect();
+        assert!(!own.is_empty(), "{}: no spheres", shape.name);
+        for p in surface_points(&link_solid(kind), &mut rng, 2000) {
+            let p_l = x_ls.transform_point(&p.into()).coords;
+            assert!(
+                own.iter().any(|a| (p_l - a.p_l).norm() <= a.radius + 1e-9),
+                "{}: {p_l:?} (link frame) outside its spheres",
+                shape.name
+            );
+        }
+        let local: Vec<_> = own
+            .iter()
+            .map(|a| apf_arm::envelope::Sphere {
+                center: x_ls.inverse_transform_point(&a.p_l.into()).coords,
+                radius: a.radius,
+            })
+            .collect();
+        let excess = link_shape_excess(kind, &local);
+        assert!(
+            excess <= s.arm.tolerance + 1e-9,
+            "{}: sticks out {excess} m",
+            shape.name
+        );
+    }
+}
+
+#[test]
+fn random_primitives_are_covered_within_the_tolerance() {
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    for case in 0..60 {
+        let t = rng.random_range(0.003..0.03);
+        let kind = match case % 4 {
+            0 => ShapeKind::Cylinder {
+                radius: rng.random_range(0.005..0.15),
+                length: rng.random_range(0.0..0.5),
+            },
+            1 => ShapeKind::Box {
+                half_extents: Vec3::new(
+                    rng.random_range(0.0..0.3),
+                    rng.random_range(0.0..0.3),
+                    rng.random_range(0.0..0.05),
+                ),
+            },
+            2 => ShapeKind::Capsule {
+                radius: rng.random_range(0.005..0.1),
+                length: rng.random_range(0.0..0.4),
+            },
+            _ => ShapeKind::Sphere {
+                radius: rng.random_range(0.001..0.2),
+            },
+        };
+        let spheres = apf_arm::scene::cover_link_shape(&kind, t);
+        for p in surface_points(&link_solid(&kind), &mut rng, 500) {
+            assert!(
+                spheres
+                    .iter()
+                    .any(|s| (p - s.center).norm() <= s.radius + 1e-9),
+                "case {case} {kind:?} t {t}: {p:?} uncovered"
+            );
+        }
+        let excess = link_shape_excess(&kind, &spheres);
+        assert!(
+            excess <= t + 1e-9,
+            "case {case} {kind:?}: excess {excess} > {t}"
+        );
+    }
+}
+
+#[test]
+fn every_shipped_obstacle_is_covered_within_its_tolerance() {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    for name in [
+        "conveyor-beam",
+        "conveyor-post",
+        "conveyor-sphere",
+        "conveyor-mesh",
+    ] {
+        let s = scenario(name);
+        for o in &s.obstacles {
+            assert!(!o.cover.is_empty(), "{name}/{}", o.name);
+            let points: Vec<Vec3> = match &o.shape {
+                ObstacleShape::Mesh { mesh, .. } => {
+                    apf_arm::covering::mesh::surface_samples(&mesh.vertices, &mesh.triangles, 0.002)
+                }
+                ObstacleShape::Ball { center, radius } => {
+                    surface_points(&Solid::Ball { radius: *radius }, &mut rng, 500)
+                        .into_iter()
+                        .map(|p| p + center)
+                        .collect()
+                }
+                ObstacleShape::Cuboid { pose, half_extents } => surface_points(
+                    &Solid::Box {
+                        half_extents: *half_extents,
+                    },
+                    &mut rng,
+                    2000,
+                )
+                .into_iter()
+                .map(|p| pose.transform_point(&p.into()).coords)
+                .collect(),
+                ObstacleShape::Cylinder {
+                    pose,
+                    radius,
+                    length,
+                } => surface_points(
+                    &Solid::Cylinder {
+                        radius: *radius,
+                        half_length: 0.5 * length,
+                    },
+                    &mut rng,
+                    2000,
+                )
+                .into_iter()
+                .map(|p| pose.transform_point(&p.into()).coords)
+                .collect(),
+            };
+            for p in points {
+                assert!(
+                    o.cover
+                        .iter()
+                        .any(|c| (p - c.center).norm() <= c.radius + 1e-9),
+                    "{name}/{}: {p:?} outside its covering",
+                    o.name
+                );
+            }
+            let excess = cover_excess(&o.shape, &o.cover);
+            assert!(excess <= 0.01 + 1e-9, "{name}/{}: excess {excess}", o.name);
+        }
+    }
+}
+
+/// The arm low over an empty floor: the spheres model's field pushes it up, the paper
+/// model's (no floor) does not push at all.
+#[test]
+fn the_floor_repels_in_the_spheres_model() {
+    let text = "name = \"floor\"\nunits = \"mm\"\n[start]\nposition = [500, 0, 40]\norientation = \"down\"\n[goal]\nposition = [300, -300, 40]\norientation = \"down\"\n";
+    let s = Scenario::from_str(text, Path::new("floor.toml")).unwrap();
+    let q = s.start.q;
+    let goal = s.goal.q;
+    let params = apf_arm::planner::field::FieldParams::default();
+    let spheres = PlanningModel::of_kind(&s, &[], ModelKind::Spheres);
+    let mut scratch = FieldScratch::new(&spheres);
+    let before = clearance(&spheres, &q, &mut scratch);
+    assert!(
+        before > 0.0 && before < params.floor_d0,
+        "floor clearance {before}"
+    );
+    let e = evaluate(
+        &spheres,
+        &params,
+        &q,
+        &goal,
+        &mut scratch,
+        true,
+        f64::INFINITY,
+    );
+    assert!(e.active_terms > 0 && e.f_rep.norm() > 0.0, "{e:?}");
+    let stepped: Joints = q + e.f_rep * (1e-3 / e.f_rep.norm());
+    let after = clearance(&spheres, &stepped, &mut scratch);
+    assert!(
+        after > before,
+        "a step along the repulsion: {before} -> {after}"
+    );
+    let paper = PlanningModel::of_kind(&s, &[], ModelKind::Paper);
+    let mut scratch = FieldScratch::new(&paper);
+    let e = evaluate(
+        &paper,
+        &params,
+        &q,
+        &goal,
+        &mut scratch,
+        true,
+        f64::INFINITY,
+    );
+    assert_eq!((e.active_terms, e.f_rep.norm()), (0, 0.0));
+}
+
+/// A start whose forearm passes through the obstacle: `plan` refuses it, naming the contact,
+/// whatever the planning model says; `inspect` shows it.
+#[test]
+fn a_start_in_collision_in_the_true_geometry_is_refused_with_the_contact_named() {
+    let s = scenario("sphere");
+    let robot = &s.robot;
+    let mut kin = apf_arm::robot::KinematicsData::new(robot);
+    apf_arm::robot::kinematics::forward_kinematics(robot, &mut kin, &s.start.q);
+    let link3 = robot.link_index("link3").unwrap();
+    let p = (kin.x_wl[link3] * nalgebra::Point3::new(-0.15, 0.0, 0.0)).coords * 1e3;
+    let dir = std::env::temp_dir().join(format!("apf-arm-world-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("start-in-ball.toml");
+    let text = format!(
+        "name = \"start-in-ball\"\nunits = \"mm\"\n[start]\njoints = {:?}\n[goal]\njoints = {:?}\n[[obstacles]]\nname = \"ball\"\nshape = \"ball\"\ncenter = [{}, {}, {}]\nradius = 20\n",
+        s.start.q.as_slice(),
+        s.goal.q.as_slice(),
+        p.x,
+        p.y,
+        p.z
+    );
+    std::fs::write(&file, text).unwrap();
+    let o = common::apf_arm().arg("plan").arg(&file).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("the start is in collision in the true geometry: link3/")
+            && err.contains("touches ball"),
+        "{err}"
+    );
+    let o = common::apf_arm()
+        .arg("inspect")
+        .arg(&file)
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("start  IN COLLISION in the true geometry: link3/"),
+        "{out}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `[planners.<name>]` configurations plan in the model they name, side by side in a study.
+#[test]
+fn named_configurations_plan_in_their_model() {
+    let s = scenario("conveyor-beam");
+    let paper = apf_arm::planner::from_scenario("apf-paper", &s).unwrap();
+    assert_eq!(paper.name(), "apf-paper");
+    assert_eq!(paper.model(), Some(ModelKind::Paper));
+    assert_eq!(paper.params_json()["algorithm"], "improved-apf");
+    let builtin = apf_arm::planner::from_scenario("improved-apf", &s).unwrap();
+    assert_eq!(builtin.model(), None);
+    let m = PlanningModel::for_planner(&s, &s.obstacles, paper.as_ref());
+    assert_eq!(m.kind, ModelKind::Paper);
+    assert!(m.floor.is_none() && m.self_pairs.is_empty());
+    let m = PlanningModel::for_planner(&s, &s.obstacles, builtin.as_ref());
+    assert_eq!(m.kind, ModelKind::Spheres);
+    assert!(m.floor.is_some() && !m.self_pairs.is_empty());
+    assert!(m.points.len() > 50, "{} arm spheres", m.points.len());
+}
