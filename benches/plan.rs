@@ -1,8 +1,11 @@
-//! The improved APF on the paper's sphere and beam scenarios (whole plans).
+//! The improved APF on the paper's sphere and beam scenarios (whole plans), in the paper's
+//! planning model and in the spheres model side by side (issue: spheres within 3x of paper),
+//! and one field evaluation of each.
 
+use apf_arm::planner::field::{FieldParams, FieldScratch, evaluate};
 use apf_arm::planner::improved_apf::ImprovedApf;
 use apf_arm::planner::{Planner, Problem};
-use apf_arm::planning_model::PlanningModel;
+use apf_arm::planning_model::{ModelKind, PlanningModel};
 use apf_arm::scenario::Scenario;
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -14,18 +17,48 @@ fn bench(c: &mut Criterion) {
             &Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenarios/{name}.toml")),
         )
         .unwrap();
-        let model = PlanningModel::from_scenario(&s);
-        let planner = ImprovedApf::default();
-        let problem = Problem {
-            model: &model,
-            start: s.start.q,
-            goal: s.goal.q,
-            seed: 0,
-            diagnostics: false,
-        };
-        c.bench_function(&format!("improved_apf_{name}"), |b| {
-            b.iter(|| planner.plan(black_box(&problem)))
-        });
+        for kind in [ModelKind::Paper, ModelKind::Spheres] {
+            let model = PlanningModel::of_kind(&s, &s.obstacles, kind);
+            let planner = ImprovedApf::default();
+            let problem = Problem {
+                model: &model,
+                start: s.start.q,
+                goal: s.goal.q,
+                seed: 0,
+                diagnostics: false,
+            };
+            let label = match kind {
+                ModelKind::Paper => name.to_string(),
+                ModelKind::Spheres => format!("{name}_spheres"),
+            };
+            let o = planner.plan(&problem);
+            eprintln!(
+                "{label}: {} in {} iterations, {} arm points, {} envelope spheres",
+                o.status,
+                o.stats.iterations,
+                model.points.len(),
+                model.spheres.len()
+            );
+            c.bench_function(&format!("improved_apf_{label}"), |b| {
+                b.iter(|| planner.plan(black_box(&problem)))
+            });
+            // one field evaluation at the start
+            let params = FieldParams::default();
+            let mut scratch = FieldScratch::new(&model);
+            c.bench_function(&format!("field_evaluation_{label}"), |b| {
+                b.iter(|| {
+                    evaluate(
+                        &model,
+                        &params,
+                        black_box(&s.start.q),
+                        &s.goal.q,
+                        &mut scratch,
+                        true,
+                        0.1,
+                    )
+                })
+            });
+        }
     }
 }
 
