@@ -17,8 +17,22 @@ fn bench(c: &mut Criterion) {
             &Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenarios/{name}.toml")),
         )
         .unwrap();
-        for kind in [ModelKind::Paper, ModelKind::Spheres] {
-            let model = PlanningModel::of_kind(&s, &s.obstacles, kind);
+        // the same obstacles repelled from their true shapes (`envelope = "exact"`)
+        let mut exact_list = s.obstacles.clone();
+        for o in &mut exact_list {
+            o.exact = true;
+        }
+        for (kind, exact) in [
+            (ModelKind::Paper, false),
+            (ModelKind::Spheres, false),
+            (ModelKind::Spheres, true),
+        ] {
+            let list = if exact {
+                &exact_list[..]
+            } else {
+                &s.obstacles[..]
+            };
+            let model = PlanningModel::of_kind(&s, list, kind);
             let planner = ImprovedApf::default();
             let problem = Problem {
                 model: &model,
@@ -27,9 +41,10 @@ fn bench(c: &mut Criterion) {
                 seed: 0,
                 diagnostics: false,
             };
-            let label = match kind {
-                ModelKind::Paper => name.to_string(),
-                ModelKind::Spheres => format!("{name}_spheres"),
+            let label = match (kind, exact) {
+                (ModelKind::Paper, _) => name.to_string(),
+                (ModelKind::Spheres, false) => format!("{name}_spheres"),
+                (ModelKind::Spheres, true) => format!("{name}_spheres_exact"),
             };
             let o = planner.plan(&problem);
             eprintln!(

@@ -138,7 +138,7 @@ pub fn point_groups(points: &[ArmPoint], per_link: bool) -> Vec<PointGroup> {
 }
 
 /// One obstacle as the planners see it.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct ObstacleEnvelope {
     /// The obstacle's name.
     pub name: String,
@@ -150,6 +150,9 @@ pub struct ObstacleEnvelope {
     /// A bounding-sphere tree over its spheres for the nearest-sphere query (the spheres
     /// model's coverings); `None`: a linear scan (the paper's few spheres).
     pub tree: Option<SphereTree>,
+    /// The true shape, when the planners repel from it (`envelope = "exact"`): then
+    /// `spheres` is empty and `enclosing` encloses the shape's covering.
+    pub exact: Option<crate::scene::ObstacleShape>,
 }
 
 /// What the planners see.
@@ -388,7 +391,9 @@ impl PlanningModel {
         for o in list {
             let start = spheres.len();
             let own = obstacle_spheres(kind, o);
-            spheres.extend_from_slice(own);
+            if !o.exact {
+                spheres.extend_from_slice(own);
+            }
             let end = spheres.len();
             // a covering's neighbours: the spheres that overlap (a series': `new` gives them)
             if kind == ModelKind::Spheres {
@@ -406,7 +411,9 @@ impl PlanningModel {
                 name: o.name.clone(),
                 spheres: start..end,
                 enclosing: enclosing_sphere(own),
-                tree: (kind == ModelKind::Spheres).then(|| SphereTree::new(&spheres, start..end)),
+                tree: (kind == ModelKind::Spheres && !o.exact)
+                    .then(|| SphereTree::new(&spheres, start..end)),
+                exact: o.exact.then(|| o.shape.clone()),
             });
         }
         let mut m = PlanningModel::new(s.robot.clone(), &s.arm, spheres, obstacles);

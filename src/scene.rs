@@ -120,6 +120,8 @@ pub struct Obstacle {
     /// The spheres model's envelope: spheres covering the shape within a tolerance
     /// ([`crate::covering`]); neighbours are the spheres that overlap.
     pub cover: Vec<Sphere>,
+    /// The APFs repel from the true shape itself (`envelope = "exact"`), in either model.
+    pub exact: bool,
 }
 
 impl Obstacle {
@@ -144,6 +146,7 @@ impl Obstacle {
             shape,
             envelope,
             cover,
+            exact: false,
         }
     }
 }
@@ -218,6 +221,22 @@ pub fn cover_excess(shape: &ObstacleShape, spheres: &[Sphere]) -> f64 {
             crate::covering::mesh::excess_by_sampling(spheres, &|p| shape_signed_distance(shape, p))
         }
     }
+}
+
+/// Signed distance from `p` to an obstacle (m, negative inside) and its gradient (the unit
+/// direction away from the shape), by central differences of [`shape_signed_distance`].
+pub fn shape_distance_and_normal(shape: &ObstacleShape, p: &Vec3) -> (f64, Vec3) {
+    const H: f64 = 1e-6;
+    let d = shape_signed_distance(shape, p);
+    let g = Vec3::from_fn(|i, _| {
+        let mut a = *p;
+        let mut b = *p;
+        a[i] += H;
+        b[i] -= H;
+        (shape_signed_distance(shape, &a) - shape_signed_distance(shape, &b)) / (2.0 * H)
+    });
+    let n = g.norm();
+    (d, if n > 1e-12 { g / n } else { Vec3::z() })
 }
 
 /// Signed distance from a point to an obstacle (m, negative inside): closed forms for the

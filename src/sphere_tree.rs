@@ -241,6 +241,59 @@ impl SphereTree {
     }
 }
 
+impl SphereTree {
+    /// The sphere `i` of this tree, placed by `x`, minimizing `f(c_i) - r_i` (with its value)
+    /// if below `above`, for an `f` that is 1-Lipschitz (a distance function, signed or
+    /// not): `f(c) - r` of a node bounds the value of every sphere below it.
+    pub fn min_distance(
+        &self,
+        x: &crate::math::Iso3,
+        f: &dyn Fn(&Vec3) -> f64,
+        above: f64,
+    ) -> Option<(usize, f64)> {
+        if self.nodes.is_empty() {
+            return None;
+        }
+        let mut best = None;
+        let mut limit = above;
+        let mut stack = [(0usize, 0.0f64); 64];
+        let value = |k: usize| {
+            let n = &self.nodes[k];
+            f(&(x * nalgebra::Point3::from(n.center)).coords) - n.radius
+        };
+        stack[0] = (0, value(0));
+        let mut top = 1;
+        while top > 0 {
+            top -= 1;
+            let (k, v) = stack[top];
+            if v >= limit {
+                continue;
+            }
+            match self.nodes[k].kind {
+                Ok(i) => {
+                    best = Some((i, v));
+                    limit = v;
+                }
+                Err((l, r)) => {
+                    let (vl, vr) = (value(l), value(r));
+                    let (near, far) = if vl <= vr {
+                        ((l, vl), (r, vr))
+                    } else {
+                        ((r, vr), (l, vl))
+                    };
+                    for p in [far, near] {
+                        if p.1 < limit && top < stack.len() {
+                            stack[top] = p;
+                            top += 1;
+                        }
+                    }
+                }
+            }
+        }
+        best
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

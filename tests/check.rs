@@ -45,6 +45,7 @@ fn ball(name: &str, c: Vec3, r: f64) -> Obstacle {
         },
         envelope: vec![],
         cover: vec![],
+        exact: false,
     }
 }
 
@@ -57,6 +58,7 @@ fn cuboid(name: &str, c: Vec3, half: Vec3) -> Obstacle {
         },
         envelope: vec![],
         cover: vec![],
+        exact: false,
     }
 }
 
@@ -128,6 +130,7 @@ fn cylinder(name: &str, c: Vec3, radius: f64, length: f64) -> Obstacle {
         },
         envelope: vec![],
         cover: vec![],
+        exact: false,
     }
 }
 
@@ -242,6 +245,7 @@ fn tunnelling_through_a_thin_plate_between_samples_is_caught() {
         },
         envelope: vec![],
         cover: vec![],
+        exact: false,
     };
     let ck = checker(&robot, std::slice::from_ref(&plate));
     let ends_a = ck.check(&[(0.0, q)]);
@@ -278,6 +282,7 @@ fn a_link_inside_a_closed_mesh_is_a_collision() {
         shape: ObstacleShape::mesh(Arc::new(world), "cube.obj".into(), pose).unwrap(),
         envelope: vec![],
         cover: vec![],
+        exact: false,
     };
     let v = checker(&robot, &[o]).check(&[(0.0, q)]);
     assert!(v.collision);

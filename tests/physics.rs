@@ -157,6 +157,7 @@ fn an_obstacle_grazed_in_physics_is_a_contact_and_deflects_nothing() {
         },
         envelope: vec![],
         cover: vec![],
+        exact: false,
     };
     let obstacles = [ball];
     let ck = checker(&s.robot, &obstacles);
@@ -302,6 +303,7 @@ fn ball(name: &str, center: Vec3, radius: f64) -> Obstacle {
         shape: ObstacleShape::Ball { center, radius },
         envelope: vec![],
         cover: vec![],
+        exact: false,
     }
 }
 

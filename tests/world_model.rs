@@ -331,3 +331,75 @@ fn named_configurations_plan_in_their_model() {
     assert!(m.floor.is_some() && !m.self_pairs.is_empty());
     assert!(m.points.len() > 50, "{} arm spheres", m.points.len());
 }
+
+/// `envelope = "exact"`: the APF repels from the true shape (the field pushes the arm away
+/// from it), and plans the beam clear.
+#[test]
+fn exact_repulsion_pushes_away_from_the_true_shape() {
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/conveyor-beam.toml"),
+    )
+    .unwrap()
+    .replace(
+        "size = [60, 60, 300]",
+        "size = [60, 60, 300]\nenvelope = \"exact\"",
+    );
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/exact.toml");
+    let s = Scenario::from_str(&text, &file).unwrap();
+    assert!(s.obstacles[0].exact);
+    let model = PlanningModel::from_scenario(&s);
+    assert!(model.spheres.is_empty() && model.obstacles[0].exact.is_some());
+    // a configuration near the beam: the repulsion increases the exact clearance
+    let planner = apf_arm::planner::from_scenario("improved-apf", &s).unwrap();
+    let o = planner.plan(&apf_arm::planner::Problem {
+        model: &model,
+        start: s.start.q,
+        goal: s.goal.q,
+        seed: 0,
+        diagnostics: true,
+    });
+    assert_eq!(
+        o.status,
+        apf_arm::planner::PlanStatus::Reached,
+        "{:?}",
+        o.message
+    );
+    let d = o.diagnostics.unwrap();
+    let near = d
+        .iter()
+        .filter(|it| it.nearest_distance.is_some_and(|n| n < 0.08))
+        .min_by(|a, b| {
+            a.nearest_distance
+                .unwrap()
+                .total_cmp(&b.nearest_distance.unwrap())
+        })
+        .expect("the plan passes within 80 mm of the beam");
+    let q = Joints::from_column_slice(&near.q);
+    let params = apf_arm::planner::field::FieldParams {
+        goal_fade: Some(0.0),
+        ..Default::default()
+    };
+    let mut scratch = FieldScratch::new(&model);
+    let before = clearance(&model, &q, &mut scratch);
+    let goal = q; // no attraction (and no fade): the repulsion alone
+    let e = evaluate(
+        &model,
+        &params,
+        &q,
+        &goal,
+        &mut scratch,
+        true,
+        f64::INFINITY,
+    );
+    assert!(e.f_rep.norm() > 0.0 && e.nearest.unwrap().sphere.is_none());
+    let stepped = q + e.f_rep * (1e-3 / e.f_rep.norm());
+    let after = clearance(&model, &stepped, &mut scratch);
+    assert!(after > before, "{before} -> {after}");
+    // a misspelt form is refused
+    let bad = text.replace("envelope = \"exact\"", "envelope = \"exakt\"");
+    let e = Scenario::from_str(&bad, &file).unwrap_err().to_string();
+    assert!(
+        e.contains("obstacles[0].envelope") && e.contains("\"exact\""),
+        "{e}"
+    );
+}

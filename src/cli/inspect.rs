@@ -87,6 +87,7 @@ pub fn obstacles_json(s: &Scenario) -> Vec<Value> {
                 "shape": o.shape.kind(),
                 "geometry": geom,
                 "envelope": list(&o.envelope),
+                "exact": o.exact,
                 "cover": {
                     "count": o.cover.len(),
                     "excess_m": cover_excess(&o.shape, &o.cover),
@@ -268,6 +269,12 @@ pub fn run(a: InspectArgs) -> Result<Exit> {
             }
         };
         println!("  {:<12} {desc}", o.name);
+        if o.exact {
+            println!(
+                "  {:<12}   envelope = \"exact\": the APFs repel from the true shape itself",
+                ""
+            );
+        }
         println!(
             "  {:<12}   spheres model: {} covering spheres, worst excess {:.1} mm",
             "",

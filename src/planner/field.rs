@@ -104,8 +104,9 @@ pub struct Nearest {
     pub distance: f64,
     /// Index of the arm point.
     pub point: usize,
-    /// Index of the sphere in [`PlanningModel::spheres`].
-    pub sphere: usize,
+    /// Index of the sphere in [`PlanningModel::spheres`] (`None` for an obstacle repelled
+    /// from its true shape).
+    pub sphere: Option<usize>,
     /// Index of the obstacle.
     pub obstacle: usize,
 }
@@ -295,12 +296,55 @@ pub fn evaluate(
         // the group's points in the world, computed when some obstacle or the floor needs them
         let mut placed = false;
         for o in 0..model.obstacles.len() {
-            if model.obstacles[o].spheres.is_empty() {
+            let exact = model.obstacles[o].exact.as_ref();
+            if model.obstacles[o].spheres.is_empty() && exact.is_none() {
                 continue;
             }
             // an obstacle out of reach (beyond d0) that cannot be the nearest either
             let bound = obstacle_bound(model, o, &c, g.bound_radius);
             if bound > params.d0 && nearest.is_some_and(|n| bound >= n.distance) {
+                continue;
+            }
+            if let Some(shape) = exact {
+                // the true shape: the group's point nearest to it, pushed along the normal
+                let above = nearest.map_or(f64::INFINITY, |n| n.distance.max(params.d0.next_up()));
+                let sd = |p: &Vec3| crate::scene::shape_signed_distance(shape, p);
+                let found = match &g.tree {
+                    Some(t) => t.min_distance(&x, &sd, above),
+                    None => g
+                        .points
+                        .clone()
+                        .map(|i| {
+                            let p = (x * nalgebra::Point3::from(model.points[i].p_l)).coords;
+                            (i, sd(&p) - model.points[i].radius)
+                        })
+                        .filter(|v| v.1 < above)
+                        .min_by(|a, b| a.1.total_cmp(&b.1)),
+                };
+                let Some((i, _)) = found else { continue };
+                let p = (x * nalgebra::Point3::from(model.points[i].p_l)).coords;
+                scratch.points_w[i] = p;
+                let (sd_p, n) = crate::scene::shape_distance_and_normal(shape, &p);
+                let d = sd_p - model.points[i].radius;
+                if nearest.is_none_or(|nn| d < nn.distance) {
+                    nearest = Some(Nearest {
+                        distance: d,
+                        point: i,
+                        sphere: None,
+                        obstacle: o,
+                    });
+                }
+                if d <= params.d0 {
+                    active_terms += 1;
+                    let (t, mag) = repulsive_term(params.k, d, params.d_min, inv_d0);
+                    u_rep += 0.5 * params.k * t * t;
+                    if forces {
+                        scratch.point_force[i] += mag * n;
+                        point_jacobian(&model.robot, &scratch.kin, g.link, &p, &mut scratch.jac);
+                        group_f += scratch.jac.transpose() * (mag * n);
+                        acted = true;
+                    }
+                }
                 continue;
             }
             // the group's point nearest to the obstacle and its nearest sphere: by the two
@@ -347,7 +391,7 @@ pub fn evaluate(
                 nearest = Some(Nearest {
                     distance: best.1,
                     point: i,
-                    sphere: best.0,
+                    sphere: Some(best.0),
                     obstacle: o,
                 });
             }
@@ -502,6 +546,9 @@ pub fn clearance(model: &PlanningModel, q: &Joints, scratch: &mut FieldScratch) 
         scratch.points_w[i] = p;
         for s in &model.spheres {
             best = best.min((p - s.center).norm() - s.radius - pt.radius);
+        }
+        for shape in model.obstacles.iter().filter_map(|o| o.exact.as_ref()) {
+            best = best.min(crate::scene::shape_signed_distance(shape, &p) - pt.radius);
         }
         if let Some(z0) = model.floor {
             best = best.min(p.z - z0 - pt.radius);

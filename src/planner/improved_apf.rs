@@ -238,7 +238,7 @@ fn diag(
         goal_distance: goal_dist,
         nearest_distance: eval.nearest.map(|n| n.distance),
         nearest_point: eval.nearest.map(|n| n.point),
-        nearest_sphere: eval.nearest.map(|n| n.sphere),
+        nearest_sphere: eval.nearest.and_then(|n| n.sphere),
         nearest_obstacle: eval.nearest.map(|n| n.obstacle),
         virtual_on,
         q: q.as_slice().to_vec(),

@@ -225,15 +225,18 @@ pub(super) fn resolve_obstacle(
             .collect(),
     };
     // explicit spheres are both models' envelope; otherwise the spheres model covers the shape
-    Ok(match env.spheres {
+    let mut o = match env.spheres {
         Some(_) => Obstacle {
             name,
             shape,
             cover: envelope.clone(),
             envelope,
+            exact: false,
         },
         None => Obstacle::new(name, shape, envelope, tolerance, margin),
-    })
+    };
+    o.exact = env.exact;
+    Ok(o)
 }
 
 /// An obstacle that overlaps the robot's fixed base makes every plan meaningless: refuse it.

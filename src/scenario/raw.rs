@@ -86,9 +86,9 @@ pub struct SphereSpec {
     pub radius: f64,
 }
 
-/// `envelope = { ... }` of an obstacle.
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// `envelope = { ... }` of an obstacle, or `envelope = "exact"` (the APFs repel from the
+/// true shape).
+#[derive(Debug, Clone, Default)]
 pub struct EnvelopeSpec {
     /// Explicit spheres: they replace the automatic envelope.
     pub spheres: Option<Vec<SphereSpec>>,
@@ -103,6 +103,56 @@ pub struct EnvelopeSpec {
     /// The spheres model's envelope (a covering hugging the shape): how far it may stick out
     /// beyond the shape (file units, default 10 mm).
     pub tolerance: Option<f64>,
+    /// `envelope = "exact"`: the repulsion comes from the true shape's closest point.
+    pub exact: bool,
+}
+
+/// The table form of [`EnvelopeSpec`].
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct EnvelopeTable {
+    spheres: Option<Vec<SphereSpec>>,
+    count: Option<usize>,
+    overlap: Option<f64>,
+    margin: Option<f64>,
+    tolerance: Option<f64>,
+}
+
+impl<'de> Deserialize<'de> for EnvelopeSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = EnvelopeSpec;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("\"exact\" or a table { spheres, count, overlap, margin, tolerance }")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<EnvelopeSpec, E> {
+                match v {
+                    "exact" => Ok(EnvelopeSpec {
+                        exact: true,
+                        ..Default::default()
+                    }),
+                    other => Err(E::invalid_value(serde::de::Unexpected::Str(other), &self)),
+                }
+            }
+            fn visit_map<M: serde::de::MapAccess<'de>>(
+                self,
+                m: M,
+            ) -> Result<EnvelopeSpec, M::Error> {
+                let t =
+                    EnvelopeTable::deserialize(serde::de::value::MapAccessDeserializer::new(m))?;
+                Ok(EnvelopeSpec {
+                    spheres: t.spheres,
+                    count: t.count,
+                    overlap: t.overlap,
+                    margin: t.margin,
+                    tolerance: t.tolerance,
+                    exact: false,
+                })
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// `[[obstacles]]` as written. Which keys are allowed depends on `shape`.

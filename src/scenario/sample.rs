@@ -219,6 +219,7 @@ fn jitter(o: &Obstacle, r: &Randomization, rng: &mut ChaCha8Rng) -> Obstacle {
         shape,
         envelope: move_all(&o.envelope),
         cover: move_all(&o.cover),
+        exact: o.exact,
     }
 }
 

@@ -366,6 +366,7 @@ mod tests {
             },
             envelope: vec![],
             cover: vec![],
+            exact: false,
         };
         let ck = ExactChecker::new(rm.clone(), &[ball], CheckOptions::default()).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(11);
@@ -401,6 +402,7 @@ mod tests {
             },
             envelope: vec![],
             cover: vec![],
+            exact: false,
         };
         let ck = ExactChecker::new(rm.clone(), &[ball], CheckOptions::default()).unwrap();
         let mut scratch = ck.scratch();
