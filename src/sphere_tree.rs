@@ -189,7 +189,7 @@ impl SphereTree {
         let mut top = 0usize;
         let bound = |ca: &Vec3, a: usize, b: usize| {
             let (na, nb) = (&self.nodes[a], &other.nodes[b]);
-            (ca - nb.center).norm() - na.radius - nb.radius
+            (ca - nb.center).norm() - nb.radius - na.radius
         };
         let c0 = at(0);
         stack[0] = (0, 0, bound(&c0, 0, 0));
@@ -343,7 +343,7 @@ mod tests {
                         spheres
                             .iter()
                             .enumerate()
-                            .map(move |(j, b)| (i, j, (ca - b.center).norm() - a.radius - b.radius))
+                            .map(move |(j, b)| (i, j, (ca - b.center).norm() - b.radius - a.radius))
                     })
                     .min_by(|p, q| p.2.total_cmp(&q.2))
                     .unwrap();

@@ -419,16 +419,24 @@ pub fn evaluate(
         if let Some(z0) = model.floor
             && c.z - g.bound_radius - z0 <= params.floor_d0
         {
-            if !placed {
-                place(model, g, scratch);
-            }
-            // the group's lowest point
-            let lowest = g.points.clone().min_by(|&a, &b| {
-                let h = |i: usize| scratch.points_w[i].z - model.points[i].radius;
-                h(a).total_cmp(&h(b))
-            });
+            // the group's lowest point (through its tree, when it has one)
+            let lowest = match &g.tree {
+                Some(t) => t
+                    .min_distance(&x, &|p: &Vec3| p.z - z0, params.floor_d0.next_up())
+                    .map(|(i, _)| i),
+                None => {
+                    if !placed {
+                        place(model, g, scratch);
+                    }
+                    g.points.clone().min_by(|&a, &b| {
+                        let h = |i: usize| scratch.points_w[i].z - model.points[i].radius;
+                        h(a).total_cmp(&h(b))
+                    })
+                }
+            };
             if let Some(i) = lowest {
-                let p = scratch.points_w[i];
+                let p = (x * nalgebra::Point3::from(model.points[i].p_l)).coords;
+                scratch.points_w[i] = p;
                 let d = p.z - z0 - model.points[i].radius;
                 if d <= params.floor_d0 {
                     active_terms += 1;
@@ -540,18 +548,54 @@ pub fn potential(
 /// [`self_clearance`]).
 pub fn clearance(model: &PlanningModel, q: &Joints, scratch: &mut FieldScratch) -> f64 {
     forward_kinematics(&model.robot, &mut scratch.kin, q);
-    let mut best = f64::INFINITY;
     for (i, pt) in model.points.iter().enumerate() {
-        let p = (scratch.kin.x_wl[pt.link] * nalgebra::Point3::from(pt.p_l)).coords;
-        scratch.points_w[i] = p;
-        for s in &model.spheres {
-            best = best.min((p - s.center).norm() - s.radius - pt.radius);
-        }
-        for shape in model.obstacles.iter().filter_map(|o| o.exact.as_ref()) {
-            best = best.min(crate::scene::shape_signed_distance(shape, &p) - pt.radius);
+        scratch.points_w[i] = (scratch.kin.x_wl[pt.link] * nalgebra::Point3::from(pt.p_l)).coords;
+    }
+    let mut best = f64::INFINITY;
+    for g in &model.groups {
+        let x = scratch.kin.x_wl[g.link];
+        for ob in &model.obstacles {
+            match (&ob.exact, &g.tree, &ob.tree) {
+                (Some(shape), Some(t), _) => {
+                    let sd = |p: &Vec3| crate::scene::shape_signed_distance(shape, p);
+                    if let Some((_, d)) = t.min_distance(&x, &sd, best) {
+                        best = d;
+                    }
+                }
+                (Some(shape), None, _) => {
+                    for i in g.points.clone() {
+                        let d = crate::scene::shape_signed_distance(shape, &scratch.points_w[i]);
+                        best = best.min(d - model.points[i].radius);
+                    }
+                }
+                (None, Some(gt), Some(ot)) => {
+                    if let Some((_, _, d)) = gt.closest_pair(&x, ot, best, &mut scratch.placed) {
+                        best = d;
+                    }
+                }
+                _ => {
+                    for i in g.points.clone() {
+                        let (p, r2) = (scratch.points_w[i], model.points[i].radius);
+                        for s in &model.spheres[ob.spheres.clone()] {
+                            best = best.min((p - s.center).norm() - s.radius - r2);
+                        }
+                    }
+                }
+            }
         }
         if let Some(z0) = model.floor {
-            best = best.min(p.z - z0 - pt.radius);
+            match &g.tree {
+                Some(t) => {
+                    if let Some((_, d)) = t.min_distance(&x, &|p: &Vec3| p.z - z0, best) {
+                        best = d;
+                    }
+                }
+                None => {
+                    for i in g.points.clone() {
+                        best = best.min(scratch.points_w[i].z - z0 - model.points[i].radius);
+                    }
+                }
+            }
         }
     }
     best
