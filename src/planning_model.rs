@@ -179,6 +179,9 @@ pub struct PlanningModel {
     /// Pairs of arm points (indices into `points`, `a < b`) on links that may touch each
     /// other (the exact checker's self pairs); empty in the paper model.
     pub self_pairs: Vec<(usize, usize)>,
+    /// `self_pairs` by the pair of groups they join: `(group a, group b, range into
+    /// self_pairs)`, so that a pair of links far apart is skipped at once.
+    pub self_groups: Vec<(usize, usize, Range<usize>)>,
     /// The true world (the exact checker of the robot and these obstacles), for planners that
     /// check validity in the true geometry (`checker = "exact"`); `None` when built from
     /// parts.
@@ -439,6 +442,29 @@ impl PlanningModel {
                     }
                 }
             }
+            let group_of: Vec<usize> = {
+                let mut g = vec![0; m.points.len()];
+                for (k, gr) in m.groups.iter().enumerate() {
+                    for i in gr.points.clone() {
+                        g[i] = k;
+                    }
+                }
+                g
+            };
+            m.self_pairs
+                .sort_by_key(|&(a, b)| (group_of[a], group_of[b], a, b));
+            let mut start = 0;
+            for k in 1..=m.self_pairs.len() {
+                let key = |i: usize| {
+                    let (a, b) = m.self_pairs[i];
+                    (group_of[a], group_of[b])
+                };
+                if k == m.self_pairs.len() || key(k) != key(start) {
+                    let (ga, gb) = key(start);
+                    m.self_groups.push((ga, gb, start..k));
+                    start = k;
+                }
+            }
         }
         m
     }
@@ -485,6 +511,7 @@ impl PlanningModel {
             obstacles,
             floor: None,
             self_pairs: Vec::new(),
+            self_groups: Vec::new(),
             exact: None,
             lower,
             upper,

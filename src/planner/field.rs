@@ -123,6 +123,8 @@ pub struct FieldScratch {
     pub point_force: Vec<Vec3>,
     /// The point trees' nodes placed in the world during a query.
     placed: crate::sphere_tree::PlacedNodes,
+    /// Which groups' points [`clearance_within`] has placed.
+    group_placed: Vec<bool>,
     jac: Jacobian3,
 }
 
@@ -134,6 +136,7 @@ impl FieldScratch {
             points_w: vec![Vec3::zeros(); model.points.len()],
             point_force: vec![Vec3::zeros(); model.points.len()],
             placed: Default::default(),
+            group_placed: Vec::new(),
             jac: Jacobian3::zeros(),
         }
     }
@@ -598,6 +601,109 @@ pub fn clearance(model: &PlanningModel, q: &Joints, scratch: &mut FieldScratch) 
             }
         }
     }
+    best
+}
+
+/// The clearance of `q` as [`clearance`] gives it (and, with `with_self`, the self pairs' as
+/// [`self_clearance`] does), exact where it is below `cutoff` and `cutoff` otherwise: what a
+/// validity check or a penalty below a margin needs, at a fraction of the cost, since groups
+/// and pairs whose bounds reach `cutoff` are skipped.
+pub fn clearance_within(
+    model: &PlanningModel,
+    q: &Joints,
+    scratch: &mut FieldScratch,
+    cutoff: f64,
+    with_self: bool,
+) -> f64 {
+    forward_kinematics(&model.robot, &mut scratch.kin, q);
+    let mut best = cutoff;
+    let mut placed = std::mem::take(&mut scratch.group_placed);
+    placed.clear();
+    placed.resize(model.groups.len(), false);
+    for (k, g) in model.groups.iter().enumerate() {
+        let x = scratch.kin.x_wl[g.link];
+        let c = (x * nalgebra::Point3::from(g.bound_center)).coords;
+        for (o, ob) in model.obstacles.iter().enumerate() {
+            if (ob.spheres.is_empty() && ob.exact.is_none())
+                || obstacle_bound(model, o, &c, g.bound_radius) >= best
+            {
+                continue;
+            }
+            match (&ob.exact, &g.tree, &ob.tree) {
+                (Some(shape), Some(t), _) => {
+                    let sd = |p: &Vec3| crate::scene::shape_signed_distance(shape, p);
+                    if let Some((_, d)) = t.min_distance(&x, &sd, best) {
+                        best = d;
+                    }
+                }
+                (None, Some(gt), Some(ot)) => {
+                    if let Some((_, _, d)) = gt.closest_pair(&x, ot, best, &mut scratch.placed) {
+                        best = d;
+                    }
+                }
+                _ => {
+                    if !placed[k] {
+                        place(model, g, scratch);
+                        placed[k] = true;
+                    }
+                    for i in g.points.clone() {
+                        let (p, r2) = (scratch.points_w[i], model.points[i].radius);
+                        let d = match &ob.exact {
+                            Some(shape) => crate::scene::shape_signed_distance(shape, &p) - r2,
+                            None => model.spheres[ob.spheres.clone()]
+                                .iter()
+                                .map(|s| (p - s.center).norm() - s.radius - r2)
+                                .fold(f64::INFINITY, f64::min),
+                        };
+                        best = best.min(d);
+                    }
+                }
+            }
+        }
+        if let Some(z0) = model.floor
+            && c.z - g.bound_radius - z0 < best
+        {
+            match &g.tree {
+                Some(t) => {
+                    if let Some((_, d)) = t.min_distance(&x, &|p: &Vec3| p.z - z0, best) {
+                        best = d;
+                    }
+                }
+                None => {
+                    if !placed[k] {
+                        place(model, g, scratch);
+                        placed[k] = true;
+                    }
+                    for i in g.points.clone() {
+                        best = best.min(scratch.points_w[i].z - z0 - model.points[i].radius);
+                    }
+                }
+            }
+        }
+    }
+    if with_self {
+        for (ga, gb, range) in &model.self_groups {
+            let (a, b) = (&model.groups[*ga], &model.groups[*gb]);
+            let ca = (scratch.kin.x_wl[a.link] * nalgebra::Point3::from(a.bound_center)).coords;
+            let cb = (scratch.kin.x_wl[b.link] * nalgebra::Point3::from(b.bound_center)).coords;
+            if (ca - cb).norm() - a.bound_radius - b.bound_radius >= best {
+                continue;
+            }
+            for (k, g) in [(*ga, a), (*gb, b)] {
+                if !placed[k] {
+                    place(model, g, scratch);
+                    placed[k] = true;
+                }
+            }
+            for &(i, j) in &model.self_pairs[range.clone()] {
+                let d = (scratch.points_w[i] - scratch.points_w[j]).norm()
+                    - model.points[i].radius
+                    - model.points[j].radius;
+                best = best.min(d);
+            }
+        }
+    }
+    scratch.group_placed = placed;
     best
 }
 

@@ -359,6 +359,8 @@ impl Planner for Genetic {
             return finish(status, vec![start], stats, Some(msg));
         }
         let mut checker = ValidityChecker::new(m, 0.0, p.check_resolution);
+        // the fitness only sees clearances below the penalty margin
+        checker.cutoff = checker.cutoff.max(p.penalty_margin);
         let mut rng = ChaCha8Rng::seed_from_u64(problem.seed);
         let n = p.population;
         // Initial population.

@@ -60,6 +60,10 @@ pub struct ValidityChecker<'a> {
     pub resolution: f64,
     /// Clearance evaluations so far.
     pub checks: usize,
+    /// Clearances at or above this are reported as this (m): only what lies below matters
+    /// to the caller (a validity margin, a penalty margin), and far parts are skipped.
+    /// Default: just above `margin`.
+    pub cutoff: f64,
     scratch: FieldScratch,
     exact: Option<(&'a ExactChecker, CheckScratch)>,
 }
@@ -72,6 +76,7 @@ impl<'a> ValidityChecker<'a> {
             margin,
             resolution,
             checks: 0,
+            cutoff: margin.max(0.0) + 1e-6,
             scratch: FieldScratch::new(model),
             exact: None,
         }
@@ -100,7 +105,8 @@ impl<'a> ValidityChecker<'a> {
     }
 
     /// Clearance of `q` in the sphere model (m; negative inside an envelope, under the
-    /// floor or with a self pair overlapping); one check.
+    /// floor or with a self pair overlapping; in the model at most [`Self::cutoff`]); one
+    /// check.
     #[inline]
     pub fn clearance(&mut self, q: &Joints) -> f64 {
         self.checks += 1;
@@ -114,8 +120,7 @@ impl<'a> ValidityChecker<'a> {
                 .min(c.min_floor_clearance_m)
                 .min(c.min_self_clearance_m);
         }
-        let c = field::clearance(self.model, q, &mut self.scratch);
-        c.min(field::self_clearance(self.model, &self.scratch))
+        field::clearance_within(self.model, q, &mut self.scratch, self.cutoff, true)
     }
 
     /// World position of the tool origin at the state of the last [`Self::clearance`] call
