@@ -403,3 +403,29 @@ fn exact_repulsion_pushes_away_from_the_true_shape() {
         "{e}"
     );
 }
+
+/// The validity checkers' clearance below a cutoff is the full clearance, cut off.
+#[test]
+fn clearance_within_a_cutoff_is_the_clearance_cut_off() {
+    use apf_arm::planner::field::{clearance_within, self_clearance};
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for name in ["conveyor-beam", "conveyor-mesh", "sphere"] {
+        let s = scenario(name);
+        for kind in [ModelKind::Paper, ModelKind::Spheres] {
+            let m = PlanningModel::of_kind(&s, &s.obstacles, kind);
+            let mut scratch = FieldScratch::new(&m);
+            for _ in 0..300 {
+                let q = Joints::from_fn(|i, _| rng.random_range(m.lower[i]..m.upper[i]));
+                let full = clearance(&m, &q, &mut scratch).min(self_clearance(&m, &scratch));
+                for cutoff in [0.0, 0.01, 0.05, 1.0] {
+                    let got = clearance_within(&m, &q, &mut scratch, cutoff, true);
+                    let want = full.min(cutoff);
+                    assert!(
+                        (got - want).abs() < 1e-12,
+                        "{name} {kind:?} cutoff {cutoff}: {got} != {want}"
+                    );
+                }
+            }
+        }
+    }
+}
