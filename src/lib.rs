@@ -52,6 +52,7 @@
 pub mod covering;
 pub mod envelope;
 pub mod error;
+pub mod input;
 pub mod math;
 pub mod mesh;
 pub mod metrics;

@@ -84,7 +84,7 @@ impl TriMeshData {
                 ));
             }
         };
-        let bytes = std::fs::read(path)
+        let bytes = crate::input::read(path, crate::input::InputKind::Mesh)
             .map_err(|e| Error::file(path, format!("cannot read mesh file: {e}")))?;
         let raw = if is_obj {
             parse_obj(&bytes)

@@ -1041,3 +1041,60 @@ fn resume_of_a_directory_that_is_no_study() {
         &["study.json: cannot read (is this a study directory?)"],
     );
 }
+
+// --- inputs that cannot hang or flood ------------------------------------------------------
+
+/// A FIFO, `/dev/zero` behind a symlink, a directory and a file over the cap, each given as
+/// the scenario, the URDF and the mesh: refused at once (well within a second), exit 2,
+/// naming the file and what it is.
+#[cfg(unix)]
+#[test]
+fn special_and_oversized_input_files_are_refused_at_once() {
+    fn fifo(path: &Path) {
+        let c = std::ffi::CString::new(path.to_str().unwrap()).unwrap();
+        // SAFETY: a valid NUL-terminated path.
+        assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+    }
+    // each role's file name, and how a case puts it in place
+    let roles: [(&str, &str, &str); 3] = [
+        ("scenario", "x.toml", ""),
+        ("urdf", "r.urdf", "cannot read URDF"),
+        ("mesh", "m.obj", "cannot read mesh file"),
+    ];
+    for (role, file, _) in roles {
+        for kind in ["fifo", "dev-zero", "directory", "oversized"] {
+            let c = match role {
+                "scenario" => Case::new(&format!("special-{role}-{kind}")),
+                "urdf" => Case::scenario(
+                    &format!("special-{role}-{kind}"),
+                    &base_with("units = \"mm\"", "units = \"mm\"\nrobot = \"r.urdf\""),
+                ),
+                _ => mesh_case(&format!("special-{role}-{kind}"), "", None),
+            };
+            let p = c.path(file);
+            match kind {
+                "fifo" => fifo(&p),
+                "dev-zero" => std::os::unix::fs::symlink("/dev/zero", &p).unwrap(),
+                "directory" => std::fs::create_dir(&p).unwrap(),
+                _ => std::fs::File::create(&p)
+                    .unwrap()
+                    .set_len(300 << 20)
+                    .unwrap(),
+            }
+            let scenario = if role == "scenario" { file } else { "s.toml" };
+            let what = match kind {
+                "fifo" => "a FIFO",
+                "dev-zero" => "a character device",
+                "directory" => "a directory",
+                _ => "cap",
+            };
+            let t = std::time::Instant::now();
+            c.refuses(&["inspect", scenario], &[file, what]);
+            assert!(
+                t.elapsed().as_secs_f64() < 5.0,
+                "{role} {kind}: {:?}",
+                t.elapsed()
+            );
+        }
+    }
+}

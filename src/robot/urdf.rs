@@ -22,9 +22,11 @@ pub const ROCR6_URDF: &str = include_str!("../../assets/rocr6.urdf");
 /// Load a URDF file. The default path ([`DEFAULT_URDF`]) resolves to the embedded copy
 /// when the file is not found relative to the working directory.
 pub fn load(path: &Path) -> Result<RobotModel> {
-    match std::fs::read_to_string(path) {
+    match crate::input::read_to_string(path, crate::input::InputKind::Text) {
         Ok(text) => from_str(&text, path),
-        Err(_) if path == Path::new(DEFAULT_URDF) => from_str(ROCR6_URDF, path),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound && path == Path::new(DEFAULT_URDF) => {
+            from_str(ROCR6_URDF, path)
+        }
         Err(e) => Err(Error::file(path, format!("cannot read URDF: {e}"))),
     }
 }

@@ -226,7 +226,7 @@ impl Scenario {
     /// Read and check a scenario file, its planner and execution tables included
     /// ([`Scenario::check_tables`]).
     pub fn load(path: &Path) -> Result<Scenario> {
-        let text = std::fs::read_to_string(path)
+        let text = crate::input::read_to_string(path, crate::input::InputKind::Text)
             .map_err(|e| Error::file(path, format!("cannot read scenario: {e}")))?;
         let s = Scenario::from_str(&text, path)?;
         s.check_tables()?;

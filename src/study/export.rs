@@ -32,7 +32,7 @@ pub fn jsonl(records: &[TrialRecord]) -> Result<String> {
 /// Read a `trials.jsonl` (or the journal of an interrupted study); a torn last line (an
 /// interrupted write) is skipped, any other bad line is an error naming the line.
 pub fn read_jsonl(path: &Path) -> Result<Vec<TrialRecord>> {
-    let text = std::fs::read_to_string(path)
+    let text = crate::input::read_to_string(path, crate::input::InputKind::Records)
         .map_err(|e| Error::file(path, format!("cannot read: {e}")))?;
     let lines: Vec<&str> = text.lines().collect();
     let mut out = Vec::with_capacity(lines.len());

@@ -55,7 +55,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged> {
             ));
         }
         let sp = d.join("summary.json");
-        let text = std::fs::read_to_string(&sp)
+        let text = crate::input::read_to_string(&sp, crate::input::InputKind::Text)
             .map_err(|e| Error::file(&sp, format!("cannot read (did the shard finish?): {e}")))?;
         let summary: ShardSummary = serde_json::from_str(&text)
             .map_err(|e| Error::file(&sp, format!("not a study summary: {e}")))?;

@@ -117,9 +117,10 @@ impl StudySettings {
     /// Read a study directory's settings.
     pub fn read(dir: &Path) -> Result<StudySettings> {
         let p = dir.join(SETTINGS_FILE);
-        let text = std::fs::read_to_string(&p).map_err(|e| {
-            Error::file(&p, format!("cannot read (is this a study directory?): {e}"))
-        })?;
+        let text =
+            crate::input::read_to_string(&p, crate::input::InputKind::Text).map_err(|e| {
+                Error::file(&p, format!("cannot read (is this a study directory?): {e}"))
+            })?;
         serde_json::from_str(&text)
             .map_err(|e| Error::file(&p, format!("not a study settings file: {e}")))
     }
