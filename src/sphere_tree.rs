@@ -242,6 +242,20 @@ impl SphereTree {
 }
 
 impl SphereTree {
+    /// The one sphere of a tree that holds one (its index, centre and radius).
+    pub fn single(&self) -> Option<(usize, Vec3, f64)> {
+        match self.nodes.as_slice() {
+            [
+                Node {
+                    center,
+                    radius,
+                    kind: Ok(i),
+                },
+            ] => Some((*i, *center, *radius)),
+            _ => None,
+        }
+    }
+
     /// The sphere `i` of this tree, placed by `x`, minimizing `f(c_i) - r_i` (with its value)
     /// if below `above`, for an `f` that is 1-Lipschitz (a distance function, signed or
     /// not): `f(c) - r` of a node bounds the value of every sphere below it.

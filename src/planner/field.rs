@@ -357,7 +357,14 @@ pub fn evaluate(
             if let (Some(gt), Some(ot)) = (&g.tree, &model.obstacles[o].tree) {
                 // pairs that matter: within d0 (the terms), or nearer than the nearest yet
                 let above = nearest.map_or(f64::INFINITY, |n| n.distance.max(params.d0.next_up()));
-                if let Some((i, j, d)) = gt.closest_pair(&x, ot, above, &mut scratch.placed) {
+                let pair = match ot.single() {
+                    // one sphere (a ball): the group's point nearest to it, by its tree
+                    Some((j, cj, rj)) => gt
+                        .min_distance(&x, &|p: &Vec3| (p - cj).norm() - rj, above)
+                        .map(|(i, d)| (i, j, d)),
+                    None => gt.closest_pair(&x, ot, above, &mut scratch.placed),
+                };
+                if let Some((i, j, d)) = pair {
                     scratch.points_w[i] = (x * nalgebra::Point3::from(model.points[i].p_l)).coords;
                     let dist_c = (scratch.points_w[i] - model.spheres[j].center).norm();
                     act = Some((i, (j, d, dist_c)));
