@@ -45,7 +45,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged> {
     let mut first: Option<((u64, u64), StudySettings, StudyMeta)> = None;
     let mut shards = BTreeSet::new();
     let mut records = Vec::new();
-    let (mut wall, mut run) = (0.0, 0);
+    let (mut wall, mut run, mut threads) = (0.0, 0, 0);
     for d in dirs {
         let s = StudySettings::read(d)?;
         if d.join(JOURNAL_FILE).exists() {
@@ -97,6 +97,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged> {
         records.extend(read_jsonl(&d.join("trials.jsonl"))?);
         wall += summary.timing.wall_time_s;
         run += summary.timing.trials_run;
+        threads += summary.timing.threads;
     }
     // The merged study is described as shard 1 (the lowest given) describes it.
     let (_, settings, meta) =
@@ -132,8 +133,9 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged> {
     let timing = Timing {
         wall_time_s: wall,
         trials_per_s: if wall > 0.0 { run as f64 / wall } else { 0.0 },
-        threads: 0,
+        threads,
         trials_run: run,
+        shards_merged: Some(n),
     };
     let summary = summarize(meta, &records, timing, host());
     ensure_dir(out)?;

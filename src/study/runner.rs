@@ -407,6 +407,7 @@ pub fn run(
         trials_per_s: if wall > 0.0 { ran as f64 / wall } else { 0.0 },
         threads,
         trials_run: ran as u64,
+        shards_merged: None,
     };
     let summary = summarize(meta(&ctx, settings), &records, timing, host());
     if let Some(dir) = out {

@@ -108,12 +108,17 @@ pub struct Timing {
     pub wall_time_s: f64,
     /// Trials per second (`trials_run / wall_time_s`).
     pub trials_per_s: f64,
-    /// Worker threads (0 after a merge).
+    /// Worker threads (after a merge, the sum over the shards: the threads that ran the
+    /// study at once if the shards ran side by side).
     pub threads: usize,
     /// Trials run by this invocation: fewer than `trials` when `--resume` found some
     /// finished (after a merge, the sum over the shards).
     #[serde(default)]
     pub trials_run: u64,
+    /// After a merge, how many shards were merged (absent otherwise): `wall_time_s`,
+    /// `threads` and `trials_run` are then sums over them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shards_merged: Option<u64>,
 }
 
 /// Host fields (vary between machines).
@@ -363,14 +368,18 @@ pub fn table(s: &StudySummary) -> String {
             pw.mcnemar_p
         );
     }
-    let threads = match s.timing.threads {
-        0 => "summed over the shards".to_string(),
-        t => format!("on {t} thread(s)"),
+    let t = &s.timing;
+    let _ = match t.shards_merged {
+        Some(n) => writeln!(
+            out,
+            "{:.1} s wall, {:.1} trials/s on {} thread(s), summed over the {n} shards, {}",
+            t.wall_time_s, t.trials_per_s, t.threads, s.host.cpu
+        ),
+        None => writeln!(
+            out,
+            "{:.1} s wall, {:.1} trials/s on {} thread(s), {}",
+            t.wall_time_s, t.trials_per_s, t.threads, s.host.cpu
+        ),
     };
-    let _ = writeln!(
-        out,
-        "{:.1} s wall, {:.1} trials/s {threads}, {}",
-        s.timing.wall_time_s, s.timing.trials_per_s, s.host.cpu
-    );
     out
 }
