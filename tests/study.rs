@@ -575,10 +575,15 @@ fn two_shards_merged_equal_the_unsharded_study() {
     });
     let table = String::from_utf8_lossy(&o.stdout);
     assert!(table.contains("merged 2 shards"), "{table}");
-    assert!(table.contains("trials/s summed over the shards"), "{table}");
+    assert!(
+        table.contains("trials/s on 2 thread(s), summed over the 2 shards"),
+        "{table}"
+    );
     let s = summary(&m);
     assert_eq!(s["meta"]["shard"], Value::Null);
     assert_eq!(s["timing"]["trials_run"], TRIALS);
+    assert_eq!(s["timing"]["threads"], 2, "one thread in each shard");
+    assert_eq!(s["timing"]["shards_merged"], 2);
     assert_same_study(&m, "2 shards merged vs unsharded");
     assert_eq!(read(&m, "study.json"), read(reference(), "study.json"));
     for d in [s1, s2, m, other] {
@@ -684,4 +689,48 @@ fn an_interrupted_study_resumes_to_the_same_study_without_redoing_trials() {
     }
     assert_same_study(&d, "interrupted and resumed vs uninterrupted");
     let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_planners_records_do_not_depend_on_the_planners_beside_it() {
+    let run = |name: &str, planners: &str| {
+        let d = scratch(name);
+        let mut c = bin();
+        c.args([
+            "study",
+            SCENARIO,
+            "--trials",
+            "40",
+            "--seed",
+            SEED,
+            "--kinematic",
+            "--quiet",
+            "--threads",
+            "2",
+        ])
+        .args(["--planners", planners, "--out"])
+        .arg(&d);
+        ok(c);
+        d
+    };
+    let alone = run("rrt-alone", "rrt-connect");
+    let beside = run("rrt-beside", "genetic,rrt-connect,improved-apf");
+    let of = |d: &Path, planner: &str| -> Vec<Value> {
+        jsonl_sans_timing(d)
+            .into_iter()
+            .filter(|r| r["planner"] == planner)
+            .collect()
+    };
+    let a = of(&alone, "rrt-connect");
+    assert_eq!(a.len(), 40);
+    assert_eq!(a, of(&beside, "rrt-connect"));
+    // and the stochastic planners draw from streams of their own: the GA's seeds differ
+    // from RRT-Connect's on the same trial
+    assert_ne!(
+        apf_arm::study::trial::planner_seed(11, 3, "rrt-connect"),
+        apf_arm::study::trial::planner_seed(11, 3, "genetic")
+    );
+    for d in [alone, beside] {
+        let _ = std::fs::remove_dir_all(d);
+    }
 }

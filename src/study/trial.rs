@@ -176,12 +176,16 @@ pub struct StudyContext {
     pub seed: u64,
 }
 
-/// A planner's seed for one trial, derived from the study seed, the trial and the planner
-/// (SplitMix64 finalizer).
-pub fn planner_seed(seed: u64, trial: u64, planner: usize) -> u64 {
-    let mut z = seed
-        ^ trial.wrapping_mul(0x9E37_79B9_7F4A_7C15)
-        ^ (planner as u64).wrapping_mul(0xD1B5_4A32_D192_ED03);
+/// A planner's seed for one trial, derived from the study seed, the trial and the planner's
+/// name (its configured name, e.g. `apf-paper`), so a planner's result on trial i is the same
+/// whichever planners run beside it and in whatever order (SplitMix64 finalizer over the
+/// seed, the trial and the name's FNV-1a hash).
+pub fn planner_seed(seed: u64, trial: u64, planner: &str) -> u64 {
+    let name = planner.bytes().fold(0xCBF2_9CE4_8422_2325_u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01B3)
+    });
+    let mut z =
+        seed ^ trial.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ name.wrapping_mul(0xD1B5_4A32_D192_ED03);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
@@ -334,14 +338,14 @@ impl StudyContext {
             checker: &checker,
             obstacles: &trial.obstacles,
         };
-        for (pi, p) in self.planners.iter().enumerate() {
+        for p in &self.planners {
             let kind = p.model().unwrap_or(self.scenario.arm.model);
             let model = models.iter().find(|m| m.kind == kind).unwrap_or(&models[0]);
             let problem = Problem {
                 model,
                 start,
                 goal: trial.goal,
-                seed: planner_seed(self.seed, index, pi),
+                seed: planner_seed(self.seed, index, p.name()),
                 diagnostics: mcap != McapMode::None,
             };
             let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
