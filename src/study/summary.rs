@@ -112,7 +112,8 @@ pub struct Timing {
     /// study at once if the shards ran side by side).
     pub threads: usize,
     /// Trials run by this invocation: fewer than `trials` when `--resume` found some
-    /// finished (after a merge, the sum over the shards).
+    /// finished (after a merge, the sum over the shards of the trials run by the invocation
+    /// that finished each shard).
     #[serde(default)]
     pub trials_run: u64,
     /// After a merge, how many shards were merged (absent otherwise): `wall_time_s`,

@@ -36,7 +36,7 @@ fi
 
 say "starting munge and a private Slurm in $WORK"
 [ -f /etc/munge/munge.key ] || (mungekey --create 2>/dev/null || /usr/sbin/create-munge-key -f)
-mkdir -p /run/munge && chown munge:munge /run/munge
+mkdir -p /run/munge && chown munge:munge /run/munge && chmod 755 /run/munge
 pgrep -x munged >/dev/null || runuser -u munge -- /usr/sbin/munged
 HOST=$(hostname -s)
 CPUS=$(nproc)
@@ -48,6 +48,7 @@ ClusterName=apfcheck
 SlurmctldHost=$HOST
 SlurmctldPort=16817
 SlurmdPort=16818
+CommunicationParameters=NoCtldInAddrAny
 SlurmUser=root
 AuthType=auth/munge
 StateSaveLocation=$WORK/slurm/ctld
