@@ -15,12 +15,24 @@ pub fn temp_path(path: &Path) -> PathBuf {
 }
 
 /// Write `bytes` to `path` atomically.
+///
+/// A testing hook: with `APF_ARM_FAULT=abort-before-rename:NAME` in the environment, the
+/// process aborts after the temporary file of an output named `NAME` is written and before
+/// the rename, leaving what a crash there leaves (the tests show that nothing is lost).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = temp_path(path);
     let res = (|| -> std::io::Result<()> {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
+        if let Ok(fault) = std::env::var("APF_ARM_FAULT")
+            && fault
+                .strip_prefix("abort-before-rename:")
+                .map(std::ffi::OsStr::new)
+                == path.file_name()
+        {
+            std::process::abort();
+        }
         std::fs::rename(&tmp, path)
     })();
     res.map_err(|source| {
@@ -30,6 +42,27 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
             source,
         }
     })
+}
+
+/// Remove the temporary files that interrupted writes of `path` left (any process's).
+pub fn remove_stale_temps(path: &Path) {
+    let (Some(dir), Some(name)) = (path.parent(), path.file_name()) else {
+        return;
+    };
+    let prefix = format!(".{}.", name.to_string_lossy());
+    let Ok(entries) = std::fs::read_dir(if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    }) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let n = e.file_name().to_string_lossy().into_owned();
+        if n.starts_with(&prefix) && n.ends_with(".tmp") {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
 }
 
 /// Create `dir` (and parents) or fail with an output error naming it.

@@ -21,7 +21,8 @@ use crate::robot::RobotModel;
 use crate::scenario::Scenario;
 use crate::scene::Obstacle;
 use crate::sim::check::{
-    CheckOptions, ClearanceAt, ContactReport, ExactChecker, RobotCollisionModel, Verdict,
+    CheckOptions, ClearanceAt, ContactReport, ExactChecker, Penetration, RobotCollisionModel,
+    Verdict,
 };
 use crate::sim::execute::{
     ExecError, Execution, ExecutionSettings, Mode, check_execution, execute,
@@ -109,6 +110,19 @@ pub struct ExecutionReport {
     pub collision: bool,
     /// The first contact in time.
     pub first_contact: Option<ContactReport>,
+    /// Every contact interval (one per pair and interval: first touch, last observed contact,
+    /// deepest observed point), in time order.
+    pub contacts: Vec<ContactReport>,
+    /// The deepest observed penetration over the motion (m, when, which pair).
+    pub max_penetration: Option<Penetration>,
+    /// Time in contact, summed over the contact intervals (from each first touch to its last
+    /// observed contact), s.
+    pub contact_time_s: f64,
+    /// Pieces of the motion the continuous check could not certify (0 unless the motion
+    /// jumps; see `Verdict::uncertified_pieces`).
+    pub uncertified_pieces: usize,
+    /// The first such piece, [start, end] s.
+    pub first_uncertified: Option<[f64; 2]>,
     /// Smallest distance between the link geometry and the true obstacles, m.
     pub min_clearance_m: Option<f64>,
     /// When and between what it was met.
@@ -139,6 +153,11 @@ impl Executed {
             mode: x.mode.as_str(),
             collision: v.collision,
             first_contact: v.first_contact.clone(),
+            contacts: v.contacts.clone(),
+            max_penetration: v.max_penetration(),
+            contact_time_s: v.contact_time_s(),
+            uncertified_pieces: v.uncertified_pieces,
+            first_uncertified: v.first_uncertified,
             min_clearance_m: finite(v.min_clearance_m),
             min_clearance_at: v.min_clearance_at.clone(),
             min_floor_clearance_m: finite(v.min_floor_clearance_m),

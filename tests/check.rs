@@ -293,3 +293,118 @@ fn a_link_inside_a_closed_mesh_is_a_collision() {
         .expect("the flange, inside the mesh, is in collision");
     assert!(flange.depth_m >= 0.0);
 }
+
+/// A plate through the tool's position halfway along a swing of joint 1 by -0.4 rad from
+/// the sphere scenario's start, its thin axis along the swing; `half_thickness` m.
+fn plate_across_the_swing(
+    robot: &Arc<RobotModel>,
+    q: &Joints,
+    half_thickness: f64,
+) -> (Obstacle, Joints) {
+    let mut q_b = *q;
+    q_b[0] -= 0.4;
+    let mut kin = KinematicsData::new(robot);
+    let mut mid = *q;
+    mid[0] -= 0.2;
+    forward_kinematics(robot, &mut kin, &mid);
+    let p = kin.tool_pose(robot).translation.vector;
+    let radial = Vec3::new(p.x, p.y, 0.0).normalize();
+    let tangential = Vec3::z().cross(&radial);
+    let pose = Iso3::from_parts(
+        p.into(),
+        nalgebra::Rotation3::rotation_between(&Vec3::x(), &tangential).unwrap(),
+    );
+    let plate = Obstacle {
+        name: "plate".into(),
+        shape: ObstacleShape::Cuboid {
+            pose,
+            half_extents: Vec3::new(half_thickness, 0.03, 0.03),
+        },
+        envelope: vec![],
+        cover: vec![],
+        exact: false,
+    };
+    (plate, q_b)
+}
+
+/// States along the straight joint-space path from `a` to `b` over [t0, t1], `n` intervals.
+fn along(a: &Joints, b: &Joints, t0: f64, t1: f64, n: usize) -> Vec<(f64, Joints)> {
+    (0..=n)
+        .map(|i| {
+            let s = i as f64 / n as f64;
+            (t0 + s * (t1 - t0), a + (b - a) * s)
+        })
+        .collect()
+}
+
+#[test]
+fn a_motion_that_touches_twice_reports_two_contact_intervals_per_pair() {
+    let (robot, q) = start();
+    let (plate, q_b) = plate_across_the_swing(&robot, &q, 0.01);
+    let ck = checker(&robot, std::slice::from_ref(&plate));
+    // through the plate and back: coarse (3 states, contacts found by bisection only) and
+    // dense (400 states, many of them inside the plate)
+    let coarse = [(0.0, q), (1.0, q_b), (2.0, q)];
+    let mut dense = along(&q, &q_b, 0.0, 1.0, 200);
+    dense.extend(along(&q_b, &q, 1.0, 2.0, 200).into_iter().skip(1));
+    for (what, states) in [("coarse", &coarse[..]), ("dense", &dense[..])] {
+        let v = ck.check(states);
+        assert!(v.collision, "{what}");
+        let mut pairs: std::collections::BTreeMap<(String, String), Vec<_>> = Default::default();
+        for c in &v.contacts {
+            pairs
+                .entry((c.link.clone(), c.obstacle.clone()))
+                .or_default()
+                .push(c);
+        }
+        assert!(!pairs.is_empty());
+        for (pair, cs) in &pairs {
+            assert_eq!(
+                cs.len(),
+                2,
+                "{what}: {pair:?} touches once each way: {cs:?}"
+            );
+            let (a, b) = (cs[0], cs[1]);
+            assert!(a.t < 1.0 && b.t > 1.0, "{what}: {pair:?}: {a:?} {b:?}");
+            assert!(
+                a.t <= a.t_end && a.t_end < b.t && b.t <= b.t_end,
+                "{what}: {a:?} {b:?}"
+            );
+            for c in [a, b] {
+                assert!(c.max_depth_m >= c.depth_m, "{what}: {c:?}");
+                assert!(
+                    c.max_depth_t >= c.t && c.max_depth_t <= c.t_end,
+                    "{what}: {c:?}"
+                );
+            }
+        }
+        // the dense states see the tool inside the 20 mm plate: intervals with duration and
+        // depth
+        if what == "dense" {
+            assert!(v.contact_time_s() > 0.0);
+            let p = v.max_penetration().unwrap();
+            assert!(p.depth_m > 0.001, "{p:?}");
+        }
+        assert_eq!(v.uncertified_pieces, 0, "{what}");
+    }
+}
+
+#[test]
+fn a_piece_the_check_cannot_split_further_is_counted_not_passed() {
+    let (robot, q) = start();
+    let (plate, q_b) = plate_across_the_swing(&robot, &q, 0.001);
+    let ck = checker(&robot, std::slice::from_ref(&plate));
+    // A jump: two states at one time, the plate between them. No bisection shrinks the
+    // piece's motion bound; before, the check passed it as clear after 40 levels.
+    let v = ck.check(&[(0.0, q), (1.0, q), (1.0, q_b), (2.0, q_b)]);
+    assert!(!v.collision);
+    assert!(v.uncertified_pieces >= 1, "{v:?}");
+    assert_eq!(v.first_uncertified, Some([1.0, 1.0]));
+    // the same states without the plate are certified
+    let free = checker(&robot, &[]).check(&[(0.0, q), (1.0, q), (1.0, q_b), (2.0, q_b)]);
+    assert_eq!(free.uncertified_pieces, 0);
+    // and the same swing as a motion is certified and caught
+    let swing = ck.check(&[(0.0, q), (1.0, q_b)]);
+    assert!(swing.collision);
+    assert_eq!(swing.uncertified_pieces, 0);
+}

@@ -617,51 +617,7 @@ fn journal_lines(dir: &Path) -> Vec<String> {
 #[test]
 fn an_interrupted_study_resumes_to_the_same_study_without_redoing_trials() {
     let d = scratch("interrupted");
-    let mut child = study_cmd(&d, &["--threads", "1"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    // Interrupt once the journal holds a finished trial (every planner's record of it).
-    let t0 = Instant::now();
-    loop {
-        if journal_lines(&d).len() >= PLANNERS.len() {
-            break;
-        }
-        if let Some(status) = child.try_wait().unwrap() {
-            panic!("the study ended ({status}) before it could be interrupted");
-        }
-        assert!(
-            t0.elapsed() < Duration::from_secs(120),
-            "no trial finished in 2 minutes"
-        );
-        std::thread::sleep(Duration::from_millis(2));
-    }
-    // SAFETY: sending a signal to our own child process.
-    assert_eq!(
-        unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) },
-        0
-    );
-    let out = child.wait_with_output().unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(130), "{err}");
-    assert!(err.contains("--resume"), "{err}");
-    assert!(!d.join("summary.json").exists() && !d.join("trials.jsonl").exists());
-    let journal = journal_lines(&d);
-    let finished: std::collections::BTreeSet<u64> = journal
-        .iter()
-        .map(|l| {
-            serde_json::from_str::<Value>(l).unwrap()["trial"]
-                .as_u64()
-                .unwrap()
-        })
-        .collect();
-    let k = finished.len() as u64;
-    assert_eq!(journal.len() as u64, k * PLANNERS.len() as u64);
-    assert!(
-        (1..TRIALS).contains(&k),
-        "{k} of {TRIALS} trials in the journal"
-    );
+    let (journal, k) = interrupt_study(&d);
 
     // Resumed from elsewhere: the scenario was given relative to the first working directory.
     let mut c = bin();
@@ -689,6 +645,103 @@ fn an_interrupted_study_resumes_to_the_same_study_without_redoing_trials() {
     }
     assert_same_study(&d, "interrupted and resumed vs uninterrupted");
     let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_resume_killed_while_it_rewrites_the_journal_loses_nothing() {
+    let d = scratch("killed-resume");
+    let (journal, k) = interrupt_study(&d);
+    // The resume dies after writing the journal's temporary file, before the rename.
+    let o = bin()
+        .args(["study", "--resume"])
+        .arg(&d)
+        .args(["--threads", "1", "--quiet"])
+        .env("APF_ARM_FAULT", "abort-before-rename:journal.jsonl")
+        .output()
+        .unwrap();
+    assert!(!o.status.success(), "the fault hook did not fire");
+    let temps: Vec<_> = std::fs::read_dir(&d)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert_eq!(
+        temps.len(),
+        1,
+        "the crash leaves the rewrite's temporary file"
+    );
+    assert_eq!(journal_lines(&d), journal, "the journal is untouched");
+    // Resumed again: the same trials are found finished, and the study completes.
+    let mut c = bin();
+    c.args(["study", "--resume"])
+        .arg(&d)
+        .args(["--threads", "2", "--quiet"]);
+    let o = ok(c);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains(&format!("{k} of {TRIALS} trials already finished")),
+        "{err}"
+    );
+    assert_same_study(&d, "interrupted, resume killed, resumed vs uninterrupted");
+    let left: Vec<_> = std::fs::read_dir(&d)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".tmp") || n == "journal.jsonl")
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Start the common study into `d` and interrupt it (SIGINT) once its journal holds a
+/// finished trial: the journal's lines and the number of finished trials in it.
+fn interrupt_study(d: &Path) -> (Vec<String>, u64) {
+    let mut child = study_cmd(d, &["--threads", "1"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Interrupt once the journal holds a finished trial (every planner's record of it).
+    let t0 = Instant::now();
+    loop {
+        if journal_lines(d).len() >= PLANNERS.len() {
+            break;
+        }
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("the study ended ({status}) before it could be interrupted");
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "no trial finished in 2 minutes"
+        );
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    // SAFETY: sending a signal to our own child process.
+    assert_eq!(
+        unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) },
+        0
+    );
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(err.contains("--resume"), "{err}");
+    assert!(!d.join("summary.json").exists() && !d.join("trials.jsonl").exists());
+    let journal = journal_lines(d);
+    let finished: std::collections::BTreeSet<u64> = journal
+        .iter()
+        .map(|l| {
+            serde_json::from_str::<Value>(l).unwrap()["trial"]
+                .as_u64()
+                .unwrap()
+        })
+        .collect();
+    let k = finished.len() as u64;
+    assert_eq!(journal.len() as u64, k * PLANNERS.len() as u64);
+    assert!(
+        (1..TRIALS).contains(&k),
+        "{k} of {TRIALS} trials in the journal"
+    );
+    (journal, k)
 }
 
 #[test]

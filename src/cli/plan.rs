@@ -219,15 +219,27 @@ pub fn run(a: PlanArgs) -> Result<Exit> {
                 x.duration_s,
                 x.max_tracking_error_rad
             );
-            match &v.first_contact {
-                Some(c) => println!(
-                    "collision         YES: {}, {:.1} mm deep",
+            match (&v.first_contact, v.max_penetration()) {
+                (Some(c), Some(p)) => println!(
+                    "collision         YES: {}; {} contact interval(s), {:.3} s in contact, deepest {:.1} mm ({} in {} at t = {:.3} s)",
                     touched(c),
-                    c.depth_m * 1e3
+                    v.contacts.len(),
+                    v.contact_time_s(),
+                    p.depth_m * 1e3,
+                    p.link,
+                    p.obstacle,
+                    p.t
                 ),
-                None => println!(
+                _ => println!(
                     "collision         none (exact check of the real link geometry, continuous)"
                 ),
+            }
+            if v.uncertified_pieces > 0 {
+                println!(
+                    "uncertified       {} piece(s) of the motion could not be certified clear (first at t = {:.4} s)",
+                    v.uncertified_pieces,
+                    v.first_uncertified.map_or(0.0, |f| f[0])
+                );
             }
             if let Some(at) = &v.min_clearance_at {
                 println!(

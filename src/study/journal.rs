@@ -69,6 +69,8 @@ impl Journal {
     /// appending.
     pub fn start(dir: &Path, finished: &[TrialRecord]) -> Result<Journal> {
         let path = dir.join(JOURNAL_FILE);
+        // (what a crash during an earlier rewrite left: the journal itself is whole)
+        crate::output::remove_stale_temps(&path);
         write_atomic(&path, jsonl(finished)?.as_bytes())?;
         let file = std::fs::OpenOptions::new()
             .append(true)

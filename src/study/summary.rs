@@ -53,6 +53,11 @@ pub struct PlannerSummary {
     pub min_clearance_m: Dist,
     /// Largest tracking error of executed plans, rad.
     pub max_tracking_error_rad: Dist,
+    /// Executed runs whose continuous check left a piece of the motion uncertified (see
+    /// `uncertified_pieces` in the records; 0 as a rule).
+    pub runs_uncertified: u64,
+    /// Deepest observed penetration of the runs that collided, m.
+    pub max_penetration_m: Dist,
 }
 
 /// Two planners on the same valid trials.
@@ -241,6 +246,11 @@ pub fn summarize(
             ee_path_length_m: dist(&reached, |r| r.ee_path_length_m),
             min_clearance_m: dist(&reached, |r| r.min_clearance_m),
             max_tracking_error_rad: dist(&reached, |r| r.max_tracking_error_rad),
+            runs_uncertified: rs
+                .iter()
+                .filter(|r| r.uncertified_pieces.unwrap_or(0) > 0)
+                .count() as u64,
+            max_penetration_m: dist(&rs, |r| r.max_penetration_m),
         });
     }
     let mut pairwise = Vec::new();
@@ -351,6 +361,13 @@ pub fn table(s: &StudySummary) -> String {
             } else {
                 fails.join(", ")
             }
+        );
+    }
+    for p in s.planners.iter().filter(|p| p.runs_uncertified > 0) {
+        let _ = writeln!(
+            out,
+            "  warning: {}: {} run(s) with pieces of the motion the continuous check could not certify (see uncertified_pieces in the records)",
+            p.planner, p.runs_uncertified
         );
     }
     for pw in &s.pairwise {

@@ -148,8 +148,30 @@ pub struct TrialRecord {
     pub first_contact_link: Option<String>,
     /// What it touched.
     pub first_contact_obstacle: Option<String>,
-    /// Penetration depth of the first contact.
+    /// Penetration depth of the first contact (at the first touch: near 0 as a rule).
     pub first_contact_depth_m: Option<f64>,
+    /// Contact intervals of the executed motion (one per pair and interval).
+    #[serde(default)]
+    pub contact_intervals: Option<u64>,
+    /// Time in contact, summed over the intervals (first touch to last observed contact).
+    #[serde(default)]
+    pub contact_time_s: Option<f64>,
+    /// The deepest observed penetration over the executed motion (a lower bound of the
+    /// deepest between checked times).
+    #[serde(default)]
+    pub max_penetration_m: Option<f64>,
+    /// When it was met.
+    #[serde(default)]
+    pub max_penetration_t_s: Option<f64>,
+    /// The robot shape there.
+    #[serde(default)]
+    pub max_penetration_link: Option<String>,
+    /// What it penetrated.
+    #[serde(default)]
+    pub max_penetration_obstacle: Option<String>,
+    /// Pieces of the executed motion the continuous check could not certify (0 as a rule).
+    #[serde(default)]
+    pub uncertified_pieces: Option<u64>,
     /// Minimum clearance to the obstacles as executed (true geometry).
     pub min_clearance_m: Option<f64>,
     /// Minimum clearance to the floor as executed.
@@ -289,6 +311,13 @@ impl StudyContext {
             first_contact_link: None,
             first_contact_obstacle: None,
             first_contact_depth_m: None,
+            contact_intervals: None,
+            contact_time_s: None,
+            max_penetration_m: None,
+            max_penetration_t_s: None,
+            max_penetration_link: None,
+            max_penetration_obstacle: None,
+            uncertified_pieces: None,
             min_clearance_m: None,
             min_floor_clearance_m: None,
             min_self_clearance_m: None,
@@ -430,6 +459,15 @@ impl TrialRecord {
         r.min_self_clearance_m = x.min_self_clearance_m;
         r.max_tracking_error_rad = Some(x.max_tracking_error_rad);
         r.exec_duration_s = Some(x.duration_s);
+        r.contact_intervals = Some(x.contacts.len() as u64);
+        r.contact_time_s = Some(x.contact_time_s);
+        r.uncertified_pieces = Some(x.uncertified_pieces as u64);
+        if let Some(p) = &x.max_penetration {
+            r.max_penetration_m = Some(p.depth_m);
+            r.max_penetration_t_s = Some(p.t);
+            r.max_penetration_link = Some(p.link.clone());
+            r.max_penetration_obstacle = Some(p.obstacle.clone());
+        }
         if let Some(c) = &x.first_contact {
             r.first_contact_t = Some(c.t);
             r.first_contact_link = Some(c.link.clone());
@@ -441,7 +479,12 @@ impl TrialRecord {
             } else {
                 Outcome::CollisionPlanned
             };
-            r.message = Some(format!("{} ({:.1} mm deep)", touched(c), c.depth_m * 1e3));
+            let deepest = x.max_penetration.as_ref().map_or(c.depth_m, |p| p.depth_m);
+            r.message = Some(format!(
+                "{} ({:.1} mm deep at most)",
+                touched(c),
+                deepest * 1e3
+            ));
         }
         r
     }

@@ -64,7 +64,7 @@ pub(super) struct ObstacleGeom {
 }
 
 /// What a pair is between.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub(super) enum Other {
     Obstacle(usize),
     Floor,

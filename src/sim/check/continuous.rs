@@ -8,7 +8,7 @@ use super::checker::{ExactChecker, Other, Pair};
 use super::motion::{Motion, PiecewiseLinear, TrajectoryMotion};
 use super::refine::{Pending, StoredGeom};
 use super::state::StateGeom;
-use super::verdict::Verdict;
+use super::verdict::{ContactLog, Observed, Verdict};
 use crate::math::{DOF, Joints};
 use crate::robot::KinematicsData;
 use crate::trajectory::Trajectory;
@@ -164,12 +164,16 @@ impl ExactChecker {
             states: ns,
             exact_queries: 0,
             subdivisions: 0,
+            uncertified_pieces: 0,
+            first_uncertified: None,
+            log: ContactLog::default(),
         };
         if samples.is_empty() {
             return v;
         }
         let tol = self.opts.tolerance;
-        // Pairs currently in contact (to report each contact interval once).
+        // Pairs in contact at the current sample (an interval from a sample in contact is not
+        // bisected: the contact continues or ends within it, and is reported once).
         let mut in_contact = vec![false; np];
         // Lower bound on each pair's distance at the current state.
         let mut bound = vec![f64::NEG_INFINITY; np];
@@ -255,15 +259,33 @@ impl ExactChecker {
                             // where both capsules are exact): that is its distance (> tol > 0),
                             // up to rounding.
                             known[p].push((k, ub));
-                            self.record(&mut v, &ga, t, a, other, ub, &mut in_contact[p]);
+                            self.record(
+                                &mut v,
+                                &ga,
+                                t,
+                                a,
+                                other,
+                                ub,
+                                Observed::Sample(&mut in_contact[p]),
+                            );
                         }
                     }
+                    in_contact[p] = false;
+                    v.log_clear_at_sample(a, other, t);
                 } else {
                     let d = self.exact(&ga, a, other);
                     v.exact_queries += 1;
                     bound[p] = d;
                     known[p].push((k, d));
-                    self.record(&mut v, &ga, t, a, other, d, &mut in_contact[p]);
+                    self.record(
+                        &mut v,
+                        &ga,
+                        t,
+                        a,
+                        other,
+                        d,
+                        Observed::Sample(&mut in_contact[p]),
+                    );
                 }
                 let Some(&(tn, qn)) = next else { continue };
                 // Certify the interval [k, k+1] unless the bound does.
@@ -289,7 +311,6 @@ impl ExactChecker {
                         (tn, &qn),
                         pair,
                         &rho,
-                        &mut in_contact[p],
                         0,
                     );
                 }
@@ -337,14 +358,17 @@ impl ExactChecker {
                 heap.push(std::cmp::Reverse(Pending(t, k, p)));
             }
         }
-        v.contacts.sort_by(|x, y| x.t.total_cmp(&y.t));
+        v.contacts = std::mem::take(&mut v.log).intervals();
         v.first_contact = v.contacts.first().cloned();
         v.collision = !v.contacts.is_empty();
         v
     }
 
     /// Certify or refine the interval from `a` (distance bound known) to `b` for one pair,
-    /// along `motion`.
+    /// along `motion`: split at the midpoint until the motion bound of a piece lies below the
+    /// distance at its start (clear), the piece is shorter than the tolerance (touching if
+    /// the start is within it), or the depth limit is reached with neither (uncertified,
+    /// counted in the verdict).
     #[allow(clippy::too_many_arguments)]
     fn bisect<M: Motion + ?Sized>(
         &self,
@@ -356,7 +380,6 @@ impl ExactChecker {
         b: (f64, &Joints),
         pair: &Pair,
         rho: &PairRho,
-        in_contact: &mut bool,
         depth: usize,
     ) {
         let (ta, qa, da) = a;
@@ -368,14 +391,27 @@ impl ExactChecker {
         let (s, other) = (pair.a, pair.other);
         let tm = 0.5 * (ta + tb);
         let qm = motion.at(tm);
-        if m < self.opts.tolerance || depth > 40 {
+        if m < self.opts.tolerance {
             // Too short to split further: touching if the distance is within the tolerance.
-            if da <= self.opts.tolerance && !*in_contact {
+            if da <= self.opts.tolerance {
                 self.pair_geom(&qm, kin, gm, pair);
                 let d = self.exact(gm, s, other).min(0.0);
                 v.subdivisions += 1;
-                self.record(v, gm, tm, s, other, d, in_contact);
-                *in_contact = false;
+                self.record(v, gm, tm, s, other, d, Observed::Interior);
+            }
+            return;
+        }
+        if depth >= MAX_BISECTION_DEPTH {
+            if da <= self.opts.tolerance {
+                // touching at the piece's start: a contact, decided
+                self.pair_geom(qa, kin, gm, pair);
+                let d = self.exact(gm, s, other).min(0.0);
+                self.record(v, gm, ta, s, other, d, Observed::Interior);
+            } else {
+                v.uncertified_pieces += 1;
+                if v.first_uncertified.is_none_or(|f| ta < f[0]) {
+                    v.first_uncertified = Some([ta, tb]);
+                }
             }
             return;
         }
@@ -383,12 +419,9 @@ impl ExactChecker {
         let dm = self.exact(gm, s, other);
         v.exact_queries += 1;
         v.subdivisions += 1;
-        let was = *in_contact;
-        self.record(v, gm, tm, s, other, dm, in_contact);
-        // An interior sample in contact is reported once; the end states report theirs.
-        *in_contact = was && dm <= 0.0;
+        self.record(v, gm, tm, s, other, dm, Observed::Interior);
         // Left half first (an earlier first contact); when the midpoint is in contact the
-        // right half needs no search (the contact is already reported).
+        // right half needs no search (the contact interval is reported from the midpoint on).
         self.bisect(
             v,
             motion,
@@ -398,7 +431,6 @@ impl ExactChecker {
             (tm, &qm),
             pair,
             rho,
-            in_contact,
             depth + 1,
         );
         if dm > 0.0 {
@@ -411,9 +443,13 @@ impl ExactChecker {
                 (tb, qb),
                 pair,
                 rho,
-                in_contact,
                 depth + 1,
             );
         }
     }
 }
+
+/// How deep the continuous check splits an interval: 2^-40 of a sample interval (well
+/// below a nanosecond for the motions checked here). A piece still not decided there is
+/// counted as uncertified.
+const MAX_BISECTION_DEPTH: usize = 40;

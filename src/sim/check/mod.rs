@@ -63,7 +63,7 @@ pub use collision_model::{
 };
 pub use motion::{Motion, PiecewiseLinear, TrajectoryMotion};
 pub use state::{CheckScratch, StateClearance};
-pub use verdict::{ClearanceAt, ContactReport, Verdict};
+pub use verdict::{ClearanceAt, ContactReport, Penetration, Verdict};
 
 #[cfg(test)]
 mod tests {

@@ -148,7 +148,15 @@ impl ExactChecker {
         v.exact_queries += 1;
         known[p].insert(i, (k, d));
         let mut quiet = false;
-        self.record(v, gm, samples[k].0, a, other, d, &mut quiet);
+        self.record(
+            v,
+            gm,
+            samples[k].0,
+            a,
+            other,
+            d,
+            super::verdict::Observed::Sample(&mut quiet),
+        );
         None
     }
 }

@@ -1,27 +1,159 @@
-//! What the check reports: the [`Verdict`] on a motion (contacts as [`ContactReport`]s,
-//! minimum clearances and where they were met, [`ClearanceAt`]), and how the checker records
-//! a pair's distance at a time into it.
+//! What the check reports: the [`Verdict`] on a motion (contact intervals as
+//! [`ContactReport`]s, minimum clearances and where they were met, [`ClearanceAt`]), and how
+//! the checker records a pair's distance at a time into it.
+//!
+//! Contacts are collected as observations per pair (each checked time at which the pair
+//! was found in contact, and the checked times at which it was found clear that separate
+//! them) and turned into intervals at the end: the contacts of a pair with no clear
+//! observation between them are one interval, reported once with its first touch, its last
+//! observed contact and its deepest observed point. A distance within the touching
+//! tolerance separates nothing.
 
 use super::checker::{ExactChecker, Other};
 use super::state::StateGeom;
 use crate::math::{Iso3, Vec3, from_glam, to_pose};
 use serde::Serialize;
+use std::collections::HashMap;
 
-/// A contact found by the checker.
+/// A contact interval found by the checker: one pair (a robot shape and an obstacle, the
+/// floor or another robot shape) in contact from `t` to `t_end`, with no checked time in
+/// between at which it was clear.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ContactReport {
-    /// Time (s).
+    /// Time of the first touch (s).
     pub t: f64,
+    /// The last checked time at which the pair was still in contact (s; `t` when it was seen
+    /// in contact once). The contact ends after it and before the next checked time.
+    pub t_end: f64,
     /// The robot shape (`link/shape`).
     pub link: String,
     /// The obstacle name, `floor`, or the other robot shape.
     pub obstacle: String,
-    /// Penetration depth (m, >= 0; a lower bound inside meshes).
+    /// Penetration depth at the first touch (m, >= 0; a lower bound inside meshes).
     pub depth_m: f64,
-    /// Contact point on the robot (world, m).
+    /// Contact point on the robot at the first touch (world, m).
     pub point: [f64; 3],
-    /// Contact normal (world, from the robot outward).
+    /// Contact normal at the first touch (world, from the robot outward).
     pub normal: [f64; 3],
+    /// The largest penetration depth at the checked times of the interval (m; a lower bound
+    /// of the largest over the motion, which may lie between checked times).
+    pub max_depth_m: f64,
+    /// When it was met (s).
+    pub max_depth_t: f64,
+    /// The contact point on the robot there (world, m).
+    pub max_depth_point: [f64; 3],
+}
+
+/// The contact observations of one check, turned into intervals by [`Self::intervals`].
+#[derive(Debug, Clone, Default, PartialEq)]
+pub(super) struct ContactLog {
+    /// (pair, time, the report when in contact, None when clear)
+    events: Vec<((usize, Other), f64, Option<ContactReport>)>,
+    /// Per pair: the latest time observed in contact and the latest observed clear.
+    latest: HashMap<(usize, Other), (f64, f64)>,
+}
+
+impl ContactLog {
+    fn contact(&mut self, key: (usize, Other), t: f64, c: ContactReport) {
+        let l = self
+            .latest
+            .entry(key)
+            .or_insert((f64::NEG_INFINITY, f64::NEG_INFINITY));
+        l.0 = l.0.max(t);
+        self.events.push((key, t, Some(c)));
+    }
+
+    /// A clear observation. `always`: keep it whatever came before (bisection points, which
+    /// are visited out of time order); otherwise (the samples, visited in time order after
+    /// every bisection point before them) only when the pair's latest contact is later than
+    /// its latest clear observation kept since, i.e. when it may separate that contact from a
+    /// later one. (Cheap when nothing has touched: the samples of a clear motion return at
+    /// once.)
+    fn clear(&mut self, key: (usize, Other), t: f64, always: bool) {
+        if !always && self.latest.is_empty() {
+            return;
+        }
+        match self.latest.get_mut(&key) {
+            Some(l) if always || l.0 > l.1 => {
+                l.1 = l.1.max(t);
+                self.events.push((key, t, None));
+            }
+            _ if always => self.events.push((key, t, None)),
+            _ => {}
+        }
+    }
+
+    /// The contact intervals, in time order.
+    pub(super) fn intervals(mut self) -> Vec<ContactReport> {
+        // by pair, then time (a clear and a contact observed at one time: the contact first)
+        self.events.sort_by(|a, b| {
+            let ka = (pair_order(a.0), a.1, a.2.is_none());
+            let kb = (pair_order(b.0), b.1, b.2.is_none());
+            ka.partial_cmp(&kb).unwrap_or(std::cmp::Ordering::Equal)
+        });
+        let mut out: Vec<ContactReport> = Vec::new();
+        let mut open: Option<((usize, Other), ContactReport)> = None;
+        for (key, t, c) in self.events {
+            match (c, &mut open) {
+                (Some(c), Some((k, cur))) if *k == key => {
+                    cur.t_end = cur.t_end.max(t);
+                    if c.depth_m > cur.max_depth_m {
+                        cur.max_depth_m = c.depth_m;
+                        cur.max_depth_t = t;
+                        cur.max_depth_point = c.point;
+                    }
+                }
+                (Some(c), _) => {
+                    if let Some((_, done)) = open.take() {
+                        out.push(done);
+                    }
+                    open = Some((key, c));
+                }
+                (None, _) => {
+                    if let Some((_, done)) = open.take() {
+                        out.push(done);
+                    }
+                }
+            }
+        }
+        out.extend(open.map(|(_, c)| c));
+        out.sort_by(|x, y| x.t.total_cmp(&y.t));
+        out
+    }
+}
+
+/// A total order of pairs for sorting.
+fn pair_order((a, o): (usize, Other)) -> (f64, f64, f64) {
+    let (k, i) = match o {
+        Other::Obstacle(i) => (0.0, i as f64),
+        Other::Floor => (1.0, 0.0),
+        Other::Shape(i) => (2.0, i as f64),
+    };
+    (a as f64, k, i)
+}
+
+/// How a distance observation enters the contact log (see [`ContactLog::clear`]).
+pub(super) enum Observed<'a> {
+    /// At a sample (in time order); the pair's contact state at the samples.
+    Sample(&'a mut bool),
+    /// At a bisection point.
+    Interior,
+}
+
+/// The deepest penetration of a motion as observed at the checked times (a lower bound of
+/// the deepest over the motion).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Penetration {
+    /// Depth (m).
+    pub depth_m: f64,
+    /// When (s).
+    pub t: f64,
+    /// The robot shape.
+    pub link: String,
+    /// The obstacle, `floor` or the other robot shape.
+    pub obstacle: String,
+    /// The contact point on the robot (world, m).
+    pub point: [f64; 3],
 }
 
 /// Where a minimum clearance was met.
@@ -42,7 +174,7 @@ pub struct Verdict {
     pub collision: bool,
     /// The first contact in time.
     pub first_contact: Option<ContactReport>,
-    /// Every contact interval's first contact, per pair (for logs), in time order.
+    /// Every contact interval, once per pair and interval, in time order of the first touch.
     pub contacts: Vec<ContactReport>,
     /// Smallest distance between the links and the obstacles (m; 0 in contact; infinity
     /// without obstacles).
@@ -61,6 +193,46 @@ pub struct Verdict {
     pub exact_queries: usize,
     /// Extra states examined by the continuous check's bisection.
     pub subdivisions: usize,
+    /// Pieces of the motion the continuous check could neither certify clear nor find in
+    /// contact: bisected to the depth limit with the motion bound still above the distance
+    /// (a motion whose bound does not shrink with the piece, e.g. a jump between two states
+    /// at one time). Each is a gap in the certificate; 0 on every shipped scenario.
+    pub uncertified_pieces: usize,
+    /// The first such piece, `[start, end]` (s).
+    pub first_uncertified: Option<[f64; 2]>,
+    /// The contact observations while checking (turned into `contacts` at the end).
+    #[serde(skip)]
+    pub(super) log: ContactLog,
+}
+
+impl Verdict {
+    /// A pair found clear at a sample by its bound (no distance computed).
+    pub(super) fn log_clear_at_sample(&mut self, a: usize, other: Other, t: f64) {
+        self.log.clear((a, other), t, false);
+    }
+
+    /// The largest penetration depth observed over all contact intervals, and its interval.
+    pub fn deepest_contact(&self) -> Option<&ContactReport> {
+        self.contacts
+            .iter()
+            .max_by(|a, b| a.max_depth_m.total_cmp(&b.max_depth_m))
+    }
+
+    /// The deepest observed penetration of the motion: depth, when, and between what.
+    pub fn max_penetration(&self) -> Option<Penetration> {
+        self.deepest_contact().map(|c| Penetration {
+            depth_m: c.max_depth_m,
+            t: c.max_depth_t,
+            link: c.link.clone(),
+            obstacle: c.obstacle.clone(),
+            point: c.max_depth_point,
+        })
+    }
+
+    /// Total time in contact (s): the sum over the contact intervals of `t_end - t`.
+    pub fn contact_time_s(&self) -> f64 {
+        self.contacts.iter().map(|c| c.t_end - c.t).sum()
+    }
 }
 
 impl ExactChecker {
@@ -103,13 +275,18 @@ impl ExactChecker {
             ),
             None => ((-d).max(0.0), g.c[a], Vec3::z()),
         };
+        let point = [point.x, point.y, point.z];
         ContactReport {
             t,
+            t_end: t,
             link: sa.name.clone(),
             obstacle: self.other_name(other),
             depth_m: depth,
-            point: [point.x, point.y, point.z],
+            point,
             normal: [normal.x, normal.y, normal.z],
+            max_depth_m: depth,
+            max_depth_t: t,
+            max_depth_point: point,
         }
     }
 
@@ -131,7 +308,7 @@ impl ExactChecker {
         a: usize,
         other: Other,
         d: f64,
-        in_contact: &mut bool,
+        observed: Observed<'_>,
     ) {
         let at = || ClearanceAt {
             t,
@@ -154,13 +331,16 @@ impl ExactChecker {
                 }
             }
         }
+        let key = (a, other);
         if d <= 0.0 {
-            if !*in_contact {
-                v.contacts.push(self.contact_report(g, t, a, other, d));
-            }
-            *in_contact = true;
-        } else {
-            *in_contact = false;
+            let c = self.contact_report(g, t, a, other, d);
+            v.log.contact(key, t, c);
+        } else if d > self.opts.tolerance {
+            // (a distance within the tolerance is touching: it does not separate contacts)
+            v.log.clear(key, t, matches!(observed, Observed::Interior));
+        }
+        if let Observed::Sample(in_contact) = observed {
+            *in_contact = d <= 0.0;
         }
     }
 }
