@@ -40,6 +40,7 @@ fn bench(c: &mut Criterion) {
                 goal: s.goal.q,
                 seed: 0,
                 diagnostics: false,
+                time_limit: None,
             };
             let label = match (kind, exact) {
                 (ModelKind::Paper, _) => name.to_string(),
@@ -77,5 +78,67 @@ fn bench(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench);
+/// RRT-Connect's nearest-neighbour search on a 10,000-node tree: one query by the linear
+/// scan (the search before the k-d tree) and by the index, and growing a tree to 10,000
+/// nodes with a query before each insertion (an RRT run's pattern) both ways.
+fn nearest(c: &mut Criterion) {
+    use apf_arm::math::Joints;
+    use apf_arm::planner::nearest::NearestIndex;
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let mut random = move || Joints::from_fn(|_, _| rng.random_range(-3.1..3.1));
+    let states: Vec<Joints> = (0..10_000).map(|_| random()).collect();
+    let queries: Vec<Joints> = (0..256).map(|_| random()).collect();
+    let mut idx = NearestIndex::new();
+    for q in &states {
+        idx.push(q);
+    }
+    let mut g = c.benchmark_group("nearest");
+    let mut k = 0;
+    g.bench_function("query 10k, linear scan", |b| {
+        b.iter(|| {
+            k = (k + 1) % queries.len();
+            black_box(idx.scan(&queries[k].into()))
+        })
+    });
+    g.bench_function("query 10k, k-d tree", |b| {
+        b.iter(|| {
+            k = (k + 1) % queries.len();
+            black_box(idx.nearest(&queries[k]))
+        })
+    });
+    g.sample_size(10);
+    g.bench_function("grow to 10k with a query each, linear scan", |b| {
+        b.iter(|| {
+            let mut pts: Vec<Joints> = Vec::with_capacity(states.len());
+            let mut acc = 0usize;
+            for q in &states {
+                let mut best = (0, f64::INFINITY);
+                for (i, p) in pts.iter().enumerate() {
+                    let d = (p - q).norm_squared();
+                    if d < best.1 {
+                        best = (i, d);
+                    }
+                }
+                acc ^= best.0;
+                pts.push(*q);
+            }
+            black_box(acc)
+        })
+    });
+    g.bench_function("grow to 10k with a query each, index", |b| {
+        b.iter(|| {
+            let mut idx = NearestIndex::new();
+            let mut acc = 0usize;
+            for q in &states {
+                acc ^= idx.nearest(q);
+                idx.push(q);
+            }
+            black_box(acc)
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench, nearest);
 criterion_main!(benches);

@@ -21,6 +21,7 @@ fn bench(c: &mut Criterion) {
         goal: s.goal.q,
         seed: 0,
         diagnostics,
+        time_limit: None,
     };
     let judge = Judge::new(&s, None).unwrap();
     let checker = judge.checker(&s.obstacles).unwrap();

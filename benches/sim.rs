@@ -61,6 +61,7 @@ fn check_one_state(c: &mut Criterion) {
                 goal: s.goal.q,
                 seed: 0,
                 diagnostics: false,
+                time_limit: None,
             });
         let settings = ExecutionSettings {
             mode: Mode::Kinematic,
@@ -129,6 +130,7 @@ fn context(kinematic: bool) -> StudyContext {
             collision,
         },
         seed: 1,
+        plan_time_limit: None,
     }
 }
 

@@ -6,7 +6,10 @@
 //! - minimum clearance in the planning model: the smallest point-sphere distance
 //!   (`|p - c| - r1 - r2`) along the path, each segment sampled at
 //!   [`CLEARANCE_RESOLUTION`] rad of the largest joint move, m;
-//! - largest joint step between consecutive waypoints (max over joints), rad.
+//! - largest joint step between consecutive waypoints (max over joints), rad;
+//! - the first state of the path, at the same samples, inside an envelope (or under the
+//!   floor) of the planning model, if any: a motion that enters an envelope between
+//!   waypoints, which no APF checks while it steps.
 
 use crate::math::Joints;
 use crate::planner::field::{FieldScratch, clearance};
@@ -30,6 +33,33 @@ pub struct PathMetrics {
     pub max_joint_step_rad: f64,
     /// Number of waypoints.
     pub waypoints: usize,
+    /// The first sampled state of the path inside the planning model's envelopes or floor
+    /// (clearance < 0), if any.
+    pub first_envelope_entry: Option<EnvelopeEntry>,
+}
+
+/// Where a path first enters an envelope of the planning model.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EnvelopeEntry {
+    /// The segment: from waypoint `segment` to `segment + 1` (0 with `fraction` 0: the start).
+    pub segment: usize,
+    /// How far along it (0 to 1).
+    pub fraction: f64,
+    /// The clearance there, m (< 0).
+    pub clearance_m: f64,
+}
+
+impl EnvelopeEntry {
+    /// "between waypoints k and k+1 (x % along), -y mm" for messages.
+    pub fn describe(&self) -> String {
+        format!(
+            "between waypoints {} and {} ({:.0} % along), {:.1} mm deep in the planning model",
+            self.segment,
+            self.segment + 1,
+            self.fraction * 100.0,
+            -self.clearance_m * 1e3
+        )
+    }
 }
 
 /// Compute the metrics of `path` (empty or single-point paths give zeros).
@@ -41,6 +71,17 @@ pub fn path_metrics(model: &PlanningModel, path: &[Joints]) -> PathMetrics {
     let mut min_c = f64::INFINITY;
     let tool = model.robot.tool_link;
     let mut prev_tool: Option<crate::math::Vec3> = None;
+    let mut entry: Option<EnvelopeEntry> = None;
+    let mut note = |c: f64, segment: usize, fraction: f64| {
+        if c < 0.0 && entry.is_none() {
+            entry = Some(EnvelopeEntry {
+                segment,
+                fraction,
+                clearance_m: c,
+            });
+        }
+        c
+    };
     for (k, q) in path.iter().enumerate() {
         forward_kinematics(&model.robot, &mut scratch.kin, q);
         let p = scratch.kin.x_wl[tool].translation.vector;
@@ -49,7 +90,7 @@ pub fn path_metrics(model: &PlanningModel, path: &[Joints]) -> PathMetrics {
         }
         prev_tool = Some(p);
         if k == 0 {
-            min_c = min_c.min(clearance(model, q, &mut scratch));
+            min_c = min_c.min(note(clearance(model, q, &mut scratch), 0, 0.0));
             continue;
         }
         let d = q - path[k - 1];
@@ -58,8 +99,9 @@ pub fn path_metrics(model: &PlanningModel, path: &[Joints]) -> PathMetrics {
         max_step = max_step.max(step);
         let n = (step / CLEARANCE_RESOLUTION).ceil().max(1.0) as usize;
         for s in 1..=n {
-            let qs = path[k - 1] + d * (s as f64 / n as f64);
-            min_c = min_c.min(clearance(model, &qs, &mut scratch));
+            let f = s as f64 / n as f64;
+            let qs = path[k - 1] + d * f;
+            min_c = min_c.min(note(clearance(model, &qs, &mut scratch), k - 1, f));
         }
     }
     PathMetrics {
@@ -68,5 +110,6 @@ pub fn path_metrics(model: &PlanningModel, path: &[Joints]) -> PathMetrics {
         min_clearance_m: min_c,
         max_joint_step_rad: max_step,
         waypoints: path.len(),
+        first_envelope_entry: entry,
     }
 }

@@ -258,6 +258,19 @@ pub fn execute_plan(
     world: Option<JudgedWorld>,
 ) -> Run {
     let metrics = path_metrics(problem.model, &plan.path);
+    let mut plan = plan;
+    // A reached plan valid in the planning model must be so between its waypoints too: the
+    // APFs never check their own steps (nor the last jump to the goal).
+    if plan.status == PlanStatus::Reached
+        && planner.validity() == crate::planner::validity::Checker::Model
+        && let Some(e) = metrics.first_envelope_entry
+    {
+        plan.status = PlanStatus::Collision;
+        plan.message = Some(format!(
+            "the planned motion enters an envelope {}",
+            e.describe()
+        ));
+    }
     let execution = match world {
         Some(w) if plan.status == PlanStatus::Reached => {
             match w

@@ -32,6 +32,7 @@ fn plan(
         goal: s.goal.q,
         seed: 0,
         diagnostics,
+        time_limit: None,
     });
     (model, o)
 }
@@ -144,6 +145,7 @@ fn joint_limits_are_never_exceeded_on_1000_random_problems() {
             goal,
             seed: 0,
             diagnostics: false,
+            time_limit: None,
         });
         for q in &o.path {
             assert!(q.iter().all(|v| v.is_finite()));
@@ -204,6 +206,7 @@ fn a_point_exactly_at_a_sphere_centre_gives_no_nan() {
         goal: s.goal.q,
         seed: 0,
         diagnostics: false,
+        time_limit: None,
     });
     assert_eq!(o.status, PlanStatus::InvalidStart);
 }

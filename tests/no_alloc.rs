@@ -53,6 +53,7 @@ fn allocations_of_plan(file: &str) -> (usize, usize) {
         goal: s.goal.q,
         seed: 0,
         diagnostics: false,
+        time_limit: None,
     };
     COUNT.with(|c| c.set(0));
     ON.with(|o| o.set(true));
@@ -88,6 +89,7 @@ fn allocations_of(planner: &dyn Planner) -> (usize, usize) {
         goal: s.goal.q,
         seed: 0,
         diagnostics: false,
+        time_limit: None,
     };
     COUNT.with(|c| c.set(0));
     ON.with(|o| o.set(true));

@@ -43,6 +43,7 @@ fn plan_apf(s: &Scenario, obstacles: &[Obstacle], start: Joints, goal: Joints) -
         goal,
         seed: 0,
         diagnostics: false,
+        time_limit: None,
     });
     assert_eq!(o.status, PlanStatus::Reached, "{:?}", o.message);
     o.path
@@ -195,6 +196,7 @@ fn randomized_executions_stay_finite() {
             settings: settings(&s, Mode::Kinematic),
         },
         seed: 17,
+        plan_time_limit: None,
         scenario: s,
     };
     let s = &ctx.scenario;
@@ -218,6 +220,7 @@ fn randomized_executions_stay_finite() {
             goal: trial.goal,
             seed: i,
             diagnostics: false,
+            time_limit: None,
         });
         assert!(o.path.iter().all(|q| q.iter().all(|v| v.is_finite())));
         let set = ExecutionSettings {

@@ -39,6 +39,7 @@ fn problem(model: &PlanningModel, start: Joints, goal: Joints, seed: u64) -> Pro
         goal,
         seed,
         diagnostics: false,
+        time_limit: None,
     }
 }
 
@@ -508,4 +509,134 @@ fn planner_tables_are_parsed_with_defaults_and_unknown_keys_refused() {
     let bad = format!("{base}\n[planner.genetic]\nelite = 40\n");
     let s = Scenario::from_str(&bad, Path::new("t.toml")).unwrap();
     assert!(planner::from_scenario("genetic", &s).is_err());
+}
+
+/// A planner that claims to reach by jumping from the start to the goal in one step.
+struct OneJump(apf_arm::planner::validity::Checker);
+
+impl Planner for OneJump {
+    fn name(&self) -> &str {
+        "one-jump"
+    }
+    fn validity(&self) -> apf_arm::planner::validity::Checker {
+        self.0
+    }
+    fn plan(&self, p: &Problem) -> PlanOutcome {
+        PlanOutcome::finished(
+            std::time::Instant::now(),
+            PlanStatus::Reached,
+            vec![p.start, p.goal],
+            Default::default(),
+            None,
+            None,
+        )
+    }
+    fn params_json(&self) -> serde_json::Value {
+        serde_json::Value::Null
+    }
+}
+
+#[test]
+fn a_reached_plan_that_enters_an_envelope_between_waypoints_is_a_plan_collision() {
+    use apf_arm::planner::validity::Checker;
+    use apf_arm::run::{RunExecution, execute_plan};
+    let s = scenario("sphere.toml");
+    let model = PlanningModel::from_scenario(&s);
+    let p = problem(&model, s.start.q, s.goal.q, 0);
+    // both ends are clear; the straight joint-space line between them passes the sphere
+    let ends = path_metrics(&model, &[s.start.q])
+        .min_clearance_m
+        .min(path_metrics(&model, &[s.goal.q]).min_clearance_m);
+    assert!(ends > 0.0, "{ends}");
+    let run = execute_plan(
+        &OneJump(Checker::Model),
+        &p,
+        OneJump(Checker::Model).plan(&p),
+        None,
+    );
+    assert_eq!(run.plan.status, PlanStatus::Collision);
+    let entry = run.metrics.first_envelope_entry.expect("an entry");
+    assert_eq!(entry.segment, 0);
+    assert!(entry.fraction > 0.0 && entry.fraction < 1.0 && entry.clearance_m < 0.0);
+    assert!(run.metrics.min_clearance_m <= entry.clearance_m);
+    let msg = run.plan.message.unwrap();
+    assert!(msg.contains("between waypoints 0 and 1"), "{msg}");
+    assert!(matches!(run.execution, RunExecution::NotExecuted));
+    // a planner that certified its motions in the true geometry is not judged by the model
+    let exact = execute_plan(
+        &OneJump(Checker::Exact),
+        &p,
+        OneJump(Checker::Exact).plan(&p),
+        None,
+    );
+    assert_eq!(exact.plan.status, PlanStatus::Reached);
+    // and the shipped APF plans step clear of the envelopes between their waypoints
+    for name in ["improved-apf", "sampling-apf", "numerical-apf"] {
+        let planner = planner::from_scenario(name, &s).unwrap();
+        let run = apf_arm::run::plan_execute_check(planner.as_ref(), &p, None);
+        assert_eq!(run.plan.status, PlanStatus::Reached, "{name}");
+        assert!(run.metrics.first_envelope_entry.is_none(), "{name}");
+    }
+}
+
+#[test]
+fn every_planner_keeps_its_time_budget() {
+    let s = scenario("beam.toml");
+    let model = PlanningModel::from_scenario(&s);
+    for p in planners(&s) {
+        let mut pr = problem(&model, s.start.q, s.goal.q, 3);
+        pr.time_limit = Some(std::time::Duration::ZERO);
+        let o = p.plan(&pr);
+        assert_eq!(
+            o.status,
+            PlanStatus::Timeout,
+            "{}: {:?}",
+            p.name(),
+            o.message
+        );
+        let msg = o.message.unwrap_or_default();
+        assert!(
+            msg.contains("time budget of 0 s ran out"),
+            "{}: {msg}",
+            p.name()
+        );
+        assert!(!o.path.is_empty() && o.path[0] == s.start.q, "{}", p.name());
+        // without a budget the same plan does not time out
+        pr.time_limit = None;
+        assert_ne!(p.plan(&pr).status, PlanStatus::Timeout, "{}", p.name());
+    }
+}
+
+#[test]
+fn max_time_s_in_a_planner_table_sets_its_budget() {
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/beam.toml");
+    let text = std::fs::read_to_string(&file).unwrap();
+    let with = |extra: &str| Scenario::from_str(&format!("{text}\n{extra}\n"), &file);
+    let s = with("[planner.improved-apf]\nmax_time_s = 1e-9").unwrap();
+    let p = planner::from_scenario("improved-apf", &s).unwrap();
+    assert_eq!(p.name(), "improved-apf");
+    assert_eq!(p.params_json()["max_time_s"], 1e-9);
+    let model = PlanningModel::from_scenario(&s);
+    let o = p.plan(&problem(&model, s.start.q, s.goal.q, 0));
+    assert_eq!(o.status, PlanStatus::Timeout);
+    // a longer problem budget does not lengthen it; the planner's other keys still parse
+    let s = with("[planner.sampling-apf]\nmax_time_s = 30\nh = 0.02").unwrap();
+    let p = planner::from_scenario("sampling-apf", &s).unwrap();
+    assert_eq!(p.params_json()["h"], 0.02);
+    assert_eq!(p.params_json()["max_time_s"], 30.0);
+    // bad values name the key
+    for (v, why) in [
+        ("-1", "must be > 0"),
+        ("\"soon\"", "expected a number of seconds"),
+    ] {
+        let s = with(&format!("[planner.cartesian-apf]\nmax_time_s = {v}")).unwrap();
+        let e = planner::from_scenario("cartesian-apf", &s)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            e.contains("planner.cartesian-apf.max_time_s") && e.contains(why),
+            "{e}"
+        );
+    }
 }

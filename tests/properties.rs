@@ -316,7 +316,7 @@ proptest! {
         let model = PlanningModel::from_scenario(&s);
         for name in planner::AVAILABLE {
             let p = planner::from_scenario(name, &s).expect("the caps are valid parameters");
-            let o = p.plan(&Problem { model: &model, start: s.start.q, goal: s.goal.q, seed: 7, diagnostics: false });
+            let o = p.plan(&Problem { model: &model, start: s.start.q, goal: s.goal.q, seed: 7, diagnostics: false, time_limit: None });
             prop_assert!(!o.path.is_empty(), "{}: empty path ({})", name, o.status);
             for q in &o.path {
                 prop_assert!(all_finite(q.as_slice()), "{}: {:?}", name, q);
@@ -370,6 +370,7 @@ fn an_overflowing_planner_ends_with_numerical_error_and_a_finite_path() {
         goal: s.goal.q,
         seed: 0,
         diagnostics: false,
+        time_limit: None,
     });
     assert_eq!(o.status, PlanStatus::NumericalError, "{:?}", o.message);
     assert!(o.message.as_deref().unwrap().contains("non-finite"));
@@ -386,6 +387,7 @@ fn an_overflowing_planner_ends_with_numerical_error_and_a_finite_path() {
             goal: s.goal.q,
             seed: 0,
             diagnostics: false,
+            time_limit: None,
         });
     assert_eq!(o.status, PlanStatus::Reached);
 }

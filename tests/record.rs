@@ -40,6 +40,7 @@ fn sphere_run() -> Run {
         goal: scenario.goal.q,
         seed: 7,
         diagnostics: true,
+        time_limit: None,
     });
     assert_eq!(outcome.status, PlanStatus::Reached);
     Run {

@@ -787,3 +787,56 @@ fn a_planners_records_do_not_depend_on_the_planners_beside_it() {
         let _ = std::fs::remove_dir_all(d);
     }
 }
+
+#[test]
+fn a_plan_time_limit_ends_slow_plans_as_timeouts_and_the_study_finishes() {
+    let d = scratch("time-limit");
+    let mut c = bin();
+    c.args([
+        "study",
+        "scenarios/conveyor-beam.toml",
+        "--trials",
+        "6",
+        "--seed",
+        "1",
+        "--kinematic",
+        "--quiet",
+        "--planners",
+        "genetic,rrt-connect",
+        "--plan-time-limit",
+        "0.0001",
+        "--out",
+    ])
+    .arg(&d);
+    ok(c);
+    let s = summary(&d);
+    for p in s["planners"].as_array().unwrap() {
+        let timeouts = p["failures"]["timeout"].as_u64().unwrap();
+        assert!(timeouts > 0, "{}: no timeout", p["planner"]);
+    }
+    let settings: Value = serde_json::from_str(&read(&d, "study.json")).unwrap();
+    assert_eq!(settings["plan_time_limit_s"], 0.0001);
+    assert!(jsonl_sans_timing(&d).iter().any(|r| {
+        r["outcome"] == "timeout"
+            && r["message"]
+                .as_str()
+                .unwrap()
+                .contains("time budget of 0.0001 s")
+    }));
+    // a resume keeps the limit of the study (it may not be given again)
+    let o = bin()
+        .args(["study", "--resume"])
+        .arg(&d)
+        .args(["--plan-time-limit", "1"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    // and a limit must be a positive number of seconds
+    let o = bin()
+        .args(["study", SCENARIO, "--trials", "1", "--plan-time-limit", "0"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--plan-time-limit 0"));
+    let _ = std::fs::remove_dir_all(&d);
+}

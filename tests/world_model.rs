@@ -357,6 +357,7 @@ fn exact_repulsion_pushes_away_from_the_true_shape() {
         goal: s.goal.q,
         seed: 0,
         diagnostics: true,
+        time_limit: None,
     });
     assert_eq!(
         o.status,

@@ -74,6 +74,7 @@ pub fn run(a: PlanArgs) -> Result<Exit> {
         goal: scenario.goal.q,
         seed: a.seed,
         diagnostics: a.diagnostics || a.mcap.is_some(),
+        time_limit: None,
     };
     // --execute: the judge (execution settings, collision model) and the world's checker
     // are ready before planning, so that bad input fails before any work is done
@@ -104,13 +105,13 @@ pub fn run(a: PlanArgs) -> Result<Exit> {
         first.get_or_insert(o);
     }
     let o = first.ok_or_else(|| Error::Internal("no plan was run".into()))?;
-    if a.execute && o.status != planner::PlanStatus::Reached {
+    let run = execute_plan(planner.as_ref(), &problem, o, world);
+    if a.execute && run.plan.status != planner::PlanStatus::Reached {
         eprintln!(
             "not executed: the plan did not reach its goal ({})",
-            o.status
+            run.plan.status
         );
     }
-    let run = execute_plan(planner.as_ref(), &problem, o, world);
     let executed = match &run.execution {
         RunExecution::Executed(x) => Some(x.as_ref()),
         RunExecution::Failed(e) => return Err(Error::Internal(e.to_string())),

@@ -52,6 +52,11 @@ pub struct StudyArgs {
     /// Run only shard K of N (trials i with i mod N = K - 1), e.g. 2/8.
     #[arg(long)]
     pub shard: Option<String>,
+    /// Time budget of every plan, s: a plan still running then ends as `timeout` (a
+    /// planner's own `max_time_s` applies when shorter). With a budget the results depend on
+    /// the machine's speed.
+    #[arg(long, value_name = "SECONDS")]
+    pub plan_time_limit: Option<f64>,
     /// MCAP logs under OUT/mcap/: none, failures, all.
     #[arg(long, value_enum, default_value_t = McapMode::None)]
     pub mcap: McapMode,
@@ -63,7 +68,7 @@ pub struct StudyArgs {
     pub json: bool,
     /// Continue the interrupted study in DIR (its settings are read from DIR/study.json;
     /// the flags that define a study may not be given again).
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["scenario", "out", "shard", "trials", "seed", "planners", "kinematic"])]
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["scenario", "out", "shard", "trials", "seed", "planners", "kinematic", "plan_time_limit"])]
     pub resume: Option<PathBuf>,
 }
 
@@ -135,7 +140,14 @@ pub fn run(a: StudyArgs) -> Result<Exit> {
                 .clone()
                 .ok_or_else(|| usage("a scenario file is needed"))?;
             let shard = a.shard.as_deref().map(parse_shard).transpose()?;
-            let s = StudySettings::new(
+            if let Some(t) = a.plan_time_limit
+                && !(t.is_finite() && t > 0.0 && t <= 1e6)
+            {
+                return Err(usage(format!(
+                    "--plan-time-limit {t}: expected seconds > 0 and at most 1e6"
+                )));
+            }
+            let mut s = StudySettings::new(
                 scenario,
                 a.trials.unwrap_or(1),
                 a.seed,
@@ -144,6 +156,7 @@ pub fn run(a: StudyArgs) -> Result<Exit> {
                 shard,
                 a.mcap.into(),
             )?;
+            s.plan_time_limit_s = a.plan_time_limit;
             (s, a.out.clone())
         }
     };

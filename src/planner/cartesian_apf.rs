@@ -307,7 +307,13 @@ impl Planner for CartesianApf {
         let mut worst: Option<f64> = None;
         let mut status = PlanStatus::IterationLimit;
         let mut message = None;
+        let mut budget = super::Deadline::new(problem, t0, 4);
         for it in 0..p.max_iterations {
+            if budget.expired() {
+                status = PlanStatus::Timeout;
+                message = Some(super::timeout_message(problem, it));
+                break;
+            }
             // The one Cartesian field evaluation of this cycle: kinematics, pose errors,
             // repulsion on the tool, Jacobian.
             forward_kinematics(robot, &mut scratch.kin, &q);

@@ -337,6 +337,10 @@ impl Planner for Genetic {
         Self::NAME
     }
 
+    fn validity(&self) -> super::validity::Checker {
+        self.params.checker
+    }
+
     fn params_json(&self) -> serde_json::Value {
         serde_json::to_value(self.params).unwrap_or_default()
     }
@@ -388,8 +392,15 @@ impl Planner for Genetic {
             pop.push(g);
         }
         let mut buf = Vec::with_capacity(2 * p.samples_per_segment + 1);
-        let mut fit = vec![0.0; n];
+        // (the budget is read before each fitness evaluation: one can take milliseconds)
+        let mut budget = super::Deadline::new(problem, t0, 0);
+        let mut timed_out = false;
+        let mut fit = vec![f64::INFINITY; n];
         for k in 0..n {
+            if budget.expired() {
+                timed_out = true;
+                break;
+            }
             sample_path(m, p, &start, &goal, &pop[k], &mut buf);
             fit[k] = fitness(p, &buf, &mut checker);
         }
@@ -400,6 +411,10 @@ impl Planner for Genetic {
         let mut last_improvement = 0usize;
         let mut stagnated = false;
         for gen_ in 0..p.generations {
+            if timed_out || budget.expired() {
+                timed_out = true;
+                break;
+            }
             stats.iterations += 1;
             order.sort_by(|&a, &b| fit[a].total_cmp(&fit[b]));
             next.clear();
@@ -408,6 +423,10 @@ impl Planner for Genetic {
                 next_fit[slot] = fit[e];
             }
             while next.len() < n {
+                if budget.expired() {
+                    timed_out = true;
+                    break;
+                }
                 let a = pop[self.select(&mut rng, &fit)];
                 let b = pop[self.select(&mut rng, &fit)];
                 let mut child = a;
@@ -435,6 +454,10 @@ impl Planner for Genetic {
                 next_fit[slot] = fitness(p, &buf, &mut checker);
                 next.push(child);
             }
+            if timed_out {
+                // (the generation in progress is dropped: the last whole one stands)
+                break;
+            }
             std::mem::swap(&mut pop, &mut next);
             std::mem::swap(&mut fit, &mut next_fit);
             let gen_best = fit.iter().copied().fold(f64::INFINITY, f64::min);
@@ -452,6 +475,11 @@ impl Planner for Genetic {
             .unwrap_or(0);
         let mut path = Vec::with_capacity(2 * p.samples_per_segment + 1);
         sample_path(m, p, &start, &goal, &pop[best], &mut path);
+        if timed_out {
+            stats.field_evaluations = checker.checks;
+            let msg = super::timeout_message(problem, stats.iterations);
+            return finish(PlanStatus::Timeout, path, stats, Some(msg));
+        }
         let margin = p.margin.unwrap_or(p.checker.default_margin());
         let valid = match ValidityChecker::of_kind(p.checker, m, margin, p.check_resolution) {
             Some(mut last) => {

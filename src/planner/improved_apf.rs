@@ -298,10 +298,16 @@ pub(super) fn descend(
     let (k, d0, d_min) = (p.field.k, p.field.d0, p.field.d_min);
     let mut status = PlanStatus::IterationLimit;
     let mut message = None;
+    let mut budget = super::Deadline::new(problem, t0, 4);
     for it in 0..p.max_iterations {
         let goal_dist = (q - goal).norm();
         if goal_dist <= p.goal_tolerance {
             status = PlanStatus::Reached;
+            break;
+        }
+        if budget.expired() {
+            status = PlanStatus::Timeout;
+            message = Some(super::timeout_message(problem, it));
             break;
         }
         let cycle = field_at(&q, &mut scratch);

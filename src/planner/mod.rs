@@ -8,6 +8,7 @@ pub mod common;
 pub mod field;
 pub mod genetic;
 pub mod improved_apf;
+pub mod nearest;
 pub mod numerical_apf;
 pub mod params;
 pub mod registry;
@@ -86,6 +87,53 @@ pub struct Problem<'a> {
     pub seed: u64,
     /// Collect per-iteration diagnostics (costs nothing when false).
     pub diagnostics: bool,
+    /// The plan's time budget: a planner still planning when it runs out ends with
+    /// [`PlanStatus::Timeout`] (and the path so far). `None`: no budget. With a budget the
+    /// result depends on the machine's speed, not only on the seed.
+    pub time_limit: Option<Duration>,
+}
+
+impl Problem<'_> {
+    /// When the budget of a plan started at `t0` runs out.
+    pub fn deadline(&self, t0: std::time::Instant) -> Option<std::time::Instant> {
+        self.time_limit.map(|d| t0 + d)
+    }
+}
+
+/// "the time budget of X s ran out after N iterations": the message of a timeout.
+pub fn timeout_message(problem: &Problem, iterations: usize) -> String {
+    format!(
+        "the time budget of {} s ran out after {iterations} iterations",
+        problem.time_limit.map_or(0.0, |d| d.as_secs_f64())
+    )
+}
+
+/// A budget watch for a planner's loop: `expired()` reads the clock only every
+/// `2^shift` calls (a clock read costs about as much as a tenth of an APF iteration).
+#[derive(Debug, Clone, Copy)]
+pub struct Deadline {
+    at: Option<std::time::Instant>,
+    calls: u32,
+    mask: u32,
+}
+
+impl Deadline {
+    /// The budget of `problem` for a plan started at `t0`, read every `2^shift` calls.
+    pub fn new(problem: &Problem, t0: std::time::Instant, shift: u32) -> Deadline {
+        Deadline {
+            at: problem.deadline(t0),
+            calls: 0,
+            mask: (1u32 << shift.min(31)) - 1,
+        }
+    }
+
+    /// The budget has run out (always `false` without one).
+    #[inline]
+    pub fn expired(&mut self) -> bool {
+        let Some(at) = self.at else { return false };
+        self.calls = self.calls.wrapping_add(1);
+        self.calls & self.mask == 0 && std::time::Instant::now() >= at
+    }
 }
 
 /// Counters every planner reports.
@@ -215,6 +263,13 @@ pub trait Planner: Send + Sync {
     fn model(&self) -> Option<crate::planning_model::ModelKind> {
         None
     }
+    /// The geometry its plans are valid in: the planning model's (every APF; RRT-Connect and
+    /// the GA with `checker = "model"`), or the true one (`checker = "exact"`, whose motions
+    /// the planner certified itself). A reached plan valid in the model is checked along its
+    /// segments before execution ([`crate::metrics::PathMetrics::first_envelope_entry`]).
+    fn validity(&self) -> validity::Checker {
+        validity::Checker::Model
+    }
     /// Plan from `problem.start` to `problem.goal`.
     fn plan(&self, problem: &Problem) -> PlanOutcome;
     /// Its parameters, as JSON (for reports and logs).
@@ -284,6 +339,10 @@ impl Planner for Configured {
 
     fn model(&self) -> Option<crate::planning_model::ModelKind> {
         self.model
+    }
+
+    fn validity(&self) -> validity::Checker {
+        self.inner.validity()
     }
 
     fn plan(&self, problem: &Problem) -> PlanOutcome {

@@ -77,6 +77,9 @@ pub fn names() -> &'static [&'static str] {
 
 /// Build the built-in planner `name` with the parameters of `table`, the table at key path
 /// `prefix` of `file` (errors name `<prefix>.<key>`), or [`Error::UnknownPlanner`].
+///
+/// Every planner's table may also hold `max_time_s`, the time budget of one plan (s, > 0):
+/// a plan still running then ends as `timeout` ([`Budgeted`]).
 pub fn build_named(
     name: &str,
     file: &Path,
@@ -90,5 +93,67 @@ pub fn build_named(
             name: name.to_string(),
             available: NAMES.iter().map(|s| s.to_string()).collect(),
         })?;
-    (e.build)(file, prefix, table)
+    let Some(v) = table.and_then(|t| t.get(MAX_TIME_KEY)) else {
+        return (e.build)(file, prefix, table);
+    };
+    let bad = |why: &str| Error::file(file, format!("{prefix}.{MAX_TIME_KEY}: {why}"));
+    let secs = match v {
+        toml::Value::Float(x) => *x,
+        toml::Value::Integer(i) => *i as f64,
+        other => {
+            return Err(bad(&format!(
+                "expected a number of seconds, got {}",
+                other.type_str()
+            )));
+        }
+    };
+    if !(secs.is_finite() && secs > 0.0 && secs <= 1e6) {
+        return Err(bad(&format!("must be > 0 and at most 1e6 s, got {secs}")));
+    }
+    let mut rest = table.cloned().unwrap_or_default();
+    rest.remove(MAX_TIME_KEY);
+    Ok(Box::new(Budgeted {
+        inner: (e.build)(file, prefix, Some(&rest))?,
+        max_time: std::time::Duration::from_secs_f64(secs),
+    }))
+}
+
+/// The key of a plan's time budget in every planner's table.
+pub const MAX_TIME_KEY: &str = "max_time_s";
+
+/// A planner with a time budget per plan (`max_time_s`): the problem's own budget (e.g. a
+/// study's `--plan-time-limit`) when that is shorter, else this one.
+pub struct Budgeted {
+    /// The planner.
+    pub inner: Box<dyn Planner>,
+    /// Its budget per plan.
+    pub max_time: std::time::Duration,
+}
+
+impl Planner for Budgeted {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+
+    fn model(&self) -> Option<crate::planning_model::ModelKind> {
+        self.inner.model()
+    }
+
+    fn validity(&self) -> super::validity::Checker {
+        self.inner.validity()
+    }
+
+    fn plan(&self, problem: &super::Problem) -> super::PlanOutcome {
+        let mut p = *problem;
+        p.time_limit = Some(p.time_limit.map_or(self.max_time, |t| t.min(self.max_time)));
+        self.inner.plan(&p)
+    }
+
+    fn params_json(&self) -> serde_json::Value {
+        let mut v = self.inner.params_json();
+        if let Some(o) = v.as_object_mut() {
+            o.insert(MAX_TIME_KEY.into(), self.max_time.as_secs_f64().into());
+        }
+        v
+    }
 }

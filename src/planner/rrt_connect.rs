@@ -24,6 +24,7 @@
 //! tree's state nearest to the goal. Units: rad, m.
 
 use super::common::{check_endpoints, check_limits};
+use super::nearest::NearestIndex;
 use super::registry::Registered;
 use super::validity::{Checker, ValidityChecker};
 use super::{PlanOutcome, PlanStats, PlanStatus, Planner, Problem};
@@ -129,27 +130,33 @@ enum Extend {
     Reached,
 }
 
-/// Index of the node of `tree` nearest to `q`.
-fn nearest(tree: &[Node], q: &Joints) -> usize {
-    let mut best = (0, f64::INFINITY);
-    for (i, n) in tree.iter().enumerate() {
-        let d = (n.q - q).norm_squared();
-        if d < best.1 {
-            best = (i, d);
-        }
+/// A tree: its nodes and their nearest-neighbour index (node i is state i of the index).
+struct Tree {
+    nodes: Vec<Node>,
+    index: NearestIndex,
+}
+
+impl Tree {
+    fn rooted_at(q: Joints) -> Tree {
+        let mut t = Tree {
+            nodes: Vec::new(),
+            index: NearestIndex::new(),
+        };
+        t.push(Node { q, parent: ROOT });
+        t
     }
-    best.0
+
+    fn push(&mut self, n: Node) {
+        self.index.push(&n.q);
+        self.nodes.push(n);
+    }
 }
 
 /// One step of `tree` toward `target`.
-fn extend(
-    tree: &mut Vec<Node>,
-    target: &Joints,
-    range: f64,
-    checker: &mut ValidityChecker,
-) -> Extend {
-    let near = nearest(tree, target);
-    let from = tree[near].q;
+fn extend(tree: &mut Tree, target: &Joints, range: f64, checker: &mut ValidityChecker) -> Extend {
+    let near = tree.index.nearest(target);
+    let tree_nodes = &tree.nodes;
+    let from = tree_nodes[near].q;
     let d = target - from;
     let dist = d.norm();
     let (to, reached) = if dist <= range {
@@ -231,6 +238,10 @@ impl Planner for RrtConnect {
         Self::NAME
     }
 
+    fn validity(&self) -> super::validity::Checker {
+        self.params.checker
+    }
+
     fn params_json(&self) -> serde_json::Value {
         serde_json::to_value(self.params).unwrap_or_default()
     }
@@ -284,56 +295,56 @@ impl Planner for RrtConnect {
             );
         }
         let mut rng = ChaCha8Rng::seed_from_u64(problem.seed);
-        let mut trees = [
-            vec![Node {
-                q: start,
-                parent: ROOT,
-            }],
-            vec![Node {
-                q: goal,
-                parent: ROOT,
-            }],
-        ];
+        let mut trees = [Tree::rooted_at(start), Tree::rooted_at(goal)];
         let mut connection: Option<(usize, usize)> = None;
         let mut cur = 0usize;
+        let mut budget = super::Deadline::new(problem, t0, 0);
+        let mut timed_out = false;
         while connection.is_none() && stats.iterations < p.max_iterations {
+            if budget.expired() {
+                timed_out = true;
+                break;
+            }
             stats.iterations += 1;
             let other = 1 - cur;
             let sample = if rng.random_bool(p.goal_bias) {
-                trees[other][0].q
+                trees[other].nodes[0].q
             } else {
                 Joints::from_fn(|i, _| rng.random_range(m.lower[i]..=m.upper[i]))
             };
             if extend(&mut trees[cur], &sample, p.range, &mut checker) != Extend::Trapped {
-                let target = trees[cur].last().map_or(sample, |n| n.q);
+                let target = trees[cur].nodes.last().map_or(sample, |n| n.q);
                 let mut r = Extend::Advanced;
                 while r == Extend::Advanced {
                     r = extend(&mut trees[other], &target, p.range, &mut checker);
                 }
                 if r == Extend::Reached {
-                    let (a, b) = (trees[cur].len() - 1, trees[other].len() - 1);
+                    let (a, b) = (trees[cur].nodes.len() - 1, trees[other].nodes.len() - 1);
                     connection = Some(if cur == 0 { (a, b) } else { (b, a) });
                 }
             }
             cur = other;
         }
         let Some((i0, i1)) = connection else {
-            let near = nearest(&trees[0], &goal);
+            let near = trees[0].index.nearest(&goal);
             stats.field_evaluations = checker.checks;
-            return finish(
-                PlanStatus::IterationLimit,
-                branch(&trees[0], near),
-                stats,
-                Some(format!(
-                    "no connection within {} iterations",
-                    p.max_iterations
-                )),
-            );
+            let (status, msg) = if timed_out {
+                (
+                    PlanStatus::Timeout,
+                    super::timeout_message(problem, stats.iterations),
+                )
+            } else {
+                (
+                    PlanStatus::IterationLimit,
+                    format!("no connection within {} iterations", p.max_iterations),
+                )
+            };
+            return finish(status, branch(&trees[0].nodes, near), stats, Some(msg));
         };
         // Start tree's branch to the connection, then the goal tree's branch back to its root
         // (the connection state is in both trees: keep one copy).
-        let mut path = branch(&trees[0], i0);
-        let mut back = branch(&trees[1], i1);
+        let mut path = branch(&trees[0].nodes, i0);
+        let mut back = branch(&trees[1].nodes, i1);
         back.reverse();
         if back.first() == path.last() {
             back.remove(0);

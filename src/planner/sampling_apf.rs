@@ -143,9 +143,15 @@ impl Planner for SamplingApf {
         let mut status = PlanStatus::IterationLimit;
         let mut message = None;
         let mut cycles = 0;
+        let mut budget = super::Deadline::new(problem, t0, 2);
         while cycles < p.max_iterations {
             if (q - goal).norm() <= p.goal_tolerance {
                 status = PlanStatus::Reached;
+                break;
+            }
+            if budget.expired() {
+                status = PlanStatus::Timeout;
+                message = Some(super::timeout_message(problem, cycles));
                 break;
             }
             cycles += 1;

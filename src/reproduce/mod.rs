@@ -290,6 +290,7 @@ pub fn run_experiment(
         goal: scenario.goal.q,
         seed: settings.seed,
         diagnostics,
+        time_limit: None,
     };
     let repeat = settings.repeat.max(1);
     let mut times: Vec<Vec<f64>> = vec![Vec::with_capacity(repeat); planners.len()];

@@ -84,6 +84,10 @@ pub struct StudySettings {
     pub shard: Option<(u64, u64)>,
     /// Which runs get an MCAP log.
     pub mcap: McapMode,
+    /// Time budget of every plan, s (`--plan-time-limit`; none when absent). With a budget
+    /// the results depend on the machine's speed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plan_time_limit_s: Option<f64>,
 }
 
 /// The settings file's name in a study directory.
@@ -111,6 +115,7 @@ impl StudySettings {
             kinematic,
             shard,
             mcap,
+            plan_time_limit_s: None,
         })
     }
 
@@ -174,6 +179,9 @@ pub fn context(settings: &StudySettings) -> Result<StudyContext> {
         ik,
         judge,
         seed: settings.seed,
+        plan_time_limit: settings
+            .plan_time_limit_s
+            .map(std::time::Duration::from_secs_f64),
     })
 }
 

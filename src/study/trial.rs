@@ -196,6 +196,8 @@ pub struct StudyContext {
     pub judge: Judge,
     /// The study seed.
     pub seed: u64,
+    /// Time budget of every plan (`--plan-time-limit`), if any.
+    pub plan_time_limit: Option<std::time::Duration>,
 }
 
 /// A planner's seed for one trial, derived from the study seed, the trial and the planner's
@@ -376,6 +378,7 @@ impl StudyContext {
                 goal: trial.goal,
                 seed: planner_seed(self.seed, index, p.name()),
                 diagnostics: mcap != McapMode::None,
+                time_limit: self.plan_time_limit,
             };
             let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                 let run = plan_execute_check(p.as_ref(), &problem, Some(world));
