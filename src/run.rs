@@ -62,7 +62,14 @@ impl Judge {
 
     /// The exact checker of the world with `obstacles` (and the floor, and the arm itself).
     pub fn checker(&self, obstacles: &[Obstacle]) -> std::result::Result<ExactChecker, String> {
-        ExactChecker::new(self.collision.clone(), obstacles, CheckOptions::default())
+        ExactChecker::new(
+            self.collision.clone(),
+            obstacles,
+            CheckOptions {
+                tolerance: self.settings.contact_tolerance,
+                ..Default::default()
+            },
+        )
     }
 
     /// Execute `path` among `obstacles` and check the executed motion with `checker` (built
@@ -175,12 +182,9 @@ impl Executed {
 /// The endpoints (`start`, `goal`) of `scenario` in contact with an obstacle, the floor or
 /// the arm itself in the true geometry, each with its first contact.
 pub fn endpoint_contacts(scenario: &Scenario) -> Result<Vec<(&'static str, ContactReport)>> {
-    let checker = ExactChecker::new(
-        scenario.collision.clone(),
-        &scenario.obstacles,
-        CheckOptions::default(),
-    )
-    .map_err(crate::Error::Internal)?;
+    let checker = Judge::new(scenario, None)?
+        .checker(&scenario.obstacles)
+        .map_err(crate::Error::Internal)?;
     Ok([("start", scenario.start.q), ("goal", scenario.goal.q)]
         .into_iter()
         .filter_map(|(which, q)| checker.check(&[(0.0, q)]).first_contact.map(|c| (which, c)))

@@ -840,3 +840,88 @@ fn a_plan_time_limit_ends_slow_plans_as_timeouts_and_the_study_finishes() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("--plan-time-limit 0"));
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn a_trial_replayed_from_its_record_reproduces_it_exactly() {
+    let d = scratch("replay");
+    let mut c = bin();
+    c.args([
+        "study",
+        "scenarios/conveyor-beam.toml",
+        "--trials",
+        "24",
+        "--seed",
+        "1",
+        "--quiet",
+        "--planners",
+        "apf-paper,improved-apf",
+        "--out",
+    ])
+    .arg(&d);
+    ok(c);
+    let records = jsonl_sans_timing(&d);
+    // every record carries what rebuilds its trial
+    for r in &records {
+        let obstacles = r["obstacles"].as_array().unwrap();
+        assert_eq!(obstacles.len(), 1, "{r}");
+        assert_eq!(obstacles[0]["name"], "beam");
+        assert!(obstacles[0]["jitter_offset_m"].as_array().unwrap().len() == 3);
+        assert!(
+            r["pick_yaw_rad"].is_f64() && r["planner_seed"].is_u64(),
+            "{r}"
+        );
+    }
+    let collided: Vec<&Value> = records
+        .iter()
+        .filter(|r| r["outcome"] == "collision")
+        .collect();
+    let clear: Vec<&Value> = records
+        .iter()
+        .filter(|r| r["outcome"] == "success")
+        .collect();
+    assert!(!collided.is_empty() && !clear.is_empty());
+    for r in collided.iter().take(2).chain(clear.iter().take(2)) {
+        let trial = r["trial"].as_u64().unwrap().to_string();
+        let planner = r["planner"].as_str().unwrap();
+        let mut c = bin();
+        c.args(["plan", "--from-study"]).arg(&d).args([
+            "--trial",
+            &trial,
+            "--planner",
+            planner,
+            "--json",
+        ]);
+        let o = ok(c);
+        let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(
+            v["identical"], true,
+            "trial {trial} {planner}: {}",
+            v["differences"]
+        );
+        assert_eq!(v["record"]["outcome"], r["outcome"]);
+        assert_eq!(v["record"]["first_contact_t"], r["first_contact_t"]);
+        assert_eq!(v["record"]["min_clearance_m"], r["min_clearance_m"]);
+    }
+    // a record that was tampered with is reported, with exit 1
+    let text = read(&d, "trials.jsonl");
+    let first: Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+    let mut changed = first.clone();
+    changed["obstacles"][0]["jitter_offset_m"][0] = serde_json::json!(0.2);
+    let text = text.replacen(text.lines().next().unwrap(), &changed.to_string(), 1);
+    std::fs::write(d.join("trials.jsonl"), text).unwrap();
+    let o = bin()
+        .args(["plan", "--from-study"])
+        .arg(&d)
+        .args([
+            "--trial",
+            "0",
+            "--planner",
+            first["planner"].as_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(1), "{out}");
+    assert!(out.contains("DIFFERS from the record"), "{out}");
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -19,12 +19,23 @@ use std::path::PathBuf;
 /// `plan`.
 #[derive(Debug, Args)]
 pub struct PlanArgs {
-    /// The scenario file (TOML).
-    pub scenario: PathBuf,
+    /// The scenario file (TOML). Not with --from-study.
+    #[arg(required_unless_present = "from_study")]
+    pub scenario: Option<PathBuf>,
     /// The planner: a built-in one (improved-apf, cartesian-apf, sampling-apf, numerical-apf,
-    /// genetic, rrt-connect) or a configuration of the scenario's `[planners.<name>]`.
-    #[arg(long, default_value = "improved-apf")]
-    pub planner: String,
+    /// genetic, rrt-connect) or a configuration of the scenario's `[planners.<name>]`
+    /// [default: improved-apf; with --from-study, the study's first planner].
+    #[arg(long)]
+    pub planner: Option<String>,
+    /// Replay one trial of the study in DIR from its record (not from the random stream):
+    /// the same start, goal, obstacle placements and planner seed, planned, executed and
+    /// checked as in the study; reports whether every field of the new record equals the
+    /// old (timing apart; exit 1 if not).
+    #[arg(long, value_name = "DIR", requires = "trial", conflicts_with_all = ["scenario", "seed", "repeat", "execute", "kinematic", "diagnostics"])]
+    pub from_study: Option<PathBuf>,
+    /// With --from-study: the trial index.
+    #[arg(long, requires = "from_study")]
+    pub trial: Option<u64>,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -43,8 +54,8 @@ pub struct PlanArgs {
     /// With --execute: kinematic execution (the trajectory itself, no dynamics).
     #[arg(long, requires = "execute")]
     pub kinematic: bool,
-    /// With --execute --json: include every executed state [t, q1..q6].
-    #[arg(long, requires = "execute")]
+    /// With --execute --json (or --from-study --json): include every executed state [t, q1..q6].
+    #[arg(long)]
     pub states: bool,
     /// Write the run (plan, iterations, forces, execution, contacts) to this MCAP file for
     /// Foxglove (assets/foxglove-layout.json).
@@ -54,9 +65,20 @@ pub struct PlanArgs {
 
 /// Run `plan`.
 pub fn run(a: PlanArgs) -> Result<Exit> {
-    let scenario = Scenario::load(&a.scenario)?;
+    if let Some(dir) = &a.from_study {
+        return replay(&a, dir);
+    }
+    if a.states && !a.execute {
+        return Err(super::usage("--states needs --execute (or --from-study)"));
+    }
+    let file = a
+        .scenario
+        .as_ref()
+        .ok_or_else(|| super::usage("a scenario file is needed"))?;
+    let scenario = Scenario::load(file)?;
+    let name = a.planner.as_deref().unwrap_or("improved-apf");
     let planner =
-        planner::from_scenario(&a.planner, &scenario).map_err(|e| planner_flag("--planner", e))?;
+        planner::from_scenario(name, &scenario).map_err(|e| planner_flag("--planner", e))?;
     let model = PlanningModel::for_planner(&scenario, &scenario.obstacles, planner.as_ref());
     // the start and the goal must be clear in the true geometry, whatever the model says
     if let Some((which, c)) = endpoint_contacts(&scenario)?.into_iter().next() {
@@ -157,6 +179,14 @@ pub fn run(a: PlanArgs) -> Result<Exit> {
         }
         if let Some(x) = executed {
             v["executed"] = executed_json(x, a.states)?;
+        }
+        if let Some(ck) = &checker {
+            // the checker's rules, so that a reader can check the same pairs
+            v["checker"] = json!({
+                "contact_tolerance_m": ck.tolerance(),
+                "floor": true,
+                "self_pairs": ck.self_pairs(),
+            });
         }
         print_json(&v)?;
     } else {
@@ -282,4 +312,110 @@ fn executed_json(x: &Executed, states: bool) -> Result<serde_json::Value> {
         e["states"] = json!(st);
     }
     Ok(e)
+}
+
+/// `plan --from-study DIR --trial N`: rebuild the trial from its record, run it as the study
+/// did, and compare the records.
+fn replay(a: &PlanArgs, dir: &std::path::Path) -> Result<Exit> {
+    use apf_arm::study::replay;
+    use apf_arm::study::trial::McapMode;
+    let trial = a
+        .trial
+        .ok_or_else(|| super::usage("--from-study needs --trial N"))?;
+    let mode = if a.mcap.is_some() || a.states {
+        McapMode::All
+    } else {
+        McapMode::None
+    };
+    let r = replay::replay(dir, trial, a.planner.as_deref(), mode)?;
+    let new = r
+        .run
+        .records
+        .first()
+        .ok_or_else(|| Error::Internal("no record".into()))?;
+    if let Some(file) = &a.mcap {
+        let run = r.run.runs.first().and_then(|x| x.as_ref());
+        let model = run.and_then(|x| r.run.models.iter().find(|m| m.kind == x.model));
+        match (run, model) {
+            (Some(run), Some(model)) => {
+                let scenario = Scenario {
+                    obstacles: r.run.trial.obstacles.clone(),
+                    ..r.context.scenario.clone()
+                };
+                let scene = RunScene {
+                    scenario: &scenario,
+                    model,
+                    trial: Some(trial),
+                };
+                write_run(file, scene, run)?;
+                eprintln!("wrote {}", file.display());
+            }
+            _ => eprintln!("--mcap: the trial was not planned (invalid): nothing to log"),
+        }
+    }
+    let identical = r.differences.is_empty();
+    if a.json {
+        let states = match (a.states, r.run.runs.first().and_then(|x| x.as_ref())) {
+            (true, Some(run)) => run.executed().map(|x| {
+                x.execution
+                    .states
+                    .iter()
+                    .map(|s| {
+                        let mut v = vec![s.t];
+                        v.extend(s.q.iter());
+                        v
+                    })
+                    .collect::<Vec<_>>()
+            }),
+            _ => None,
+        };
+        let differences: Vec<_> = r
+            .differences
+            .iter()
+            .map(|(k, a, b)| json!({"field": k, "recorded": a, "replayed": b}))
+            .collect();
+        print_json(&json!({
+            "study": dir.display().to_string(),
+            "trial": trial,
+            "planner": new.planner,
+            "identical": identical,
+            "differences": differences,
+            "record": new,
+            "recorded": r.recorded,
+            "states": states,
+        }))?;
+    } else {
+        println!(
+            "replayed trial {trial} of {}, planner {} ({} execution), rebuilt from its record",
+            dir.display(),
+            new.planner,
+            r.context.judge.settings.mode.as_str()
+        );
+        println!(
+            "outcome           {} (recorded {})",
+            new.outcome.as_str(),
+            r.recorded.outcome.as_str()
+        );
+        if let Some(m) = &new.message {
+            println!("message           {m}");
+        }
+        let mm = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{:.6} mm", v * 1e3));
+        println!(
+            "min clearance     {} (recorded {})",
+            mm(new.min_clearance_m),
+            mm(r.recorded.min_clearance_m)
+        );
+        if identical {
+            println!("reproduces the record: every field identical (plan time apart)");
+        } else {
+            println!(
+                "DIFFERS from the record in {} field(s):",
+                r.differences.len()
+            );
+            for (k, a, b) in &r.differences {
+                println!("  {k}: recorded {a}, replayed {b}");
+            }
+        }
+    }
+    Ok(if identical { Exit::Ok } else { Exit::Failed })
 }

@@ -32,12 +32,18 @@ pub struct Trial {
     pub index: u64,
     /// The pick pose (tool), in the world.
     pub start_pose: Iso3,
+    /// The pick's yaw about the vertical (rad; the tool points down).
+    pub pick_yaw: f64,
+    /// Which of the `[randomize] goals` was drawn (`None`: the scenario's goal).
+    pub goal_index: Option<usize>,
     /// Start configuration (IK of the pick), if reachable.
     pub start: Option<Joints>,
     /// Goal configuration.
     pub goal: Joints,
     /// The obstacles of this trial (jittered).
     pub obstacles: Vec<Obstacle>,
+    /// How each was jittered (the scenario's order; empty without randomization).
+    pub jitters: Vec<Jitter>,
     /// Why the trial is invalid (unreachable pick, ...); `None` when valid so far.
     pub invalid: Option<String>,
 }
@@ -92,16 +98,25 @@ pub fn sample_trial(
     let yaw = uniform(&mut rng, r.yaw);
     let p = r.from + line * u + across * v + Vec3::z() * h;
     let start_pose = Iso3::from_parts(nalgebra::Translation3::from(p), down_rotation(yaw));
+    let mut goal_index = None;
     let (goal, goal_invalid) = if r.goals.is_empty() {
         (s.goal.q, None)
     } else {
-        let (x, reference) = &r.goals[rng.random_range(0..r.goals.len())];
+        let k = rng.random_range(0..r.goals.len());
+        goal_index = Some(k);
+        let (x, reference) = &r.goals[k];
         match ik.solve(x, reference.as_ref()).picked {
             Some(q) => (q, None),
             None => (s.goal.q, Some("place goal unreachable".to_string())),
         }
     };
-    let obstacles = s.obstacles.iter().map(|o| jitter(o, r, &mut rng)).collect();
+    let jitters: Vec<Jitter> = s.obstacles.iter().map(|_| jitter_of(r, &mut rng)).collect();
+    let obstacles = s
+        .obstacles
+        .iter()
+        .zip(&jitters)
+        .map(|(o, j)| place(o, &j.motion(o)))
+        .collect();
     let res = ik.solve(&start_pose, r.ik_reference.as_ref());
     let (start, invalid) = match (res.picked, res.failure) {
         (Some(q), _) => (Some(q), goal_invalid),
@@ -116,15 +131,45 @@ pub fn sample_trial(
     Trial {
         index,
         start_pose,
+        pick_yaw: yaw,
+        goal_index,
         start,
         goal,
         obstacles,
+        jitters,
         invalid,
     }
 }
 
-/// Move and turn an obstacle (and its envelopes) by a random jitter.
-fn jitter(o: &Obstacle, r: &Randomization, rng: &mut ChaCha8Rng) -> Obstacle {
+/// How one obstacle was jittered in a trial: moved by `offset` (m, world) after turning by
+/// `yaw` (rad) about the vertical through its reference point (ball centre, pose origin).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Jitter {
+    /// The move, m.
+    pub offset: Vec3,
+    /// The turn, rad.
+    pub yaw: f64,
+}
+
+impl Jitter {
+    /// The rigid motion of `o` it stands for: `x -> pivot + rot (x - pivot) + offset`.
+    pub fn motion(&self, o: &Obstacle) -> Iso3 {
+        if self.offset == Vec3::zeros() && self.yaw == 0.0 {
+            return Iso3::identity();
+        }
+        let pivot = reference_point(o);
+        let rot = Rot3::from_axis_angle(&Vec3::z_axis(), self.yaw);
+        Iso3::from_parts(
+            nalgebra::Translation3::from(pivot - rot * pivot + self.offset),
+            rot,
+        )
+    }
+}
+
+/// A random jitter of an obstacle: a turn about the vertical through its reference point by
+/// up to `obstacle_yaw_jitter`, then a move by up to `obstacle_jitter` per axis; none when
+/// neither is set.
+fn jitter_of(r: &Randomization, rng: &mut ChaCha8Rng) -> Jitter {
     let j = r.obstacle_jitter;
     let d = Vec3::new(
         if j.x > 0.0 {
@@ -148,24 +193,38 @@ fn jitter(o: &Obstacle, r: &Randomization, rng: &mut ChaCha8Rng) -> Obstacle {
     } else {
         0.0
     };
-    if d == Vec3::zeros() && a == 0.0 {
-        return o.clone();
-    }
-    // Turn about the vertical through the obstacle's reference point, then move.
-    let pivot = match &o.shape {
+    Jitter { offset: d, yaw: a }
+}
+
+/// An obstacle's reference point: a ball's centre, else its pose's origin (m, world).
+pub fn reference_point(o: &Obstacle) -> Vec3 {
+    match &o.shape {
         ObstacleShape::Ball { center, .. } => *center,
         ObstacleShape::Cuboid { pose, .. }
         | ObstacleShape::Cylinder { pose, .. }
         | ObstacleShape::Mesh { pose, .. } => pose.translation.vector,
-    };
-    let rot = Rot3::from_axis_angle(&Vec3::z_axis(), a);
-    let moved = |p: &Vec3| pivot + rot * (p - pivot) + d;
-    let turned = |pose: &Iso3| {
-        Iso3::from_parts(
-            nalgebra::Translation3::from(moved(&pose.translation.vector)),
-            rot * pose.rotation,
-        )
-    };
+    }
+}
+
+/// The obstacle's pose as placed: a ball's centre with no rotation, else its pose.
+pub fn placed_pose(o: &Obstacle) -> Iso3 {
+    match &o.shape {
+        ObstacleShape::Ball { center, .. } => {
+            Iso3::from_parts(nalgebra::Translation3::from(*center), Default::default())
+        }
+        ObstacleShape::Cuboid { pose, .. }
+        | ObstacleShape::Cylinder { pose, .. }
+        | ObstacleShape::Mesh { pose, .. } => *pose,
+    }
+}
+
+/// `o` (with its envelopes and covering) moved by the rigid `motion` (world frame).
+pub fn place(o: &Obstacle, motion: &Iso3) -> Obstacle {
+    if *motion == Iso3::identity() {
+        return o.clone();
+    }
+    let moved = |p: &Vec3| motion.transform_point(&(*p).into()).coords;
+    let turned = |pose: &Iso3| motion * pose;
     let shape = match &o.shape {
         ObstacleShape::Ball { center, radius } => ObstacleShape::Ball {
             center: moved(center),
@@ -195,8 +254,6 @@ fn jitter(o: &Obstacle, r: &Randomization, rng: &mut ChaCha8Rng) -> Obstacle {
             for v in &mut m.vertices {
                 *v = moved(v);
             }
-            // the same motion as a rigid transform: turn about the pivot, then move
-            let motion = Iso3::from_parts(nalgebra::Translation3::from(moved(&Vec3::zeros())), rot);
             ObstacleShape::Mesh {
                 mesh: Arc::new(m),
                 file: file.clone(),
@@ -260,7 +317,10 @@ mod tests {
         );
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         for _ in 0..5 {
-            let moved = jitter(&o, &r, &mut rng);
+            let moved = {
+                let j = jitter_of(&r, &mut rng);
+                place(&o, &j.motion(&o))
+            };
             let ObstacleShape::Cylinder { pose: x, .. } = moved.shape else {
                 panic!("a cylinder")
             };
@@ -300,7 +360,10 @@ mod tests {
         let o = &s.obstacles[0];
         let mut inside = 0;
         for _ in 0..5 {
-            let moved = jitter(o, &r, &mut rng);
+            let moved = {
+                let j = jitter_of(&r, &mut rng);
+                place(o, &j.motion(o))
+            };
             let ObstacleShape::Mesh {
                 mesh,
                 file,

@@ -68,6 +68,11 @@ pub struct ExecutionSettings {
     /// [`DEFAULT_CHECK_STRIDE`]; 1 = every step) and the last; the certified continuous check
     /// covers the states in between exactly.
     pub check_stride: usize,
+    /// The exact check's touching tolerance, m (default 1e-5, 10 um): a distance at or
+    /// below it at a piece of the motion too short to split further counts as a contact,
+    /// and two contacts of one pair are one interval unless a checked time between them
+    /// found the pair clear by more than it. At most 1e-3.
+    pub contact_tolerance: f64,
     /// The physics world (`[execution.physics]`).
     pub physics: PhysicsConfig,
 }
@@ -82,6 +87,7 @@ impl Default for ExecutionSettings {
             kinematic_dt: None,
             check_dt: DEFAULT_CHECK_DT,
             check_stride: DEFAULT_CHECK_STRIDE,
+            contact_tolerance: 1e-5,
             physics: PhysicsConfig::default(),
         }
     }
@@ -101,6 +107,13 @@ impl CheckParams for ExecutionSettings {
             positive("kinematic_dt", dt)?;
         }
         positive("check_dt", self.check_dt)?;
+        positive("contact_tolerance", self.contact_tolerance)?;
+        if self.contact_tolerance > 1e-3 {
+            return Err(ParamError::new(
+                "contact_tolerance",
+                format!("must be at most 1e-3 m, got {}", self.contact_tolerance),
+            ));
+        }
         if self.check_stride == 0 {
             return Err(ParamError::new("check_stride", "must be >= 1, got 0"));
         }

@@ -70,6 +70,9 @@ pub fn csv(records: &[TrialRecord]) -> Result<String> {
         "pick_x_m",
         "pick_y_m",
         "pick_z_m",
+        "pick_yaw_rad",
+        "goal_index",
+        "planner_seed",
         "start_1",
         "start_2",
         "start_3",
@@ -106,6 +109,7 @@ pub fn csv(records: &[TrialRecord]) -> Result<String> {
         "max_tracking_error_rad",
         "exec_duration_s",
         "message",
+        "obstacles",
     ];
     let err = |e: csv::Error| Error::Csv(e.to_string());
     w.write_record(header).map_err(err)?;
@@ -117,6 +121,11 @@ pub fn csv(records: &[TrialRecord]) -> Result<String> {
             r.status.clone(),
         ];
         row.extend(r.pick.iter().map(|x| x.to_string()));
+        row.extend([
+            opt(&r.pick_yaw_rad),
+            opt(&r.goal_index),
+            opt(&r.planner_seed),
+        ]);
         match r.start {
             Some(q) => row.extend(q.iter().map(|x| x.to_string())),
             None => row.extend(std::iter::repeat_n(String::new(), 6)),
@@ -147,6 +156,10 @@ pub fn csv(records: &[TrialRecord]) -> Result<String> {
             opt(&r.max_tracking_error_rad),
             opt(&r.exec_duration_s),
             opt(&r.message),
+            match &r.obstacles {
+                Some(o) => serde_json::to_string(o).map_err(|e| Error::Csv(e.to_string()))?,
+                None => String::new(),
+            },
         ]);
         w.write_record(&row).map_err(err)?;
     }

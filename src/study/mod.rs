@@ -15,6 +15,7 @@ pub mod export;
 pub mod journal;
 pub mod merge;
 pub mod ompl_log;
+pub mod replay;
 pub mod runner;
 pub mod summary;
 pub mod trial;

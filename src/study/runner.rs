@@ -88,6 +88,19 @@ pub struct StudySettings {
     /// the results depend on the machine's speed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub plan_time_limit_s: Option<f64>,
+    /// The judge's rules as the study ran them (written for readers; derived from the
+    /// scenario, not read back): the touching tolerance and the self pairs checked.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checker: Option<CheckerRules>,
+}
+
+/// The exact checker's rules: what a reader needs to check the same things.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CheckerRules {
+    /// Touching tolerance, m (`[execution] contact_tolerance`).
+    pub contact_tolerance_m: f64,
+    /// The robot shapes' pairs checked for self-collision (`link/shape`).
+    pub self_pairs: Vec<[String; 2]>,
 }
 
 /// The settings file's name in a study directory.
@@ -116,6 +129,7 @@ impl StudySettings {
             shard,
             mcap,
             plan_time_limit_s: None,
+            checker: None,
         })
     }
 
@@ -326,7 +340,14 @@ pub fn run(
         if options.resume {
             finished = finished_trials(dir, per_trial)?;
         } else {
-            settings.write(dir)?;
+            let mut written = settings.clone();
+            if let Ok(ck) = ctx.judge.checker(&ctx.scenario.obstacles) {
+                written.checker = Some(CheckerRules {
+                    contact_tolerance_m: ck.tolerance(),
+                    self_pairs: ck.self_pairs(),
+                });
+            }
+            written.write(dir)?;
         }
     }
     let all = settings.indices();

@@ -124,6 +124,20 @@ pub struct TrialRecord {
     pub message: Option<String>,
     /// Pick position (tool, world).
     pub pick: [f64; 3],
+    /// Pick yaw about the vertical (the tool points down).
+    #[serde(default)]
+    pub pick_yaw_rad: Option<f64>,
+    /// Which of `[randomize] goals` was drawn (0-based; none: the scenario's goal).
+    #[serde(default)]
+    pub goal_index: Option<u64>,
+    /// The planner's seed on this trial (from the study seed, the trial and the planner's
+    /// name): what a randomized planner drew from.
+    #[serde(default)]
+    pub planner_seed: Option<u64>,
+    /// The obstacles as placed in this trial (after `obstacle_jitter`), in the scenario's
+    /// order.
+    #[serde(default)]
+    pub obstacles: Option<Vec<PlacedObstacle>>,
     /// Start configuration.
     pub start: Option<[f64; 6]>,
     /// Goal configuration.
@@ -182,6 +196,60 @@ pub struct TrialRecord {
     pub max_tracking_error_rad: Option<f64>,
     /// Duration of the executed motion.
     pub exec_duration_s: Option<f64>,
+}
+
+/// An obstacle as placed in a trial: its pose (a ball's centre with the identity rotation).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlacedObstacle {
+    /// Its name in the scenario.
+    pub name: String,
+    /// Position (world, m).
+    pub position: [f64; 3],
+    /// Orientation as a unit quaternion `[x, y, z, w]` (world).
+    pub quaternion: [f64; 4],
+    /// The jitter that placed it: the move (m, world) after ...
+    pub jitter_offset_m: [f64; 3],
+    /// ... a turn about the vertical through its reference point (rad). Applied to the
+    /// scenario's obstacle, these rebuild it exactly (`plan --from-study`).
+    pub jitter_yaw_rad: f64,
+}
+
+impl PlacedObstacle {
+    /// How `o` is placed, by `jitter`.
+    pub fn of(
+        o: &crate::scene::Obstacle,
+        jitter: crate::scenario::sample::Jitter,
+    ) -> PlacedObstacle {
+        let p = crate::scenario::sample::placed_pose(o);
+        let q = nalgebra::UnitQuaternion::from_rotation_matrix(&p.rotation)
+            .into_inner()
+            .coords;
+        PlacedObstacle {
+            name: o.name.clone(),
+            position: p.translation.vector.into(),
+            quaternion: [q.x, q.y, q.z, q.w],
+            jitter_offset_m: jitter.offset.into(),
+            jitter_yaw_rad: jitter.yaw,
+        }
+    }
+
+    /// The jitter it records.
+    pub fn jitter(&self) -> crate::scenario::sample::Jitter {
+        crate::scenario::sample::Jitter {
+            offset: self.jitter_offset_m.into(),
+            yaw: self.jitter_yaw_rad,
+        }
+    }
+
+    /// The pose as an isometry.
+    pub fn pose(&self) -> crate::math::Iso3 {
+        let [x, y, z, w] = self.quaternion;
+        crate::math::Iso3::from_parts(
+            nalgebra::Translation3::from(crate::math::Vec3::from(self.position)),
+            nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z))
+                .to_rotation_matrix(),
+        )
+    }
 }
 
 /// Everything a study needs that does not change between trials.
@@ -265,9 +333,12 @@ impl StudyContext {
                     &self.scenario.robot,
                     &self.scenario.start.q,
                 ),
+                pick_yaw: 0.0,
+                goal_index: None,
                 start: Some(self.scenario.start.q),
                 goal: self.scenario.goal.q,
                 obstacles: self.scenario.obstacles.clone(),
+                jitters: Vec::new(),
                 invalid: None,
             },
         }
@@ -281,7 +352,13 @@ impl StudyContext {
     /// Run trial `index` with every planner and keep the runs `mcap` selects (planned with
     /// diagnostics when any may be kept). Panics inside are caught per planner.
     pub fn run_trial_keeping(&self, index: u64, mcap: McapMode) -> TrialRun {
-        let trial = self.sample(index);
+        self.run_sampled(self.sample(index), mcap)
+    }
+
+    /// Run a trial already drawn (or rebuilt from its record: [`crate::study::replay`]) with
+    /// every planner, keeping the runs `mcap` selects.
+    pub fn run_sampled(&self, trial: Trial, mcap: McapMode) -> TrialRun {
+        let index = trial.index;
         let checker = self.judge.checker(&trial.obstacles);
         let mut invalid = trial.invalid.clone();
         if invalid.is_none()
@@ -300,6 +377,19 @@ impl StudyContext {
             status: "invalid".into(),
             message: None,
             pick: trial.start_pose.translation.vector.into(),
+            pick_yaw_rad: Some(trial.pick_yaw),
+            goal_index: trial.goal_index.map(|k| k as u64),
+            planner_seed: Some(planner_seed(self.seed, index, planner)),
+            obstacles: Some(
+                trial
+                    .obstacles
+                    .iter()
+                    .enumerate()
+                    .map(|(i, o)| {
+                        PlacedObstacle::of(o, trial.jitters.get(i).copied().unwrap_or_default())
+                    })
+                    .collect(),
+            ),
             start: trial.start.map(|q| q.into()),
             goal: trial.goal.into(),
             plan_time_s: None,

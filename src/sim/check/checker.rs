@@ -171,6 +171,25 @@ impl ExactChecker {
         Ok(ck)
     }
 
+    /// The self pairs checked: the robot shapes (`link/shape`) of each, in the order checked.
+    pub fn self_pairs(&self) -> Vec<[String; 2]> {
+        self.pairs
+            .iter()
+            .filter_map(|p| match p.other {
+                Other::Shape(b) => Some([
+                    self.robot.shapes[p.a].name.clone(),
+                    self.robot.shapes[b].name.clone(),
+                ]),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// The touching tolerance, m.
+    pub fn tolerance(&self) -> f64 {
+        self.opts.tolerance
+    }
+
     /// The list of pairs to check.
     fn pairs(&self) -> Vec<Pair> {
         let rm = &self.robot;

@@ -231,7 +231,7 @@ impl Verdict {
 
     /// Total time in contact (s): the sum over the contact intervals of `t_end - t`.
     pub fn contact_time_s(&self) -> f64 {
-        self.contacts.iter().map(|c| c.t_end - c.t).sum()
+        self.contacts.iter().fold(0.0, |a, c| a + (c.t_end - c.t))
     }
 }
 
