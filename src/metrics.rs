@@ -50,13 +50,23 @@ pub struct EnvelopeEntry {
 }
 
 impl EnvelopeEntry {
-    /// "between waypoints k and k+1 (x % along), -y mm" for messages.
+    /// Where, for messages: "at the start", "at waypoint k" or "between waypoints k and
+    /// k+1 (x % along)", with the depth.
     pub fn describe(&self) -> String {
+        let at = if self.fraction <= 0.0 {
+            format!("at waypoint {}", self.segment)
+        } else if self.fraction >= 1.0 {
+            format!("at waypoint {}", self.segment + 1)
+        } else {
+            format!(
+                "between waypoints {} and {} ({:.0} % along)",
+                self.segment,
+                self.segment + 1,
+                self.fraction * 100.0
+            )
+        };
         format!(
-            "between waypoints {} and {} ({:.0} % along), {:.1} mm deep in the planning model",
-            self.segment,
-            self.segment + 1,
-            self.fraction * 100.0,
+            "{at}, {:.1} mm deep in the planning model",
             -self.clearance_m * 1e3
         )
     }

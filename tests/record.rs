@@ -489,6 +489,22 @@ fn sphere_run_reads_back_with_schemas_metadata_and_attachments() {
     assert_eq!(meta.metadata["crate_version"], env!("CARGO_PKG_VERSION"));
     let params: serde_json::Value = serde_json::from_str(&meta.metadata["planner_params"]).unwrap();
     assert_eq!(params, run.params);
+    // where the execution (t = 0 of the records' times) starts on the recording's time axis
+    let time = metas
+        .iter()
+        .find(|m| m.name == apf_arm::record::TIME_METADATA_NAME)
+        .expect("the time-axes metadata");
+    let exec_start_s: f64 = time.metadata["exec_start_s"].parse().unwrap();
+    let first_exec_js = d.protobuf[topics::JOINT_STATES][0].0 as f64 * 1e-9;
+    assert!(
+        (exec_start_s - first_exec_js).abs() < 1e-6,
+        "{exec_start_s} vs {first_exec_js}"
+    );
+    assert!(
+        events
+            .iter()
+            .any(|(_, m)| m.contains("execution starts: t = 0"))
+    );
     let atts: BTreeMap<String, (String, Vec<u8>)> = summary
         .attachment_indexes
         .iter()

@@ -925,3 +925,61 @@ fn a_trial_replayed_from_its_record_reproduces_it_exactly() {
     assert!(out.contains("DIFFERS from the record"), "{out}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn the_checkers_rules_are_stated_and_set() {
+    // plan --json states the tolerance and the self pairs checked
+    let o = ok({
+        let mut c = bin();
+        c.args([
+            "plan",
+            "scenarios/sphere.toml",
+            "--execute",
+            "--kinematic",
+            "--json",
+        ]);
+        c
+    });
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["checker"]["contact_tolerance_m"], 1e-5);
+    let pairs = v["checker"]["self_pairs"].as_array().unwrap();
+    assert!(!pairs.is_empty());
+    assert!(pairs.iter().all(|p| p.as_array().unwrap().len() == 2));
+    // the same list in a study's study.json
+    let d = scratch("rules");
+    ok(study_cmd(&d, &[]));
+    let s: Value = serde_json::from_str(&read(&d, "study.json")).unwrap();
+    assert_eq!(s["checker"]["contact_tolerance_m"], 1e-5);
+    assert!(!s["checker"]["self_pairs"].as_array().unwrap().is_empty());
+    // [execution] contact_tolerance sets it, and is checked
+    let file = d.join("s.toml");
+    let base = std::fs::read_to_string("scenarios/sphere.toml").unwrap();
+    let with = |t: &str| {
+        let text = if base.contains("[execution]") {
+            base.replace(
+                "[execution]",
+                &format!("[execution]\ncontact_tolerance = {t}"),
+            )
+        } else {
+            format!("{base}\n[execution]\ncontact_tolerance = {t}\n")
+        };
+        std::fs::write(&file, text).unwrap();
+        bin()
+            .args(["plan"])
+            .arg(&file)
+            .args(["--execute", "--kinematic", "--json"])
+            .output()
+            .unwrap()
+    };
+    let o = with("1e-4");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["checker"]["contact_tolerance_m"], 1e-4);
+    for bad in ["0.01", "-1"] {
+        let o = with(bad);
+        assert_eq!(o.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("execution.contact_tolerance"), "{err}");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}

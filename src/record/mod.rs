@@ -46,7 +46,10 @@
 //!
 //! A channel appears in the file with its first message. One metadata record
 //! ([`METADATA_NAME`]) holds the seed, trial, scenario, planner and crate version; the URDF and
-//! the scenario file are attachments.
+//! the scenario file are attachments. An executed run also has [`TIME_METADATA_NAME`] with
+//! `exec_start_s` and an `/events` entry there: the recording plays the plan first, so the
+//! records' times (from the execution's start) are `exec_start_s` earlier than the
+//! recording's.
 
 mod channels;
 mod execution;
@@ -71,5 +74,9 @@ pub const DEFAULT_PLANNER_DT_S: f64 = 0.01;
 pub const WORLD_FRAME: &str = "world";
 /// Name of the MCAP metadata record.
 pub const METADATA_NAME: &str = "apf-arm";
+/// Name of the MCAP metadata record of the time axes (`exec_start_s`: where the execution,
+/// whose times the records give from 0, starts on the recording's time axis), written when
+/// the run was executed.
+pub const TIME_METADATA_NAME: &str = "apf-arm.time";
 /// `name` of the `/events` log messages.
 pub const LOG_NAME: &str = "apf-arm";

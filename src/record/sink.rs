@@ -157,6 +157,25 @@ impl Recorder {
             Dest::File { tmp, .. } => tmp.clone(),
             Dest::Memory => PathBuf::from("<memory>"),
         };
+        if self.exec_started {
+            // The records' times (first_contact_t, ...) count from the start of the
+            // execution; on this recording's time axis the plan's replay comes first.
+            let t = self.exec_offset_ns;
+            let text = format!(
+                "execution starts: t = 0 of the run's records is t = {:.6} s here (exec_start_s)",
+                self.execution_offset_s()
+            );
+            self.push_event(t, crate::record::EventLevel::Info, &text);
+            if let Some(h) = self.handle.as_ref() {
+                let mut meta = std::collections::BTreeMap::new();
+                meta.insert(
+                    "exec_start_s".to_string(),
+                    format!("{:.9}", self.execution_offset_s()),
+                );
+                h.write_metadata(crate::record::TIME_METADATA_NAME, meta)
+                    .map_err(|e| Error::Recorder(format!("recorder: {e}")))?;
+            }
+        }
         let buffered = self.flush_buffered();
         let handle = self
             .handle
