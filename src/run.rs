@@ -134,6 +134,9 @@ pub struct ExecutionReport {
     pub min_clearance_m: Option<f64>,
     /// When and between what it was met.
     pub min_clearance_at: Option<ClearanceAt>,
+    /// A certified lower bound of the obstacle clearance over the whole motion, m: the true
+    /// minimum lies between it and `min_clearance_m` (within the touching tolerance of it).
+    pub min_clearance_certified_m: Option<f64>,
     /// Smallest distance between the moving links and the floor, m.
     pub min_floor_clearance_m: Option<f64>,
     /// Smallest distance between non-adjacent links, m.
@@ -167,6 +170,7 @@ impl Executed {
             first_uncertified: v.first_uncertified,
             min_clearance_m: finite(v.min_clearance_m),
             min_clearance_at: v.min_clearance_at.clone(),
+            min_clearance_certified_m: finite(v.min_clearance_certified_m),
             min_floor_clearance_m: finite(v.min_floor_clearance_m),
             min_self_clearance_m: finite(v.min_self_clearance_m),
             max_tracking_error_rad: x.max_tracking_error_rad,

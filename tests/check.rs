@@ -408,3 +408,52 @@ fn a_piece_the_check_cannot_split_further_is_counted_not_passed() {
     assert!(swing.collision);
     assert_eq!(swing.uncertified_pieces, 0);
 }
+
+#[test]
+fn the_certified_clearance_bounds_the_minimum_over_the_motion_within_the_tolerance() {
+    let (robot, q) = start();
+    // a ball beside the swing's middle: the tool passes it about 20 mm clear
+    let mut q_b = q;
+    q_b[0] -= 0.4;
+    let mut kin = KinematicsData::new(&robot);
+    let mut mid = q;
+    mid[0] -= 0.2;
+    forward_kinematics(&robot, &mut kin, &mid);
+    let p = kin.tool_pose(&robot).translation.vector;
+    let radial = Vec3::new(p.x, p.y, 0.0).normalize();
+    let b = ball("ball", p + radial * 0.09, 0.04);
+    let ck = checker(&robot, std::slice::from_ref(&b));
+    let tol = 1e-5;
+    let coarse = ck.check(&[(0.0, q), (1.0, q_b)]);
+    let dense = ck.check(&along(&q, &q_b, 0.0, 1.0, 4000));
+    assert!(!coarse.collision && !dense.collision);
+    for (what, v) in [("coarse", &coarse), ("dense", &dense)] {
+        let (lo, hi) = (v.min_clearance_certified_m, v.min_clearance_m);
+        assert!(lo.is_finite() && lo > 0.0, "{what}: {lo}");
+        assert!(lo <= hi && hi - lo <= tol + 1e-12, "{what}: [{lo}, {hi}]");
+    }
+    // the true minimum lies above both lower bounds and below both sampled minima
+    assert!(coarse.min_clearance_certified_m <= dense.min_clearance_m);
+    assert!(dense.min_clearance_certified_m <= coarse.min_clearance_m);
+    // the two states alone are far from the minimum: the coarse check found it by splitting
+    let ends = ck
+        .check(&[(0.0, q)])
+        .min_clearance_m
+        .min(ck.check(&[(1.0, q_b)]).min_clearance_m);
+    assert!(
+        ends > coarse.min_clearance_m + 0.01,
+        "{ends} vs {}",
+        coarse.min_clearance_m
+    );
+    // without obstacles there is nothing to bound; after a contact the bound is 0
+    assert!(
+        checker(&robot, &[])
+            .check(&[(0.0, q), (1.0, q_b)])
+            .min_clearance_certified_m
+            .is_infinite()
+    );
+    let (plate, _) = plate_across_the_swing(&robot, &q, 0.01);
+    let hit = checker(&robot, std::slice::from_ref(&plate)).check(&[(0.0, q), (1.0, q_b)]);
+    assert!(hit.collision);
+    assert_eq!(hit.min_clearance_certified_m, 0.0);
+}

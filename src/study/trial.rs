@@ -186,8 +186,13 @@ pub struct TrialRecord {
     /// Pieces of the executed motion the continuous check could not certify (0 as a rule).
     #[serde(default)]
     pub uncertified_pieces: Option<u64>,
-    /// Minimum clearance to the obstacles as executed (true geometry).
+    /// Minimum clearance to the obstacles as executed (true geometry), over the states the
+    /// check computed a distance for: an upper bound of the minimum over the motion.
     pub min_clearance_m: Option<f64>,
+    /// A certified lower bound of the minimum over the whole executed motion: the true
+    /// minimum lies between it and `min_clearance_m` (within the touching tolerance).
+    #[serde(default)]
+    pub min_clearance_certified_m: Option<f64>,
     /// Minimum clearance to the floor as executed.
     pub min_floor_clearance_m: Option<f64>,
     /// Minimum self-clearance as executed.
@@ -411,6 +416,7 @@ impl StudyContext {
             max_penetration_obstacle: None,
             uncertified_pieces: None,
             min_clearance_m: None,
+            min_clearance_certified_m: None,
             min_floor_clearance_m: None,
             min_self_clearance_m: None,
             max_tracking_error_rad: None,
@@ -548,6 +554,7 @@ impl TrialRecord {
         };
         r.collision = Some(x.collision);
         r.min_clearance_m = x.min_clearance_m;
+        r.min_clearance_certified_m = x.min_clearance_certified_m;
         r.min_floor_clearance_m = x.min_floor_clearance_m;
         r.min_self_clearance_m = x.min_self_clearance_m;
         r.max_tracking_error_rad = Some(x.max_tracking_error_rad);

@@ -18,7 +18,7 @@ use crate::trajectory::Trajectory;
 /// ([`LinkShape::symmetric_about_own_joint`]).
 ///
 /// [`LinkShape::symmetric_about_own_joint`]: super::LinkShape::symmetric_about_own_joint
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct PairRho {
     rho_a: [f64; DOF],
     rho_b: [f64; DOF],
@@ -166,7 +166,9 @@ impl ExactChecker {
             subdivisions: 0,
             uncertified_pieces: 0,
             first_uncertified: None,
+            min_clearance_certified_m: f64::INFINITY,
             log: ContactLog::default(),
+            cert: Certify::new(),
         };
         if samples.is_empty() {
             return v;
@@ -288,20 +290,41 @@ impl ExactChecker {
                     );
                 }
                 let Some(&(tn, qn)) = next else { continue };
+                let b = match other {
+                    Other::Shape(b) => Some(b),
+                    _ => None,
+                };
+                let rho = PairRho {
+                    rho_a: rho_bar[a],
+                    rho_b: b.map_or([0.0; DOF], |b| rho_bar[b]),
+                    from_a: pair.from_a,
+                    from_b: pair.from_b,
+                    skip_a: rm.shapes[a].symmetric_about_own_joint,
+                    skip_b: b.and_then(|b| rm.shapes[b].symmetric_about_own_joint),
+                };
+                if let Other::Obstacle(_) = other {
+                    // (the best known upper bound of the obstacle clearance, for the
+                    // certified lower bound's bookkeeping)
+                    v.cert.ub = v.cert.ub.min(upper[0]).min(v.min_clearance_m);
+                }
                 // Certify the interval [k, k+1] unless the bound does.
-                if bound[p] <= m && !(bound[p] <= 0.0 && in_contact[p]) {
-                    let b = match other {
-                        Other::Shape(b) => Some(b),
-                        _ => None,
-                    };
-                    let rho = PairRho {
-                        rho_a: rho_bar[a],
-                        rho_b: b.map_or([0.0; DOF], |b| rho_bar[b]),
-                        from_a: pair.from_a,
-                        from_b: pair.from_b,
-                        skip_a: rm.shapes[a].symmetric_about_own_joint,
-                        skip_b: b.and_then(|b| rm.shapes[b].symmetric_about_own_joint),
-                    };
+                if bound[p] > m {
+                    if let Other::Obstacle(_) = other {
+                        v.cert.piece(
+                            Piece {
+                                ta: t,
+                                qa: q,
+                                da: bound[p],
+                                tb: tn,
+                                qb: qn,
+                                p,
+                                rho,
+                            },
+                            bound[p] - m,
+                            tol,
+                        );
+                    }
+                } else if bound[p] <= m && !(bound[p] <= 0.0 && in_contact[p]) {
                     self.bisect(
                         &mut v,
                         motion,
@@ -310,9 +333,13 @@ impl ExactChecker {
                         (t, &q, bound[p]),
                         (tn, &qn),
                         pair,
+                        p,
                         &rho,
                         0,
                     );
+                } else if let Other::Obstacle(_) = other {
+                    // in contact from this sample on: no clearance to certify
+                    v.cert.l_min = 0.0;
                 }
                 // The distance changes by at most the motion bound over the interval, and by
                 // at most the displacement of the poses at its ends.
@@ -358,6 +385,7 @@ impl ExactChecker {
                 heap.push(std::cmp::Reverse(Pending(t, k, p)));
             }
         }
+        self.certify_clearance(&mut v, motion, &mut kin, &mut gm);
         v.contacts = std::mem::take(&mut v.log).intervals();
         v.first_contact = v.contacts.first().cloned();
         v.collision = !v.contacts.is_empty();
@@ -379,14 +407,32 @@ impl ExactChecker {
         a: (f64, &Joints, f64),
         b: (f64, &Joints),
         pair: &Pair,
+        p: usize,
         rho: &PairRho,
         depth: usize,
     ) {
         let (ta, qa, da) = a;
         let (tb, qb) = b;
         let m = Self::motion(rho, &motion.excursion(ta, qa, tb, qb));
+        let obstacle = matches!(pair.other, Other::Obstacle(_));
         if da > m {
+            if obstacle {
+                let piece = Piece {
+                    ta,
+                    qa: *qa,
+                    da,
+                    tb,
+                    qb: *qb,
+                    p,
+                    rho: *rho,
+                };
+                v.cert.piece(piece, da - m, self.opts.tolerance);
+            }
             return;
+        }
+        if obstacle && (m < self.opts.tolerance || depth >= MAX_BISECTION_DEPTH) {
+            // a leaf or an uncertified piece: its bound is what it is
+            v.cert.l_min = v.cert.l_min.min((da - m).max(0.0));
         }
         let (s, other) = (pair.a, pair.other);
         let tm = 0.5 * (ta + tb);
@@ -430,6 +476,7 @@ impl ExactChecker {
             (ta, qa, da),
             (tm, &qm),
             pair,
+            p,
             rho,
             depth + 1,
         );
@@ -442,10 +489,161 @@ impl ExactChecker {
                 (tm, &qm, dm),
                 (tb, qb),
                 pair,
+                p,
                 rho,
                 depth + 1,
             );
         }
+    }
+}
+
+/// A piece of the motion of one obstacle pair with a lower bound `da` on its distance at
+/// `ta` and its motion bounds (`rho`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Piece {
+    ta: f64,
+    qa: Joints,
+    da: f64,
+    tb: f64,
+    qb: Joints,
+    p: usize,
+    rho: PairRho,
+}
+
+/// The bookkeeping of the certified lower bound of the obstacle clearance over the motion:
+/// every piece's lower bound (its start's distance bound minus its motion bound) enters
+/// `l_min`, except those below `ub - tolerance` (`ub`: the best known upper bound of the
+/// clearance), which are kept and tightened by bisection at the end.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub(super) struct Certify {
+    pub(super) l_min: f64,
+    pub(super) ub: f64,
+    deferred: Vec<(f64, Piece)>,
+}
+
+impl Certify {
+    pub(super) fn new() -> Certify {
+        Certify {
+            l_min: f64::INFINITY,
+            ub: f64::INFINITY,
+            deferred: Vec::new(),
+        }
+    }
+
+    fn piece(&mut self, piece: Piece, lb: f64, tol: f64) {
+        if lb >= self.ub - tol {
+            self.l_min = self.l_min.min(lb);
+        } else {
+            self.deferred.push((lb, piece));
+        }
+    }
+}
+
+impl ExactChecker {
+    /// Tighten the deferred pieces until each one's bound lies within the tolerance of the
+    /// best clearance (or the piece is shorter than the tolerance), then set
+    /// `min_clearance_certified_m`.
+    fn certify_clearance<M: Motion + ?Sized>(
+        &self,
+        v: &mut Verdict,
+        motion: &M,
+        kin: &mut KinematicsData,
+        gm: &mut StateGeom,
+    ) {
+        let mut deferred = std::mem::take(&mut v.cert.deferred);
+        deferred.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (lb, piece) in deferred {
+            let tol = self.opts.tolerance;
+            let l = if lb >= v.min_clearance_m - tol {
+                lb
+            } else {
+                // the exact distance at the piece's start (its bound may be a bounding
+                // volume's), then bisection
+                let pair = self.pairs[piece.p];
+                self.pair_geom(&piece.qa, kin, gm, &pair);
+                let da = self.exact(gm, pair.a, pair.other).max(piece.da);
+                v.exact_queries += 1;
+                self.record(v, gm, piece.ta, pair.a, pair.other, da, Observed::Interior);
+                self.tighten(
+                    v,
+                    motion,
+                    kin,
+                    gm,
+                    (piece.ta, &piece.qa, da),
+                    (piece.tb, &piece.qb),
+                    &pair,
+                    &piece.rho,
+                    0,
+                )
+            };
+            v.cert.l_min = v.cert.l_min.min(l);
+        }
+        let has_obstacles = self
+            .pairs
+            .iter()
+            .any(|p| matches!(p.other, Other::Obstacle(_)));
+        let touched = v.contacts_with_obstacles();
+        v.min_clearance_certified_m = if !has_obstacles {
+            f64::INFINITY
+        } else if touched {
+            0.0
+        } else {
+            v.cert.l_min.min(v.min_clearance_m).max(0.0)
+        };
+    }
+
+    /// The lower bound of a piece's distance after splitting it until each part's bound is
+    /// within the tolerance of the best clearance (or the part is shorter than it).
+    #[allow(clippy::too_many_arguments)]
+    fn tighten<M: Motion + ?Sized>(
+        &self,
+        v: &mut Verdict,
+        motion: &M,
+        kin: &mut KinematicsData,
+        gm: &mut StateGeom,
+        a: (f64, &Joints, f64),
+        b: (f64, &Joints),
+        pair: &Pair,
+        rho: &PairRho,
+        depth: usize,
+    ) -> f64 {
+        let (ta, qa, da) = a;
+        let (tb, qb) = b;
+        let m = Self::motion(rho, &motion.excursion(ta, qa, tb, qb));
+        let tol = self.opts.tolerance;
+        if da - m >= v.min_clearance_m - tol || m < tol || depth >= MAX_BISECTION_DEPTH {
+            return (da - m).max(0.0);
+        }
+        let tm = 0.5 * (ta + tb);
+        let qm = motion.at(tm);
+        self.pair_geom(&qm, kin, gm, pair);
+        let dm = self.exact(gm, pair.a, pair.other);
+        v.exact_queries += 1;
+        v.subdivisions += 1;
+        self.record(v, gm, tm, pair.a, pair.other, dm, Observed::Interior);
+        let l = self.tighten(
+            v,
+            motion,
+            kin,
+            gm,
+            (ta, qa, da),
+            (tm, &qm),
+            pair,
+            rho,
+            depth + 1,
+        );
+        let r = self.tighten(
+            v,
+            motion,
+            kin,
+            gm,
+            (tm, &qm, dm),
+            (tb, qb),
+            pair,
+            rho,
+            depth + 1,
+        );
+        l.min(r).min(dm.max(0.0))
     }
 }
 

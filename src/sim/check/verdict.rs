@@ -83,6 +83,13 @@ impl ContactLog {
         }
     }
 
+    /// Any contact with an obstacle.
+    fn any_obstacle_contact(&self) -> bool {
+        self.events
+            .iter()
+            .any(|(k, _, c)| c.is_some() && matches!(k.1, Other::Obstacle(_)))
+    }
+
     /// The contact intervals, in time order.
     pub(super) fn intervals(mut self) -> Vec<ContactReport> {
         // by pair, then time (a clear and a contact observed at one time: the contact first)
@@ -200,12 +207,26 @@ pub struct Verdict {
     pub uncertified_pieces: usize,
     /// The first such piece, `[start, end]` (s).
     pub first_uncertified: Option<[f64; 2]>,
+    /// A certified lower bound of the smallest distance between the links and the obstacles
+    /// over the whole motion (m): the true minimum lies between it and `min_clearance_m`,
+    /// which it is within the touching tolerance of (pieces of the motion whose bound fell
+    /// short were split until it did). 0 after a contact with an obstacle; infinity
+    /// without obstacles.
+    pub min_clearance_certified_m: f64,
     /// The contact observations while checking (turned into `contacts` at the end).
     #[serde(skip)]
     pub(super) log: ContactLog,
+    /// The certified bound's bookkeeping.
+    #[serde(skip)]
+    pub(super) cert: super::continuous::Certify,
 }
 
 impl Verdict {
+    /// Any contact with an obstacle observed so far (not the floor, not the arm itself).
+    pub(super) fn contacts_with_obstacles(&self) -> bool {
+        self.log.any_obstacle_contact()
+    }
+
     /// A pair found clear at a sample by its bound (no distance computed).
     pub(super) fn log_clear_at_sample(&mut self, a: usize, other: Other, t: f64) {
         self.log.clear((a, other), t, false);
