@@ -430,3 +430,85 @@ fn clearance_within_a_cutoff_is_the_clearance_cut_off() {
         }
     }
 }
+
+#[test]
+fn an_srdf_names_the_self_pairs_not_checked() {
+    use std::collections::BTreeSet;
+    let base = scenario("sphere");
+    let rm = &base.collision;
+    let link_of = |s: usize| rm.shapes[s].link;
+    let ordered = |(a, b): (usize, usize)| (a.min(b), a.max(b));
+    let names: Vec<String> = base.robot.links.iter().map(|l| l.name.clone()).collect();
+    let sampled: BTreeSet<(usize, usize)> = rm.self_pairs.iter().copied().collect();
+    let sampled_links: BTreeSet<(usize, usize)> = sampled
+        .iter()
+        .map(|&(a, b)| ordered((link_of(a), link_of(b))))
+        .collect();
+    // an SRDF that disables every link pair the sampling left out, and one more
+    let extra = *sampled_links.iter().next().unwrap();
+    let mut xml = String::from("<robot name=\"rocr6\">\n");
+    for a in 0..names.len() {
+        for b in a + 1..names.len() {
+            if !sampled_links.contains(&(a, b)) || (a, b) == extra {
+                xml += &format!(
+                    "  <disable_collisions link1=\"{}\" link2=\"{}\" reason=\"Never\"/>\n",
+                    names[a], names[b]
+                );
+            }
+        }
+    }
+    xml += "</robot>\n";
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("srdf");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("rocr6.srdf"), &xml).unwrap();
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/sphere.toml"),
+    )
+    .unwrap();
+    let with = |srdf: &str| {
+        let t = text.replacen(
+            "name = \"sphere\"",
+            &format!("name = \"sphere\"\nsrdf = \"{srdf}\""),
+            1,
+        );
+        let f = dir.join("s.toml");
+        std::fs::write(&f, t).unwrap();
+        Scenario::load(&f)
+    };
+    let s = with("rocr6.srdf").unwrap();
+    let pairs: BTreeSet<(usize, usize)> = s.collision.self_pairs.iter().copied().collect();
+    // every pair on a link pair the SRDF leaves on is checked, none on one it disables
+    for &(a, b) in &pairs {
+        let l = ordered((link_of(a), link_of(b)));
+        assert!(sampled_links.contains(&l) && l != extra, "{l:?}");
+    }
+    for &(a, b) in &sampled {
+        let l = ordered((link_of(a), link_of(b)));
+        assert_eq!(pairs.contains(&(a, b)), l != extra, "{l:?}");
+    }
+    // the checker checks them, and plans still run
+    let planner = apf_arm::planner::from_scenario("improved-apf", &s).unwrap();
+    let model = PlanningModel::for_planner(&s, &s.obstacles, planner.as_ref());
+    let o = planner.plan(&apf_arm::planner::Problem {
+        model: &model,
+        start: s.start.q,
+        goal: s.goal.q,
+        seed: 0,
+        diagnostics: false,
+        time_limit: None,
+    });
+    assert_eq!(o.status, apf_arm::planner::PlanStatus::Reached);
+    // bad SRDFs are input errors naming the file and the entry
+    let e = with("missing.srdf").unwrap_err().to_string();
+    assert!(e.contains("srdf") && e.contains("not found"), "{e}");
+    std::fs::write(
+        dir.join("bad.srdf"),
+        "<robot><disable_collisions link1=\"link1\" link2=\"gripper\"/></robot>",
+    )
+    .unwrap();
+    let e = with("bad.srdf").unwrap_err().to_string();
+    assert!(
+        e.contains("bad.srdf") && e.contains("disable_collisions[0]") && e.contains("gripper"),
+        "{e}"
+    );
+}

@@ -4,6 +4,7 @@ pub mod dh;
 pub mod ik;
 pub mod kinematics;
 pub mod model;
+pub mod srdf;
 pub mod urdf;
 
 pub use kinematics::KinematicsData;

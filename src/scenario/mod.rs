@@ -306,6 +306,21 @@ impl Scenario {
             .map(|b| format!("{b:02x}"))
             .collect();
         let robot = Arc::new(robot);
+        let collision = match &raw.srdf {
+            None => RobotCollisionModel::new(robot.clone()),
+            Some(p) => {
+                let p = base_dir.join(p);
+                if !p.exists() {
+                    return Err(ck.err("srdf", format!("SRDF file {} not found", p.display())));
+                }
+                let srdf = crate::robot::srdf::load(&p)?;
+                let links: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
+                RobotCollisionModel::with_disabled_link_pairs(
+                    robot.clone(),
+                    &srdf.link_pairs(&links)?,
+                )
+            }
+        };
         let scenario = Scenario {
             name: raw.name,
             description: raw.description,
@@ -313,7 +328,7 @@ impl Scenario {
             text: text.to_string(),
             hash,
             units: raw.units,
-            collision: Arc::new(RobotCollisionModel::new(robot.clone())),
+            collision: Arc::new(collision),
             robot,
             start,
             goal,

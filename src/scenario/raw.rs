@@ -247,6 +247,9 @@ pub struct ScenarioFile {
     pub units: Units,
     /// URDF path (default: the ROCR6).
     pub robot: Option<PathBuf>,
+    /// SRDF path: its `disable_collisions` pairs are the self pairs not checked (default:
+    /// a sampled list of the pairs never in contact).
+    pub srdf: Option<PathBuf>,
     /// Start.
     pub start: EndpointSpec,
     /// Goal.

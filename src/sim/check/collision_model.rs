@@ -59,8 +59,15 @@ pub struct RobotCollisionModel {
 }
 
 impl RobotCollisionModel {
-    /// Build from a model.
+    /// Build from a model, with the sampled self pairs.
     pub fn new(robot: Arc<RobotModel>) -> Self {
+        let mut m = Self::shapes_only(robot);
+        m.self_pairs = m.allowed_self_pairs(500);
+        m
+    }
+
+    /// The shapes, no self pairs yet.
+    fn shapes_only(robot: Arc<RobotModel>) -> Self {
         // Chain length from each joint's origin to each link's origin, as a bound over all
         // configurations: sum of the origin offsets along the chain.
         let mut shapes = Vec::new();
@@ -112,12 +119,31 @@ impl RobotCollisionModel {
                 sh.symmetric_about_own_joint = Some(j);
             }
         }
-        let mut m = RobotCollisionModel {
+        RobotCollisionModel {
             robot,
             shapes,
             self_pairs: Vec::new(),
+        }
+    }
+
+    /// The model with the self pairs of an SRDF: every pair of shapes on different links
+    /// except those whose links `disabled` names (link indices; MoveIt's meaning: adjacent
+    /// links are checked unless the SRDF disables them).
+    pub fn with_disabled_link_pairs(robot: Arc<RobotModel>, disabled: &[(usize, usize)]) -> Self {
+        let mut m = Self::shapes_only(robot);
+        let off = |a: usize, b: usize| {
+            disabled
+                .iter()
+                .any(|&(x, y)| (x, y) == (a, b) || (y, x) == (a, b))
         };
-        m.self_pairs = m.allowed_self_pairs(500);
+        for i in 0..m.shapes.len() {
+            for j in i + 1..m.shapes.len() {
+                let (a, b) = (m.shapes[i].link, m.shapes[j].link);
+                if a != b && !off(a, b) {
+                    m.self_pairs.push((i, j));
+                }
+            }
+        }
         m
     }
 

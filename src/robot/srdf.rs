@@ -1,0 +1,135 @@
+//! The self-collision part of an SRDF (MoveIt's Semantic Robot Description Format): its
+//! `<disable_collisions link1="a" link2="b" reason="..."/>` entries, the link pairs whose
+//! self-collision is not checked. Everything else in the file (groups, end effectors,
+//! virtual joints, passive joints) is read past.
+//!
+//! With an SRDF, the self pairs checked are MoveIt's: every pair of links except the ones
+//! it disables (adjacent links included: an SRDF lists them, as MoveIt's setup assistant
+//! writes it). Without one, the robot's collision model samples its own list.
+
+use crate::error::{Error, Result};
+use std::path::Path;
+
+/// An SRDF's disabled link pairs.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Srdf {
+    /// The file it came from.
+    pub file: std::path::PathBuf,
+    /// `(link1, link2, reason)` of every `<disable_collisions>`, in file order.
+    pub disabled: Vec<(String, String, String)>,
+}
+
+/// Read the SRDF at `path`.
+pub fn load(path: &Path) -> Result<Srdf> {
+    let text = crate::input::read_to_string(path, crate::input::InputKind::Text)
+        .map_err(|e| Error::file(path, format!("cannot read the SRDF: {e}")))?;
+    parse(&text, path)
+}
+
+/// Parse SRDF text; `path` names it in errors.
+pub fn parse(text: &str, path: &Path) -> Result<Srdf> {
+    let doc = roxmltree::Document::parse(text)
+        .map_err(|e| Error::file(path, format!("invalid XML: {e}")))?;
+    let root = doc.root_element();
+    if root.tag_name().name() != "robot" {
+        return Err(Error::file(
+            path,
+            format!(
+                "root element is <{}>, expected <robot> (an SRDF)",
+                root.tag_name().name()
+            ),
+        ));
+    }
+    let mut disabled = Vec::new();
+    for (i, n) in root
+        .children()
+        .filter(|n| n.has_tag_name("disable_collisions"))
+        .enumerate()
+    {
+        let attr = |name: &str| {
+            n.attribute(name).map(str::to_string).ok_or_else(|| {
+                Error::input(
+                    path,
+                    format!("disable_collisions[{i}]"),
+                    format!("missing attribute {name}"),
+                )
+            })
+        };
+        disabled.push((
+            attr("link1")?,
+            attr("link2")?,
+            n.attribute("reason").unwrap_or("").to_string(),
+        ));
+    }
+    Ok(Srdf {
+        file: path.to_path_buf(),
+        disabled,
+    })
+}
+
+impl Srdf {
+    /// The disabled pairs as link indices of `links` (by name), or an error naming the entry
+    /// whose link the robot does not have.
+    pub fn link_pairs(&self, links: &[&str]) -> Result<Vec<(usize, usize)>> {
+        let index = |i: usize, name: &str| {
+            links.iter().position(|l| *l == name).ok_or_else(|| {
+                Error::input(
+                    &self.file,
+                    format!("disable_collisions[{i}]"),
+                    format!("link {name:?} is not a link of the robot"),
+                )
+            })
+        };
+        self.disabled
+            .iter()
+            .enumerate()
+            .map(|(i, (a, b, _))| Ok((index(i, a)?, index(i, b)?)))
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_the_disabled_pairs_and_names_what_is_wrong() {
+        let p = Path::new("r.srdf");
+        let s = parse(
+            r#"<robot name="r"><group name="arm"><chain base_link="a" tip_link="c"/></group>
+               <disable_collisions link1="a" link2="b" reason="Adjacent"/>
+               <disable_collisions link1="a" link2="c" reason="Never"/></robot>"#,
+            p,
+        )
+        .unwrap();
+        assert_eq!(s.disabled.len(), 2);
+        assert_eq!(
+            s.link_pairs(&["a", "b", "c"]).unwrap(),
+            vec![(0, 1), (0, 2)]
+        );
+        let e = s.link_pairs(&["a", "b"]).unwrap_err().to_string();
+        assert!(
+            e.contains("disable_collisions[1]") && e.contains("\"c\""),
+            "{e}"
+        );
+        let e = parse(r#"<robot><disable_collisions link1="a"/></robot>"#, p)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("disable_collisions[0]") && e.contains("link2"),
+            "{e}"
+        );
+        assert!(
+            parse("<robot>", p)
+                .unwrap_err()
+                .to_string()
+                .contains("invalid XML")
+        );
+        assert!(
+            parse("<srdf/>", p)
+                .unwrap_err()
+                .to_string()
+                .contains("expected <robot>")
+        );
+    }
+}
