@@ -224,3 +224,92 @@ fn paper_configurations_point_the_tool_down() {
         assert!(tilt < 30.0, "{name}: tilt {tilt}");
     }
 }
+
+/// The numerical solver's solutions reproduce the pose, lie within the limits, include the
+/// closed form's nearest one when started from it, and are among the closed form's branches.
+#[test]
+fn numerical_ik_round_trips_and_agrees_with_the_closed_form() {
+    let m = RobotModel::rocr6().unwrap();
+    let closed = IkSolver::new(&m).unwrap();
+    assert!(!closed.is_numerical());
+    let num = IkSolver::numerical(&m);
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let mut kin = KinematicsData::new(&m);
+    let mut found_q = 0;
+    for _ in 0..60 {
+        let q = random_q(&mut rng, &m);
+        forward_kinematics(&m, &mut kin, &q);
+        let x = *kin.tool_pose(&m);
+        // started near the configuration, it finds that one as a rule (near a straight
+        // elbow the run may land on the other branch)
+        let mut near = q;
+        near[0] += 0.05;
+        let r = num.solve(&x, Some(&near));
+        let picked = r.picked.expect("a solution");
+        found_q += usize::from((0..DOF).all(|i| wrap_angle(picked[i] - q[i]).abs() < 1e-6));
+        let branches = closed.solve(&x, Some(&near)).solutions;
+        for s in &r.solutions {
+            forward_kinematics(&m, &mut kin, s);
+            let y = *kin.tool_pose(&m);
+            assert!((y.translation.vector - x.translation.vector).norm() < 1e-8);
+            assert!((y.rotation * x.rotation.inverse()).angle() < 1e-8);
+            assert!(num.within_limits(s));
+            assert!(
+                branches
+                    .iter()
+                    .any(|b| (0..DOF).all(|i| wrap_angle(b[i] - s[i]).abs() < 1e-5)),
+                "a numerical solution that is no closed-form branch: {s:?}"
+            );
+        }
+    }
+    assert!(
+        found_q >= 54,
+        "{found_q} of 60 found the configuration itself"
+    );
+    // an unreachable pose is a failure with its reason
+    let far = apf_arm::math::Iso3::from_parts(
+        nalgebra::Translation3::new(3.0, 0.0, 0.5),
+        down_rotation(0.0),
+    );
+    match num.solve(&far, None).failure {
+        Some(IkFailure::NoConvergence {
+            starts,
+            position_error,
+        }) => {
+            assert_eq!(starts, 1 + apf_arm::robot::ik::NUMERICAL_RESTARTS);
+            assert!(position_error > 1.0);
+        }
+        f => panic!("{f:?}"),
+    }
+}
+
+/// An arm without the closed form (the ROCR6 with its last wrist joint tilted) gets the
+/// numerical solver, whose solutions reproduce the poses.
+#[test]
+fn an_arm_without_the_closed_form_gets_the_numerical_ik() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/rocr6.urdf");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let tilted = text.replacen(
+        "<origin xyz=\"0 0.2071 0\" rpy=\"-1.5707963267948966 0 0\"/>",
+        "<origin xyz=\"0 0.2071 0\" rpy=\"-1.2 0 0\"/>",
+        1,
+    );
+    assert_ne!(tilted, text, "the joint5 origin was found");
+    let m = apf_arm::robot::urdf::from_str(&tilted, &path).unwrap();
+    let ik = IkSolver::new(&m).unwrap();
+    assert!(ik.is_numerical());
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let mut kin = KinematicsData::new(&m);
+    let mut found = 0;
+    for _ in 0..30 {
+        let q = random_q(&mut rng, &m);
+        forward_kinematics(&m, &mut kin, &q);
+        let x = *kin.tool_pose(&m);
+        let r = ik.solve(&x, Some(&q));
+        let s = r.picked.expect("the pose of a configuration is reachable");
+        forward_kinematics(&m, &mut kin, &s);
+        assert!((kin.tool_pose(&m).translation.vector - x.translation.vector).norm() < 1e-8);
+        found += r.solutions.len();
+    }
+    assert!(found >= 30);
+}

@@ -18,7 +18,7 @@ use nalgebra as na;
 use std::f64::consts::FRAC_PI_2;
 
 /// One row of a modified D-H table (SI units).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct MdhRow {
     /// Twist `alpha[i-1]` about the previous x axis (rad).
     pub alpha: f64,

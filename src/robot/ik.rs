@@ -1,5 +1,15 @@
-//! Closed-form inverse kinematics of the tool pose for UR-like arms (the ROCR6).
+//! Inverse kinematics of the tool pose: closed-form for UR-like arms (the ROCR6, the UR5),
+//! numerical for any other 6-DOF serial arm ([`IkSolver::new`] picks).
 //!
+//! **Numerical.** Damped least squares on the 6-D pose error (position in m, rotation as the
+//! axis-angle vector of `R_target R^T` in rad), from the reference and from
+//! [`NUMERICAL_RESTARTS`] seeded random configurations within the limits (the same seeds
+//! every call), each run clamped to the limits; a run converges when the position error is
+//! below 1e-9 m and the rotation error below 1e-9 rad. Every distinct converged solution is
+//! reported (wrapped angles within 1e-6 rad are one); the one nearest to the reference is
+//! picked. A pose the runs cannot reach gives [`IkFailure::NoConvergence`].
+//!
+//! **Closed form.**
 //! Geometry required (read from the URDF through [`mdh_from_model`]): modified D-H twists
 //! `alpha = [0, pi/2, 0, 0, -pi/2, -pi/2]`, `a[0] = a[1] = a[4] = a[5] = 0` — joint 1
 //! vertical, joints 2-4 parallel, an offset wrist. Any link lengths and angle offsets.
@@ -43,6 +53,14 @@ pub enum IkFailure {
     },
     /// The target pose is not finite.
     NonFinite,
+    /// The numerical solver (an arm without the closed form) converged from none of its
+    /// starts: the pose is out of reach within the limits, or hard to reach.
+    NoConvergence {
+        /// Starts tried.
+        starts: usize,
+        /// The smallest position error reached (m).
+        position_error: f64,
+    },
 }
 
 impl fmt::Display for IkFailure {
@@ -67,6 +85,14 @@ impl fmt::Display for IkFailure {
                 )
             }
             IkFailure::NonFinite => write!(f, "the target pose is not finite"),
+            IkFailure::NoConvergence {
+                starts,
+                position_error,
+            } => write!(
+                f,
+                "unreachable: the numerical IK converged from none of {starts} starts (closest {:.1} mm)",
+                position_error * 1e3
+            ),
         }
     }
 }
@@ -106,7 +132,7 @@ pub struct IkResult {
     pub failure: Option<IkFailure>,
 }
 
-/// A closed-form solver built once per model.
+/// A solver built once per model: closed-form where the chain allows, else numerical.
 #[derive(Debug, Clone)]
 pub struct IkSolver {
     rows: [MdhRow; DOF],
@@ -114,11 +140,41 @@ pub struct IkSolver {
     x_t6: Iso3,
     lower: Joints,
     upper: Joints,
+    /// The model, when the solver is numerical.
+    numerical: Option<Box<RobotModel>>,
 }
 
+/// Random starts of the numerical solver besides the reference.
+pub const NUMERICAL_RESTARTS: usize = 24;
+
 impl IkSolver {
-    /// Build a solver for `model`; fails when the chain is not UR-like.
+    /// Build a solver for `model`: closed-form when the chain is UR-like, numerical
+    /// otherwise.
     pub fn new(model: &RobotModel) -> Result<Self> {
+        match Self::closed_form(model) {
+            Ok(s) => Ok(s),
+            Err(_) => Ok(Self::numerical(model)),
+        }
+    }
+
+    /// The numerical solver for `model` (any 6-DOF chain).
+    pub fn numerical(model: &RobotModel) -> Self {
+        IkSolver {
+            rows: [MdhRow::default(); DOF],
+            x_t6: Iso3::identity(),
+            lower: model.lower_limits(),
+            upper: model.upper_limits(),
+            numerical: Some(Box::new(model.clone())),
+        }
+    }
+
+    /// Whether this solver is numerical.
+    pub fn is_numerical(&self) -> bool {
+        self.numerical.is_some()
+    }
+
+    /// The closed-form solver for `model`; fails when the chain is not UR-like.
+    pub fn closed_form(model: &RobotModel) -> Result<Self> {
         let rows = mdh_from_model(model)?;
         let want = [0.0, FRAC_PI_2, 0.0, 0.0, -FRAC_PI_2, -FRAC_PI_2];
         let shape_ok = rows
@@ -147,6 +203,7 @@ impl IkSolver {
             x_t6: x_6t.inverse(),
             lower: model.lower_limits(),
             upper: model.upper_limits(),
+            numerical: None,
         })
     }
 
@@ -251,6 +308,9 @@ impl IkSolver {
     /// All solutions within the joint limits, and the one nearest to `reference`
     /// (default: the zero configuration).
     pub fn solve(&self, x_wt: &Iso3, reference: Option<&Joints>) -> IkResult {
+        if let Some(model) = &self.numerical {
+            return self.solve_numerically(model, x_wt, reference);
+        }
         match self.branches(x_wt, reference) {
             Err(f) => IkResult {
                 solutions: Vec::new(),
@@ -279,6 +339,80 @@ impl IkSolver {
                     failure,
                 }
             }
+        }
+    }
+
+    fn solve_numerically(
+        &self,
+        model: &RobotModel,
+        x_wt: &Iso3,
+        reference: Option<&Joints>,
+    ) -> IkResult {
+        use crate::robot::kinematics::{KinematicsData, forward_kinematics, tool_jacobian};
+        use rand::{RngExt, SeedableRng};
+        let fail = |f| IkResult {
+            solutions: Vec::new(),
+            picked: None,
+            failure: Some(f),
+        };
+        if !crate::math::all_finite(x_wt.to_homogeneous().as_slice()) {
+            return fail(IkFailure::NonFinite);
+        }
+        let zero = Joints::zeros();
+        let r = *reference.unwrap_or(&zero);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x1c0ffee);
+        let mut starts = vec![r.sup(&self.lower).inf(&self.upper)];
+        for _ in 0..NUMERICAL_RESTARTS {
+            starts.push(Joints::from_fn(|i, _| {
+                rng.random_range(self.lower[i]..=self.upper[i])
+            }));
+        }
+        let mut kin = KinematicsData::new(model);
+        let mut solutions: Vec<Joints> = Vec::new();
+        let mut closest = f64::INFINITY;
+        for q0 in &starts {
+            let mut q = *q0;
+            for _ in 0..300 {
+                forward_kinematics(model, &mut kin, &q);
+                let x = kin.x_wl[model.tool_link];
+                let ep = x_wt.translation.vector - x.translation.vector;
+                let er = (x_wt.rotation * x.rotation.inverse()).scaled_axis();
+                closest = closest.min(ep.norm());
+                if ep.norm() < 1e-9 && er.norm() < 1e-9 {
+                    let dup = solutions
+                        .iter()
+                        .any(|o| (0..DOF).all(|i| wrap_angle(o[i] - q[i]).abs() < 1e-6));
+                    if !dup && self.within_limits(&q) {
+                        solutions.push(q);
+                    }
+                    break;
+                }
+                let e = nalgebra::Vector6::new(ep.x, ep.y, ep.z, er.x, er.y, er.z);
+                let j = tool_jacobian(model, &kin);
+                // damping that vanishes with the error: robust far off, quadratic near
+                let lambda2 = e.norm_squared().min(1e-4);
+                let a = j * j.transpose() + nalgebra::Matrix6::identity() * lambda2;
+                let Some(y) = a.lu().solve(&e) else { break };
+                let dq = j.transpose() * y;
+                // at most 0.5 rad a step, within the limits
+                let s = (0.5 / dq.amax().max(1e-300)).min(1.0);
+                q = Joints::from_fn(|i, _| (q[i] + s * dq[i]).clamp(self.lower[i], self.upper[i]));
+            }
+        }
+        if solutions.is_empty() {
+            return fail(IkFailure::NoConvergence {
+                starts: starts.len(),
+                position_error: closest,
+            });
+        }
+        let picked = solutions
+            .iter()
+            .min_by(|a, b| (*a - r).norm_squared().total_cmp(&(*b - r).norm_squared()))
+            .copied();
+        IkResult {
+            solutions,
+            picked,
+            failure: None,
         }
     }
 
