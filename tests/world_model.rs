@@ -512,3 +512,69 @@ fn an_srdf_names_the_self_pairs_not_checked() {
         "{e}"
     );
 }
+
+#[test]
+fn the_scenario_names_the_tool_frame() {
+    // the ROCR6 with a gripper after tool0: a fixed link with a box, its tip 0.12 m out
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("tool-frame");
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/rocr6.urdf"))
+        .unwrap()
+        .replace(
+            "</robot>",
+            r#"  <link name="gripper"><collision><origin xyz="0 0 0.05"/><geometry><box size="0.06 0.08 0.1"/></geometry></collision></link>
+  <joint name="gripper_joint" type="fixed"><parent link="tool0"/><child link="gripper"/><origin xyz="0 0 0.01"/></joint>
+  <link name="tip"/>
+  <joint name="tip_joint" type="fixed"><parent link="gripper"/><child link="tip"/><origin xyz="0 0 0.11"/></joint>
+</robot>"#,
+        );
+    std::fs::write(dir.join("arm.urdf"), urdf).unwrap();
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/sphere.toml"),
+    )
+    .unwrap()
+    .replacen(
+        "name = \"sphere\"",
+        "name = \"sphere\"\nrobot = \"arm.urdf\"",
+        1,
+    );
+    let file = dir.join("s.toml");
+    let with = |tool: Option<&str>| {
+        let t = match tool {
+            Some(t) => text.replacen("robot = ", &format!("tool = \"{t}\"\nrobot = "), 1),
+            None => text.clone(),
+        };
+        Scenario::from_str(&t, &file)
+    };
+    let default = with(None).unwrap();
+    assert_eq!(default.robot.links[default.robot.tool_link].name, "tool0");
+    // the gripper is part of the arm: a shape of the checker and covered by arm spheres
+    assert!(
+        default
+            .collision
+            .shapes
+            .iter()
+            .any(|s| s.name.starts_with("gripper/"))
+    );
+    // the tip as the tool: the start's position is now the tip's, so IK gives another start
+    let s = with(Some("tip")).unwrap();
+    assert_eq!(s.robot.links[s.robot.tool_link].name, "tip");
+    let x = apf_arm::robot::kinematics::tool_pose(&s.robot, &s.start.q);
+    let x0 = apf_arm::robot::kinematics::tool_pose(&default.robot, &default.start.q);
+    assert!(
+        (x.translation.vector - x0.translation.vector).norm() < 1e-9,
+        "the same position"
+    );
+    assert!(
+        (s.start.q - default.start.q).amax() > 1e-3,
+        "a different configuration"
+    );
+    // bad names
+    let e = with(Some("finger")).unwrap_err().to_string();
+    assert!(
+        e.contains("tool") && e.contains("no link \"finger\"") && e.contains("tip"),
+        "{e}"
+    );
+    let e = with(Some("link3")).unwrap_err().to_string();
+    assert!(e.contains("last revolute joint"), "{e}");
+}

@@ -184,6 +184,26 @@ pub struct RobotModel {
 }
 
 impl RobotModel {
+    /// Make the link named `name` the tool frame (the link the start and goal poses place,
+    /// the Cartesian APF steers and the tool path traces). It must hang from the last
+    /// revolute joint's link through fixed joints (or be that link).
+    pub fn set_tool(&mut self, name: &str) -> std::result::Result<(), String> {
+        let Some(t) = self.links.iter().position(|l| l.name == name) else {
+            let names: Vec<&str> = self.links.iter().map(|l| l.name.as_str()).collect();
+            return Err(format!(
+                "no link {name:?} in the robot (links: {})",
+                names.join(", ")
+            ));
+        };
+        if self.links[t].num_ancestor_joints != DOF {
+            return Err(format!(
+                "link {name:?} must hang (through fixed joints) from the last revolute joint's link"
+            ));
+        }
+        self.tool_link = t;
+        Ok(())
+    }
+
     /// Lower joint limits (rad).
     pub fn lower_limits(&self) -> crate::math::Joints {
         crate::math::Joints::from_fn(|i, _| self.joints[i].lower)

@@ -244,7 +244,7 @@ impl Scenario {
         if raw.name.trim().is_empty() {
             return Err(ck.err("name", "must not be empty"));
         }
-        let robot = match &raw.robot {
+        let mut robot = match &raw.robot {
             None => RobotModel::rocr6()?,
             Some(p) => {
                 let p = base_dir.join(p);
@@ -254,6 +254,9 @@ impl Scenario {
                 urdf::load(&p)?
             }
         };
+        if let Some(t) = &raw.tool {
+            robot.set_tool(t).map_err(|e| ck.err("tool", e))?;
+        }
         let ik = IkSolver::new(&robot).ok();
         let start = resolve_endpoint(&ck, "start", &raw.start, &robot, ik.as_ref())?;
         let goal = resolve_endpoint(&ck, "goal", &raw.goal, &robot, ik.as_ref())?;

@@ -247,6 +247,9 @@ pub struct ScenarioFile {
     pub units: Units,
     /// URDF path (default: the ROCR6).
     pub robot: Option<PathBuf>,
+    /// The tool frame: a link of the robot after its last revolute joint (default `tool0`,
+    /// else the last joint's link).
+    pub tool: Option<String>,
     /// SRDF path: its `disable_collisions` pairs are the self pairs not checked (default:
     /// a sampled list of the pairs never in contact).
     pub srdf: Option<PathBuf>,
