@@ -578,3 +578,69 @@ fn the_scenario_names_the_tool_frame() {
     let e = with(Some("link3")).unwrap_err().to_string();
     assert!(e.contains("last revolute joint"), "{e}");
 }
+
+#[test]
+fn a_pedestal_before_the_first_joint_is_part_of_the_base() {
+    use apf_arm::run::{Judge, JudgedWorld, RunExecution, plan_execute_check};
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("pedestal");
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/rocr6.urdf"))
+        .unwrap()
+        .replacen(
+            "<robot name=\"rocr6\">",
+            r#"<robot name="rocr6">
+  <link name="world"/>
+  <link name="pedestal"><collision><origin xyz="0 0 -0.1"/><geometry><cylinder radius="0.1" length="0.2"/></geometry></collision></link>
+  <joint name="world_joint" type="fixed"><parent link="world"/><child link="pedestal"/><origin xyz="0 0 0.2"/></joint>
+  <joint name="pedestal_joint" type="fixed"><parent link="pedestal"/><child link="base_link"/></joint>"#,
+            1,
+        );
+    std::fs::write(dir.join("arm.urdf"), urdf).unwrap();
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/sphere.toml"),
+    )
+    .unwrap()
+    .replacen(
+        "name = \"sphere\"",
+        "name = \"sphere\"\nrobot = \"arm.urdf\"",
+        1,
+    )
+    .replace("model = \"paper\"", "model = \"spheres\"");
+    let s = Scenario::from_str(&text, &dir.join("s.toml")).unwrap();
+    // the base is 0.2 m up: IK places the tool where the file says all the same
+    let x = apf_arm::robot::kinematics::tool_pose(&s.robot, &s.start.q);
+    assert!((x.translation.vector - Vec3::new(0.590, -0.131, 0.112)).norm() < 1e-9);
+    // plans, executes in physics and checks, the pedestal a fixed shape of the base
+    let planner = apf_arm::planner::from_scenario("improved-apf", &s).unwrap();
+    let model = PlanningModel::for_planner(&s, &s.obstacles, planner.as_ref());
+    let judge = Judge::new(&s, None).unwrap();
+    let checker = judge.checker(&s.obstacles).unwrap();
+    let problem = apf_arm::planner::Problem {
+        model: &model,
+        start: s.start.q,
+        goal: s.goal.q,
+        seed: 0,
+        diagnostics: false,
+        time_limit: None,
+    };
+    let run = plan_execute_check(
+        planner.as_ref(),
+        &problem,
+        Some(JudgedWorld {
+            judge: &judge,
+            checker: &checker,
+            obstacles: &s.obstacles,
+        }),
+    );
+    let RunExecution::Executed(x) = &run.execution else {
+        panic!("{:?}", run.plan.status)
+    };
+    assert!(!x.verdict.collision, "{:?}", x.verdict.first_contact);
+    assert!(x.execution.max_tracking_error_rad < 0.005);
+    assert!(
+        checker
+            .self_pairs()
+            .iter()
+            .any(|p| p[0].starts_with("pedestal/"))
+    );
+}
