@@ -476,6 +476,8 @@ fn an_srdf_names_the_self_pairs_not_checked() {
         Scenario::load(&f)
     };
     let s = with("rocr6.srdf").unwrap();
+    assert!(base.srdf.is_none());
+    assert_eq!(s.srdf.as_deref(), Some(dir.join("rocr6.srdf").as_path()));
     let pairs: BTreeSet<(usize, usize)> = s.collision.self_pairs.iter().copied().collect();
     // every pair on a link pair the SRDF leaves on is checked, none on one it disables
     for &(a, b) in &pairs {

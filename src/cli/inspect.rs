@@ -161,7 +161,14 @@ pub fn run(a: InspectArgs) -> Result<Exit> {
             "hash": s.hash,
             "units_in_file": s.units.name(),
             "units": "m, rad",
-            "robot": {"name": s.robot.name, "urdf": s.robot.urdf_path.display().to_string()},
+            "robot": {
+                "name": s.robot.name,
+                "urdf": s.robot.urdf_path.display().to_string(),
+                "tool": s.robot.links[s.robot.tool_link].name,
+                "ik": ik_kind(&s),
+                "srdf": s.srdf.as_ref().map(|p| p.display().to_string()),
+                "self_pairs": s.collision.self_pairs.len(),
+            },
             "start": endpoint_json(&s, &s.start),
             "goal": endpoint_json(&s, &s.goal),
             "start_contact": contact("start"),
@@ -187,9 +194,20 @@ pub fn run(a: InspectArgs) -> Result<Exit> {
         println!("  {}", s.description);
     }
     println!(
-        "robot {} from {}",
+        "robot {} from {}, tool frame {}, IK {}",
         s.robot.name,
-        s.robot.urdf_path.display()
+        s.robot.urdf_path.display(),
+        s.robot.links[s.robot.tool_link].name,
+        ik_kind(&s)
+    );
+    println!(
+        "  {} self pairs of link shapes checked ({})",
+        s.collision.self_pairs.len(),
+        s.srdf.as_ref().map_or(
+            "sampled: non-adjacent pairs not in contact in 95 % of 500 seeded configurations"
+                .to_string(),
+            |p| format!("every pair but the SRDF's disabled ones, {}", p.display())
+        )
     );
     println!(
         "all lengths in metres, angles in radians (the file is in {})",
@@ -291,4 +309,12 @@ pub fn run(a: InspectArgs) -> Result<Exit> {
         }
     }
     Ok(Exit::Ok)
+}
+
+/// "closed form" or "numerical": the scenario's IK solver.
+fn ik_kind(s: &Scenario) -> &'static str {
+    match apf_arm::robot::ik::IkSolver::new(&s.robot) {
+        Ok(ik) if !ik.is_numerical() => "closed form",
+        _ => "numerical",
+    }
 }

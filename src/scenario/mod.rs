@@ -198,6 +198,8 @@ pub struct Scenario {
     /// The unit the file was written in.
     pub units: Units,
     /// The robot.
+    /// The SRDF the self pairs came from, if any (resolved path).
+    pub srdf: Option<PathBuf>,
     pub robot: Arc<RobotModel>,
     /// The robot's collision shapes and self pairs, as the exact checker and the spheres
     /// model use them (built once per scenario).
@@ -309,6 +311,7 @@ impl Scenario {
             .map(|b| format!("{b:02x}"))
             .collect();
         let robot = Arc::new(robot);
+        let mut srdf_path = None;
         let collision = match &raw.srdf {
             None => RobotCollisionModel::new(robot.clone()),
             Some(p) => {
@@ -317,6 +320,7 @@ impl Scenario {
                     return Err(ck.err("srdf", format!("SRDF file {} not found", p.display())));
                 }
                 let srdf = crate::robot::srdf::load(&p)?;
+                srdf_path = Some(p.clone());
                 let links: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
                 RobotCollisionModel::with_disabled_link_pairs(
                     robot.clone(),
@@ -332,6 +336,7 @@ impl Scenario {
             hash,
             units: raw.units,
             collision: Arc::new(collision),
+            srdf: srdf_path,
             robot,
             start,
             goal,
