@@ -221,32 +221,7 @@ fn a_thin_obstacle_between_planning_points_is_caught() {
 #[test]
 fn tunnelling_through_a_thin_plate_between_samples_is_caught() {
     let (robot, q) = start();
-    let mut q_b = q;
-    q_b[0] -= 0.4;
-    let mut kin = KinematicsData::new(&robot);
-    let mut mid = q;
-    mid[0] -= 0.2;
-    forward_kinematics(&robot, &mut kin, &mid);
-    let p = kin.tool_pose(&robot).translation.vector;
-    // A plate through the tool's position at the middle of the swing, facing the swing.
-    let radial = Vec3::new(p.x, p.y, 0.0).normalize();
-    // A plate through the tool's position at the middle of the swing, its thin axis along the
-    // swing (tangential).
-    let tangential = Vec3::z().cross(&radial);
-    let pose = Iso3::from_parts(
-        p.into(),
-        nalgebra::Rotation3::rotation_between(&Vec3::x(), &tangential).unwrap(),
-    );
-    let plate = Obstacle {
-        name: "plate".into(),
-        shape: ObstacleShape::Cuboid {
-            pose,
-            half_extents: Vec3::new(0.001, 0.03, 0.03),
-        },
-        envelope: vec![],
-        cover: vec![],
-        exact: false,
-    };
+    let (plate, q_b) = plate_across_the_swing(&robot, &q, 0.001);
     let ck = checker(&robot, std::slice::from_ref(&plate));
     let ends_a = ck.check(&[(0.0, q)]);
     let ends_b = ck.check(&[(1.0, q_b)]);

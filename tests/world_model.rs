@@ -515,30 +515,38 @@ fn an_srdf_names_the_self_pairs_not_checked() {
     );
 }
 
+/// `sphere.toml` on a variant of the ROCR6 (its URDF with `from` replaced by `to`, written as
+/// `arm.urdf` into a scratch directory `name`): the directory and the scenario's text, which
+/// names that URDF.
+fn sphere_on_arm(name: &str, from: &str, to: &str) -> (std::path::PathBuf, String) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = std::fs::read_to_string(root.join("assets/rocr6.urdf"))
+        .unwrap()
+        .replacen(from, to, 1);
+    std::fs::write(dir.join("arm.urdf"), urdf).unwrap();
+    let text = std::fs::read_to_string(root.join("scenarios/sphere.toml"))
+        .unwrap()
+        .replacen(
+            "name = \"sphere\"",
+            "name = \"sphere\"\nrobot = \"arm.urdf\"",
+            1,
+        );
+    (dir, text)
+}
+
 #[test]
 fn the_scenario_names_the_tool_frame() {
     // the ROCR6 with a gripper after tool0: a fixed link with a box, its tip 0.12 m out
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("tool-frame");
-    std::fs::create_dir_all(&dir).unwrap();
-    let urdf = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/rocr6.urdf"))
-        .unwrap()
-        .replace(
-            "</robot>",
-            r#"  <link name="gripper"><collision><origin xyz="0 0 0.05"/><geometry><box size="0.06 0.08 0.1"/></geometry></collision></link>
+    let (dir, text) = sphere_on_arm(
+        "tool-frame",
+        "</robot>",
+        r#"  <link name="gripper"><collision><origin xyz="0 0 0.05"/><geometry><box size="0.06 0.08 0.1"/></geometry></collision></link>
   <joint name="gripper_joint" type="fixed"><parent link="tool0"/><child link="gripper"/><origin xyz="0 0 0.01"/></joint>
   <link name="tip"/>
   <joint name="tip_joint" type="fixed"><parent link="gripper"/><child link="tip"/><origin xyz="0 0 0.11"/></joint>
 </robot>"#,
-        );
-    std::fs::write(dir.join("arm.urdf"), urdf).unwrap();
-    let text = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/sphere.toml"),
-    )
-    .unwrap()
-    .replacen(
-        "name = \"sphere\"",
-        "name = \"sphere\"\nrobot = \"arm.urdf\"",
-        1,
     );
     let file = dir.join("s.toml");
     let with = |tool: Option<&str>| {
@@ -584,30 +592,16 @@ fn the_scenario_names_the_tool_frame() {
 #[test]
 fn a_pedestal_before_the_first_joint_is_part_of_the_base() {
     use apf_arm::run::{Judge, JudgedWorld, RunExecution, plan_execute_check};
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("pedestal");
-    std::fs::create_dir_all(&dir).unwrap();
-    let urdf = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/rocr6.urdf"))
-        .unwrap()
-        .replacen(
-            "<robot name=\"rocr6\">",
-            r#"<robot name="rocr6">
+    let (dir, text) = sphere_on_arm(
+        "pedestal",
+        "<robot name=\"rocr6\">",
+        r#"<robot name="rocr6">
   <link name="world"/>
   <link name="pedestal"><collision><origin xyz="0 0 -0.1"/><geometry><cylinder radius="0.1" length="0.2"/></geometry></collision></link>
   <joint name="world_joint" type="fixed"><parent link="world"/><child link="pedestal"/><origin xyz="0 0 0.2"/></joint>
   <joint name="pedestal_joint" type="fixed"><parent link="pedestal"/><child link="base_link"/></joint>"#,
-            1,
-        );
-    std::fs::write(dir.join("arm.urdf"), urdf).unwrap();
-    let text = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/sphere.toml"),
-    )
-    .unwrap()
-    .replacen(
-        "name = \"sphere\"",
-        "name = \"sphere\"\nrobot = \"arm.urdf\"",
-        1,
-    )
-    .replace("model = \"paper\"", "model = \"spheres\"");
+    );
+    let text = text.replace("model = \"paper\"", "model = \"spheres\"");
     let s = Scenario::from_str(&text, &dir.join("s.toml")).unwrap();
     // the base is 0.2 m up: IK places the tool where the file says all the same
     let x = apf_arm::robot::kinematics::tool_pose(&s.robot, &s.start.q);

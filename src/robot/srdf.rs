@@ -28,18 +28,8 @@ pub fn load(path: &Path) -> Result<Srdf> {
 
 /// Parse SRDF text; `path` names it in errors.
 pub fn parse(text: &str, path: &Path) -> Result<Srdf> {
-    let doc = roxmltree::Document::parse(text)
-        .map_err(|e| Error::file(path, format!("invalid XML: {e}")))?;
+    let doc = crate::robot::urdf::robot_document(text, path, " (an SRDF)")?;
     let root = doc.root_element();
-    if root.tag_name().name() != "robot" {
-        return Err(Error::file(
-            path,
-            format!(
-                "root element is <{}>, expected <robot> (an SRDF)",
-                root.tag_name().name()
-            ),
-        ));
-    }
     let mut disabled = Vec::new();
     for (i, n) in root
         .children()

@@ -53,21 +53,30 @@ fn attr_f64(node: roxmltree::Node, name: &str, path: &Path, key: &str) -> Result
     }
 }
 
+/// Parse `text` as XML whose root element is `<robot>` (a URDF's or an SRDF's; `what`, e.g.
+/// " (an SRDF)", is added to the error), or an input error naming `path`.
+pub(crate) fn robot_document<'a>(
+    text: &'a str,
+    path: &Path,
+    what: &str,
+) -> Result<roxmltree::Document<'a>> {
+    let doc = roxmltree::Document::parse(text)
+        .map_err(|e| Error::file(path, format!("invalid XML: {e}")))?;
+    let root = doc.root_element().tag_name().name();
+    if root != "robot" {
+        return Err(Error::file(
+            path,
+            format!("root element is <{root}>, expected <robot>{what}"),
+        ));
+    }
+    Ok(doc)
+}
+
 /// The checks urdf-rs does not make: every revolute joint has an `<axis>` and a `<limit>`
 /// with `lower`, `upper`, `velocity` and `effort`.
 fn precheck_xml(text: &str, path: &Path) -> Result<()> {
-    let doc = roxmltree::Document::parse(text)
-        .map_err(|e| Error::file(path, format!("invalid XML: {e}")))?;
+    let doc = robot_document(text, path, "")?;
     let root = doc.root_element();
-    if root.tag_name().name() != "robot" {
-        return Err(Error::file(
-            path,
-            format!(
-                "root element is <{}>, expected <robot>",
-                root.tag_name().name()
-            ),
-        ));
-    }
     for joint in root.children().filter(|n| n.has_tag_name("joint")) {
         let name = joint.attribute("name").unwrap_or("?");
         let key = format!("joint[{name}]");

@@ -461,11 +461,7 @@ impl ExactChecker {
             }
             return;
         }
-        self.pair_geom(&qm, kin, gm, pair);
-        let dm = self.exact(gm, s, other);
-        v.exact_queries += 1;
-        v.subdivisions += 1;
-        self.record(v, gm, tm, s, other, dm, Observed::Interior);
+        let dm = self.interior_distance(v, kin, gm, pair, (tm, &qm));
         // Left half first (an earlier first contact); when the midpoint is in contact the
         // right half needs no search (the contact interval is reported from the midpoint on).
         self.bisect(
@@ -592,6 +588,24 @@ impl ExactChecker {
         };
     }
 
+    /// The exact distance of `pair` at an interior point `(t, q)` of the motion, counted and
+    /// recorded.
+    fn interior_distance(
+        &self,
+        v: &mut Verdict,
+        kin: &mut KinematicsData,
+        gm: &mut StateGeom,
+        pair: &Pair,
+        (t, q): (f64, &Joints),
+    ) -> f64 {
+        self.pair_geom(q, kin, gm, pair);
+        let d = self.exact(gm, pair.a, pair.other);
+        v.exact_queries += 1;
+        v.subdivisions += 1;
+        self.record(v, gm, t, pair.a, pair.other, d, Observed::Interior);
+        d
+    }
+
     /// The lower bound of a piece's distance after splitting it until each part's bound is
     /// within the tolerance of the best clearance (or the part is shorter than it).
     #[allow(clippy::too_many_arguments)]
@@ -616,11 +630,7 @@ impl ExactChecker {
         }
         let tm = 0.5 * (ta + tb);
         let qm = motion.at(tm);
-        self.pair_geom(&qm, kin, gm, pair);
-        let dm = self.exact(gm, pair.a, pair.other);
-        v.exact_queries += 1;
-        v.subdivisions += 1;
-        self.record(v, gm, tm, pair.a, pair.other, dm, Observed::Interior);
+        let dm = self.interior_distance(v, kin, gm, pair, (tm, &qm));
         let l = self.tighten(
             v,
             motion,
