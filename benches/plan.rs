@@ -34,14 +34,7 @@ fn bench(c: &mut Criterion) {
             };
             let model = PlanningModel::of_kind(&s, list, kind);
             let planner = ImprovedApf::default();
-            let problem = Problem {
-                model: &model,
-                start: s.start.q,
-                goal: s.goal.q,
-                seed: 0,
-                diagnostics: false,
-                time_limit: None,
-            };
+            let problem = Problem::new(&model, s.start.q, s.goal.q);
             let label = match (kind, exact) {
                 (ModelKind::Paper, _) => name.to_string(),
                 (ModelKind::Spheres, false) => format!("{name}_spheres"),

@@ -16,12 +16,8 @@ fn bench(c: &mut Criterion) {
     let model = PlanningModel::from_scenario(&s);
     let planner = planner::from_scenario("improved-apf", &s).unwrap();
     let problem = |diagnostics| Problem {
-        model: &model,
-        start: s.start.q,
-        goal: s.goal.q,
-        seed: 0,
         diagnostics,
-        time_limit: None,
+        ..Problem::new(&model, s.start.q, s.goal.q)
     };
     let judge = Judge::new(&s, None).unwrap();
     let checker = judge.checker(&s.obstacles).unwrap();

@@ -55,14 +55,7 @@ fn check_one_state(c: &mut Criterion) {
         let model = PlanningModel::from_scenario(&s);
         let o = planner::from_scenario("improved-apf", &s)
             .unwrap()
-            .plan(&Problem {
-                model: &model,
-                start: s.start.q,
-                goal: s.goal.q,
-                seed: 0,
-                diagnostics: false,
-                time_limit: None,
-            });
+            .plan(&Problem::new(&model, s.start.q, s.goal.q));
         let settings = ExecutionSettings {
             mode: Mode::Kinematic,
             ..ExecutionSettings::from_table(&s.file, s.execution.as_ref()).unwrap()

@@ -27,12 +27,8 @@ fn plan(
     let model = PlanningModel::from_scenario(s);
     let planner = ImprovedApf { params };
     let o = planner.plan(&Problem {
-        model: &model,
-        start: s.start.q,
-        goal: s.goal.q,
-        seed: 0,
         diagnostics,
-        time_limit: None,
+        ..Problem::new(&model, s.start.q, s.goal.q)
     });
     (model, o)
 }
@@ -139,14 +135,7 @@ fn joint_limits_are_never_exceeded_on_1000_random_problems() {
         };
         let start = draw(&mut rng);
         let goal = draw(&mut rng);
-        let o = planner.plan(&Problem {
-            model: &model,
-            start,
-            goal,
-            seed: 0,
-            diagnostics: false,
-            time_limit: None,
-        });
+        let o = planner.plan(&Problem::new(&model, start, goal));
         for q in &o.path {
             assert!(q.iter().all(|v| v.is_finite()));
             for i in 0..DOF {
@@ -200,14 +189,7 @@ fn a_point_exactly_at_a_sphere_centre_gives_no_nan() {
     );
     let v = apf_arm::planner::field::virtual_force(&model, &mut scratch, 1e-3, 0.3, 1e-3, 0.1);
     assert!(v.iter().all(|x| x.is_finite()));
-    let o = ImprovedApf { params }.plan(&Problem {
-        model: &model,
-        start: s.start.q,
-        goal: s.goal.q,
-        seed: 0,
-        diagnostics: false,
-        time_limit: None,
-    });
+    let o = ImprovedApf { params }.plan(&Problem::new(&model, s.start.q, s.goal.q));
     assert_eq!(o.status, PlanStatus::InvalidStart);
 }
 

@@ -47,14 +47,7 @@ fn allocations_of_plan(file: &str) -> (usize, usize) {
     .unwrap();
     let model = PlanningModel::from_scenario(&s);
     let planner = ImprovedApf::default();
-    let problem = Problem {
-        model: &model,
-        start: s.start.q,
-        goal: s.goal.q,
-        seed: 0,
-        diagnostics: false,
-        time_limit: None,
-    };
+    let problem = Problem::new(&model, s.start.q, s.goal.q);
     COUNT.with(|c| c.set(0));
     ON.with(|o| o.set(true));
     let o = planner.plan(&problem);
@@ -83,14 +76,7 @@ fn allocations_of(planner: &dyn Planner) -> (usize, usize) {
     let s = Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/sphere.toml"))
         .unwrap();
     let model = PlanningModel::from_scenario(&s);
-    let problem = Problem {
-        model: &model,
-        start: s.start.q,
-        goal: s.goal.q,
-        seed: 0,
-        diagnostics: false,
-        time_limit: None,
-    };
+    let problem = Problem::new(&model, s.start.q, s.goal.q);
     COUNT.with(|c| c.set(0));
     ON.with(|o| o.set(true));
     let o = planner.plan(&problem);

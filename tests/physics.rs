@@ -37,14 +37,7 @@ fn settings(s: &Scenario, mode: Mode) -> ExecutionSettings {
 fn plan_apf(s: &Scenario, obstacles: &[Obstacle], start: Joints, goal: Joints) -> Vec<Joints> {
     let model = PlanningModel::with_obstacles(s, obstacles);
     let planner = apf_arm::planner::from_scenario("improved-apf", s).unwrap();
-    let o = planner.plan(&Problem {
-        model: &model,
-        start,
-        goal,
-        seed: 0,
-        diagnostics: false,
-        time_limit: None,
-    });
+    let o = planner.plan(&Problem::new(&model, start, goal));
     assert_eq!(o.status, PlanStatus::Reached, "{:?}", o.message);
     o.path
 }
@@ -215,12 +208,8 @@ fn randomized_executions_stay_finite() {
         }
         let model = PlanningModel::with_obstacles(s, &trial.obstacles);
         let o = ctx.planners[0].plan(&Problem {
-            model: &model,
-            start,
-            goal: trial.goal,
             seed: i,
-            diagnostics: false,
-            time_limit: None,
+            ..Problem::new(&model, start, trial.goal)
         });
         assert!(o.path.iter().all(|q| q.iter().all(|v| v.is_finite())));
         let set = ExecutionSettings {

@@ -34,12 +34,8 @@ fn planners(s: &Scenario) -> Vec<Box<dyn Planner>> {
 
 fn problem(model: &PlanningModel, start: Joints, goal: Joints, seed: u64) -> Problem<'_> {
     Problem {
-        model,
-        start,
-        goal,
         seed,
-        diagnostics: false,
-        time_limit: None,
+        ..Problem::new(model, start, goal)
     }
 }
 

@@ -316,7 +316,7 @@ proptest! {
         let model = PlanningModel::from_scenario(&s);
         for name in planner::AVAILABLE {
             let p = planner::from_scenario(name, &s).expect("the caps are valid parameters");
-            let o = p.plan(&Problem { model: &model, start: s.start.q, goal: s.goal.q, seed: 7, diagnostics: false, time_limit: None });
+            let o = p.plan(&Problem { seed: 7, ..Problem::new(&model, s.start.q, s.goal.q) });
             prop_assert!(!o.path.is_empty(), "{}: empty path ({})", name, o.status);
             for q in &o.path {
                 prop_assert!(all_finite(q.as_slice()), "{}: {:?}", name, q);
@@ -364,14 +364,7 @@ fn an_overflowing_planner_ends_with_numerical_error_and_a_finite_path() {
     let s = Scenario::from_str(&overflowing(), Path::new("overflow.toml")).unwrap();
     let model = PlanningModel::from_scenario(&s);
     let p = planner::from_scenario("improved-apf", &s).unwrap();
-    let o = p.plan(&Problem {
-        model: &model,
-        start: s.start.q,
-        goal: s.goal.q,
-        seed: 0,
-        diagnostics: false,
-        time_limit: None,
-    });
+    let o = p.plan(&Problem::new(&model, s.start.q, s.goal.q));
     assert_eq!(o.status, PlanStatus::NumericalError, "{:?}", o.message);
     assert!(o.message.as_deref().unwrap().contains("non-finite"));
     assert!(!o.path.is_empty() && o.path[0] == s.start.q);
@@ -381,14 +374,11 @@ fn an_overflowing_planner_ends_with_numerical_error_and_a_finite_path() {
     let s = Scenario::from_str(&sane, Path::new("sane.toml")).unwrap();
     let o = planner::from_scenario("improved-apf", &s)
         .unwrap()
-        .plan(&Problem {
-            model: &PlanningModel::from_scenario(&s),
-            start: s.start.q,
-            goal: s.goal.q,
-            seed: 0,
-            diagnostics: false,
-            time_limit: None,
-        });
+        .plan(&Problem::new(
+            &PlanningModel::from_scenario(&s),
+            s.start.q,
+            s.goal.q,
+        ));
     assert_eq!(o.status, PlanStatus::Reached);
 }
 

@@ -35,12 +35,9 @@ fn sphere_run() -> Run {
     .unwrap();
     let planner = ImprovedApf { params };
     let outcome = planner.plan(&Problem {
-        model: &model,
-        start: scenario.start.q,
-        goal: scenario.goal.q,
         seed: 7,
         diagnostics: true,
-        time_limit: None,
+        ..Problem::new(&model, scenario.start.q, scenario.goal.q)
     });
     assert_eq!(outcome.status, PlanStatus::Reached);
     Run {

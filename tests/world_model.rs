@@ -352,12 +352,8 @@ fn exact_repulsion_pushes_away_from_the_true_shape() {
     // a configuration near the beam: the repulsion increases the exact clearance
     let planner = apf_arm::planner::from_scenario("improved-apf", &s).unwrap();
     let o = planner.plan(&apf_arm::planner::Problem {
-        model: &model,
-        start: s.start.q,
-        goal: s.goal.q,
-        seed: 0,
         diagnostics: true,
-        time_limit: None,
+        ..apf_arm::planner::Problem::new(&model, s.start.q, s.goal.q)
     });
     assert_eq!(
         o.status,
@@ -491,14 +487,7 @@ fn an_srdf_names_the_self_pairs_not_checked() {
     // the checker checks them, and plans still run
     let planner = apf_arm::planner::from_scenario("improved-apf", &s).unwrap();
     let model = PlanningModel::for_planner(&s, &s.obstacles, planner.as_ref());
-    let o = planner.plan(&apf_arm::planner::Problem {
-        model: &model,
-        start: s.start.q,
-        goal: s.goal.q,
-        seed: 0,
-        diagnostics: false,
-        time_limit: None,
-    });
+    let o = planner.plan(&apf_arm::planner::Problem::new(&model, s.start.q, s.goal.q));
     assert_eq!(o.status, apf_arm::planner::PlanStatus::Reached);
     // bad SRDFs are input errors naming the file and the entry
     let e = with("missing.srdf").unwrap_err().to_string();
@@ -611,14 +600,7 @@ fn a_pedestal_before_the_first_joint_is_part_of_the_base() {
     let model = PlanningModel::for_planner(&s, &s.obstacles, planner.as_ref());
     let judge = Judge::new(&s, None).unwrap();
     let checker = judge.checker(&s.obstacles).unwrap();
-    let problem = apf_arm::planner::Problem {
-        model: &model,
-        start: s.start.q,
-        goal: s.goal.q,
-        seed: 0,
-        diagnostics: false,
-        time_limit: None,
-    };
+    let problem = apf_arm::planner::Problem::new(&model, s.start.q, s.goal.q);
     let run = plan_execute_check(
         planner.as_ref(),
         &problem,

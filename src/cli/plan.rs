@@ -91,12 +91,9 @@ pub fn run(a: PlanArgs) -> Result<Exit> {
         return Ok(Exit::Failed);
     }
     let problem = Problem {
-        model: &model,
-        start: scenario.start.q,
-        goal: scenario.goal.q,
         seed: a.seed,
         diagnostics: a.diagnostics || a.mcap.is_some(),
-        time_limit: None,
+        ..Problem::new(&model, scenario.start.q, scenario.goal.q)
     };
     // --execute: the judge (execution settings, collision model) and the world's checker
     // are ready before planning, so that bad input fails before any work is done

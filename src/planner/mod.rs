@@ -93,7 +93,20 @@ pub struct Problem<'a> {
     pub time_limit: Option<Duration>,
 }
 
-impl Problem<'_> {
+impl<'a> Problem<'a> {
+    /// The problem from `start` to `goal` in `model`: seed 0, no diagnostics, no time budget
+    /// (set the fields that differ: `Problem { seed, ..Problem::new(m, a, b) }`).
+    pub fn new(model: &'a PlanningModel, start: Joints, goal: Joints) -> Problem<'a> {
+        Problem {
+            model,
+            start,
+            goal,
+            seed: 0,
+            diagnostics: false,
+            time_limit: None,
+        }
+    }
+
     /// When the budget of a plan started at `t0` runs out.
     pub fn deadline(&self, t0: std::time::Instant) -> Option<std::time::Instant> {
         self.time_limit.map(|d| t0 + d)

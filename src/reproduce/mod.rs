@@ -285,12 +285,9 @@ pub fn run_experiment(
 ) -> crate::Result<ExperimentResult> {
     let model = PlanningModel::from_scenario(scenario);
     let problem = |diagnostics| Problem {
-        model: &model,
-        start: scenario.start.q,
-        goal: scenario.goal.q,
         seed: settings.seed,
         diagnostics,
-        time_limit: None,
+        ..Problem::new(&model, scenario.start.q, scenario.goal.q)
     };
     let repeat = settings.repeat.max(1);
     let mut times: Vec<Vec<f64>> = vec![Vec::with_capacity(repeat); planners.len()];

@@ -469,12 +469,10 @@ impl StudyContext {
             let kind = p.model().unwrap_or(self.scenario.arm.model);
             let model = models.iter().find(|m| m.kind == kind).unwrap_or(&models[0]);
             let problem = Problem {
-                model,
-                start,
-                goal: trial.goal,
                 seed: planner_seed(self.seed, index, p.name()),
                 diagnostics: mcap != McapMode::None,
                 time_limit: self.plan_time_limit,
+                ..Problem::new(model, start, trial.goal)
             };
             let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                 let run = plan_execute_check(p.as_ref(), &problem, Some(world));
