@@ -151,10 +151,10 @@ impl Obstacle {
     }
 }
 
-/// The solid of a link's collision primitive, in the primitive's frame.
-pub fn link_solid(kind: &ShapeKind) -> crate::covering::Solid {
+/// The solid of a link's collision primitive, in the primitive's frame (none for a mesh).
+pub fn link_solid(kind: &ShapeKind) -> Option<crate::covering::Solid> {
     use crate::covering::Solid;
-    match *kind {
+    Some(match *kind {
         ShapeKind::Cylinder { radius, length } => Solid::Cylinder {
             radius,
             half_length: 0.5 * length,
@@ -165,18 +165,28 @@ pub fn link_solid(kind: &ShapeKind) -> crate::covering::Solid {
         },
         ShapeKind::Box { half_extents } => Solid::Box { half_extents },
         ShapeKind::Sphere { radius } => Solid::Ball { radius },
+        ShapeKind::Mesh(_) => return None,
+    })
+}
+
+/// Spheres (in the shape's frame) covering a link's collision shape within `tolerance` (m):
+/// [`crate::covering::cover`] of a primitive, [`crate::robot::link_mesh::LinkMesh::cover`]
+/// of a mesh.
+pub fn cover_link_shape(kind: &ShapeKind, tolerance: f64) -> Vec<Sphere> {
+    match (kind, link_solid(kind)) {
+        (ShapeKind::Mesh(m), _) => m.cover(tolerance).as_ref().clone(),
+        (_, Some(solid)) => crate::covering::cover(&solid, tolerance),
+        (_, None) => Vec::new(),
     }
 }
 
-/// Spheres (in the primitive's frame) covering a link's collision primitive within
-/// `tolerance` (m).
-pub fn cover_link_shape(kind: &ShapeKind, tolerance: f64) -> Vec<Sphere> {
-    crate::covering::cover(&link_solid(kind), tolerance)
-}
-
-/// How far `spheres` (in the primitive's frame) stick out beyond a link's primitive (m).
+/// How far `spheres` (in the shape's frame) stick out beyond a link's collision shape (m).
 pub fn link_shape_excess(kind: &ShapeKind, spheres: &[Sphere]) -> f64 {
-    crate::covering::excess(&link_solid(kind), spheres)
+    match (kind, link_solid(kind)) {
+        (ShapeKind::Mesh(m), _) => m.excess(spheres),
+        (_, Some(solid)) => crate::covering::excess(&solid, spheres),
+        (_, None) => 0.0,
+    }
 }
 
 /// How far `spheres` (world frame) stick out beyond an obstacle (m): estimated by sampling
@@ -419,6 +429,7 @@ pub fn link_shape_to_parry(kind: &ShapeKind, x_ls: &Iso3) -> (SharedShape, Iso3)
             (SharedShape::new(Cuboid::new(to_glam(&half_extents))), *x_ls)
         }
         ShapeKind::Sphere { radius } => (SharedShape::new(Ball::new(radius)), *x_ls),
+        ShapeKind::Mesh(ref m) => (m.collider(), *x_ls),
     }
 }
 

@@ -95,7 +95,7 @@ fn the_arm_spheres_contain_every_link_shape_within_the_tolerance() {
             .filter(|p| p.shape == Some(si))
             .collect();
         assert!(!own.is_empty(), "{}: no spheres", shape.name);
-        for p in surface_points(&link_solid(kind), &mut rng, 2000) {
+        for p in surface_points(&link_solid(kind).expect("a primitive"), &mut rng, 2000) {
             let p_l = x_ls.transform_point(&p.into()).coords;
             assert!(
                 own.iter().any(|a| (p_l - a.p_l).norm() <= a.radius + 1e-9),
@@ -145,7 +145,7 @@ fn random_primitives_are_covered_within_the_tolerance() {
             },
         };
         let spheres = apf_arm::scene::cover_link_shape(&kind, t);
-        for p in surface_points(&link_solid(&kind), &mut rng, 500) {
+        for p in surface_points(&link_solid(&kind).expect("a primitive"), &mut rng, 500) {
             assert!(
                 spheres
                     .iter()

@@ -89,9 +89,28 @@ impl Grid {
     }
 }
 
-/// Spheres covering the closed surface `tris` of `vertices` within `tolerance` (m), given
-/// the solid's signed distance `sd` (negative inside). Interior candidates sit on a grid of
-/// spacing `grid` (m) over the bounding box.
+/// One point of `points` per cell of a grid of spacing `cell` (the first in each, in order).
+fn one_per_cell(points: Vec<Vec3>, cell: f64) -> Vec<Vec3> {
+    let mut seen = std::collections::HashSet::new();
+    let key = |p: &Vec3| {
+        [
+            (p.x / cell).floor() as i64,
+            (p.y / cell).floor() as i64,
+            (p.z / cell).floor() as i64,
+        ]
+    };
+    points.into_iter().filter(|p| seen.insert(key(p))).collect()
+}
+
+/// Spheres covering the surface `tris` of `vertices` within `tolerance` (m), given the
+/// solid's signed distance `sd` (negative inside; never negative for a surface that bounds
+/// no solid). Interior candidates sit on a grid of spacing `grid` (m) over the bounding box.
+///
+/// The surface is sampled at spacing `0.75 delta`, then thinned to one sample per cell of
+/// diagonal `0.25 delta` (a mesh of many small triangles repeats its corners), so that every
+/// surface point is still within `delta` of a sample. Surface candidates are thinned to one
+/// per cell of side `delta`; a sample no candidate reaches gets its own sphere (radius
+/// `tolerance`), so every sample is covered.
 pub fn cover_surface(
     vertices: &[Vec3],
     tris: &[[u32; 3]],
@@ -101,12 +120,18 @@ pub fn cover_surface(
 ) -> Vec<Sphere> {
     let t = tolerance;
     let delta = 0.5 * t;
-    let samples = surface_samples(vertices, tris, delta);
+    let samples = one_per_cell(
+        surface_samples(vertices, tris, 0.75 * delta),
+        0.25 * delta / 3f64.sqrt(),
+    );
     if samples.is_empty() {
         return Vec::new();
     }
-    // candidates: every sample (radius t), and the interior grid points (radius -sd + t)
-    let mut cands: Vec<Candidate> = samples.iter().map(|p| (*p, t)).collect();
+    // candidates: samples thinned (radius t), and the interior grid points (radius -sd + t)
+    let mut cands: Vec<Candidate> = one_per_cell(samples.clone(), delta)
+        .into_iter()
+        .map(|p| (p, t))
+        .collect();
     let (mut lo, mut hi) = (samples[0], samples[0]);
     for p in &samples {
         lo = lo.inf(p);
@@ -153,9 +178,8 @@ pub fn cover_surface(
                 best = Some((c, gain));
             }
         }
-        // sample s's own candidate always reaches it (radius t, shrunk to t - delta > 0)
-        let c = best.map_or(s, |(c, _)| c);
-        let (cc, r) = cands[c];
+        // no candidate reaches it: its own sphere (radius t, shrunk to t - delta > 0)
+        let (cc, r) = best.map_or((samples[s], t), |(c, _)| cands[c]);
         sample_grid.within(&samples, &cc, r - delta, &mut inside);
         for &i in &inside {
             covered[i] = true;

@@ -119,7 +119,8 @@ pub fn sphere(center: &Vec3, radius: f64, c: Rgba) -> SpherePrimitive {
 
 /// The primitives of one link collision shape, added to `e` (in the link frame). Foxglove's
 /// cylinder runs along its local z, like URDF's, so the shape pose is used as it is; a capsule
-/// becomes a cylinder and two spheres.
+/// becomes a cylinder and two spheres; a mesh its triangle list (with its file in the
+/// entity's metadata).
 pub fn add_collision_shape(e: &mut SceneEntity, shape: &CollisionShape, c: Rgba) {
     match shape.kind {
         ShapeKind::Cylinder { radius, length } => {
@@ -140,6 +141,18 @@ pub fn add_collision_shape(e: &mut SceneEntity, shape: &CollisionShape, c: Rgba)
         ShapeKind::Sphere { radius } => {
             e.spheres
                 .push(sphere(&shape.x_ls.translation.vector, radius, c));
+        }
+        // the triangles themselves: a viewer cannot resolve the URDF's package:// URIs
+        ShapeKind::Mesh(ref m) => {
+            e.metadata
+                .push(kv(&format!("{}.mesh", shape.name), m.file.display().to_string()));
+            e.triangles.push(TriangleListPrimitive {
+                pose: pose(&shape.x_ls),
+                points: m.data.vertices.iter().map(point3).collect(),
+                color: color(c),
+                colors: Vec::new(),
+                indices: m.data.triangles.iter().flatten().copied().collect(),
+            });
         }
     }
 }

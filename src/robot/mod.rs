@@ -1,8 +1,10 @@
-//! The robot: its immutable model (from the URDF), kinematics and inverse kinematics.
+//! The robot: its immutable model (from the URDF, with its link meshes and SRDF), kinematics
+//! and inverse kinematics.
 
 pub mod dh;
 pub mod ik;
 pub mod kinematics;
+pub mod link_mesh;
 pub mod model;
 pub mod srdf;
 pub mod urdf;

@@ -33,6 +33,8 @@ pub enum ShapeKind {
         /// Radius (m).
         radius: f64,
     },
+    /// A triangle mesh in the shape frame, scaled (see [`crate::robot::link_mesh`]).
+    Mesh(std::sync::Arc<crate::robot::link_mesh::LinkMesh>),
 }
 
 /// The signed-permutation structure of a rotation, if it has one (entries within 1e-12 of
@@ -66,23 +68,37 @@ impl ShapeKind {
             ShapeKind::Capsule { radius, length } => 0.5 * length + radius,
             ShapeKind::Box { half_extents } => half_extents.norm(),
             ShapeKind::Sphere { radius } => radius,
+            ShapeKind::Mesh(ref m) => m.center.norm() + m.radius,
+        }
+    }
+
+    /// A sphere holding the shape: its centre in the shape frame and its radius (m).
+    pub fn bounding_sphere(&self) -> (Vec3, f64) {
+        match self {
+            ShapeKind::Mesh(m) => (m.center, m.radius),
+            _ => (Vec3::zeros(), self.bounding_radius()),
         }
     }
 
     /// The lateral thickness of the shape: the radius of a cylinder, capsule or sphere, the
-    /// second-largest half extent of a box (m). Used as the default joint thickness `r2`.
+    /// second-largest half extent of a box or of a mesh's bounding box (m). Used as the
+    /// default joint thickness `r2`.
     pub fn thickness(&self) -> f64 {
         match *self {
             ShapeKind::Cylinder { radius, .. }
             | ShapeKind::Capsule { radius, .. }
             | ShapeKind::Sphere { radius } => radius,
-            ShapeKind::Box { half_extents } => {
-                let mut h = [half_extents.x, half_extents.y, half_extents.z];
-                h.sort_by(f64::total_cmp);
-                h[1]
-            }
+            ShapeKind::Box { half_extents } => second_largest(&half_extents),
+            ShapeKind::Mesh(ref m) => second_largest(&(0.5 * (m.aabb.1 - m.aabb.0))),
         }
     }
+}
+
+/// The middle one of the three components of `h`.
+fn second_largest(h: &Vec3) -> f64 {
+    let mut h = [h.x, h.y, h.z];
+    h.sort_by(f64::total_cmp);
+    h[1]
 }
 
 /// One collision shape fixed to a link.

@@ -7,6 +7,7 @@
 
 use crate::error::{Error, Result};
 use crate::math::{DOF, Iso3, Vec3, iso_from_xyz_rpy};
+use crate::robot::link_mesh;
 use crate::robot::model::{
     CollisionShape, Inertial, Joint, Link, LinkJoint, RobotModel, ShapeKind,
 };
@@ -22,8 +23,14 @@ pub const ROCR6_URDF: &str = include_str!("../../assets/rocr6.urdf");
 /// Load a URDF file. The default path ([`DEFAULT_URDF`]) resolves to the embedded copy
 /// when the file is not found relative to the working directory.
 pub fn load(path: &Path) -> Result<RobotModel> {
+    load_with(path, &[])
+}
+
+/// [`load`], with `packages`: directories searched first for `package://` mesh URIs (see
+/// [`crate::robot::link_mesh::resolve`]).
+pub fn load_with(path: &Path, packages: &[PathBuf]) -> Result<RobotModel> {
     match crate::input::read_to_string(path, crate::input::InputKind::Text) {
-        Ok(text) => from_str(&text, path),
+        Ok(text) => from_str_with(&text, path, packages),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound && path == Path::new(DEFAULT_URDF) => {
             from_str(ROCR6_URDF, path)
         }
@@ -31,12 +38,18 @@ pub fn load(path: &Path) -> Result<RobotModel> {
     }
 }
 
-/// Build a model from URDF text; `path` is used in error messages.
+/// Build a model from URDF text; `path` is used in error messages and anchors relative mesh
+/// paths.
 pub fn from_str(text: &str, path: &Path) -> Result<RobotModel> {
+    from_str_with(text, path, &[])
+}
+
+/// [`from_str`], with the `packages` of [`load_with`].
+pub fn from_str_with(text: &str, path: &Path, packages: &[PathBuf]) -> Result<RobotModel> {
     precheck_xml(text, path)?;
     let robot = urdf_rs::read_from_string(text)
         .map_err(|e| Error::file(path, format!("invalid URDF: {e}")))?;
-    build(&robot, text, path)
+    build(&robot, text, path, packages)
 }
 
 fn attr_f64(node: roxmltree::Node, name: &str, path: &Path, key: &str) -> Result<Option<f64>> {
@@ -131,7 +144,20 @@ fn precheck_xml(text: &str, path: &Path) -> Result<()> {
     Ok(())
 }
 
-fn shape_from_geometry(g: &urdf_rs::Geometry, path: &Path, key: &str) -> Result<ShapeKind> {
+/// Where `path`'s relative mesh paths start: its directory.
+fn urdf_dir(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+fn shape_from_geometry(
+    g: &urdf_rs::Geometry,
+    path: &Path,
+    key: &str,
+    packages: &[PathBuf],
+) -> Result<ShapeKind> {
     let positive = |v: f64, what: &str| -> Result<f64> {
         if v.is_finite() && v > 0.0 {
             Ok(v)
@@ -162,14 +188,16 @@ fn shape_from_geometry(g: &urdf_rs::Geometry, path: &Path, key: &str) -> Result<
                 positive(size[2], "size")? * 0.5,
             ),
         },
-        urdf_rs::Geometry::Mesh { filename, .. } => {
-            return Err(Error::input(
-                path,
-                key,
-                format!(
-                    "mesh collision geometry ({filename}) is not supported for robot links; use cylinder, box, sphere or capsule"
-                ),
-            ));
+        urdf_rs::Geometry::Mesh { filename, scale } => {
+            let mkey = format!("{key}.geometry.mesh");
+            let file = link_mesh::resolve(filename, &urdf_dir(path), packages)
+                .map_err(|e| Error::input(path, format!("{mkey}.filename"), e))?;
+            let scale = scale.as_ref().map_or(Vec3::repeat(1.0), |s| Vec3::from(s.0));
+            let m = link_mesh::LinkMesh::load(filename, &file, scale).map_err(|e| {
+                let field = if e.starts_with("scale") { "scale" } else { "filename" };
+                Error::input(path, format!("{mkey}.{field}"), e)
+            })?;
+            ShapeKind::Mesh(m)
         }
     })
 }
@@ -186,7 +214,12 @@ fn pose(p: &urdf_rs::Pose, path: &Path, key: &str) -> Result<Iso3> {
     Ok(iso_from_xyz_rpy(xyz, rpy))
 }
 
-fn build(robot: &urdf_rs::Robot, text: &str, path: &Path) -> Result<RobotModel> {
+fn build(
+    robot: &urdf_rs::Robot,
+    text: &str,
+    path: &Path,
+    packages: &[PathBuf],
+) -> Result<RobotModel> {
     // Link table and parent relation.
     let mut by_name: HashMap<&str, usize> = HashMap::new();
     for (i, l) in robot.links.iter().enumerate() {
@@ -288,7 +321,7 @@ fn build(robot: &urdf_rs::Robot, text: &str, path: &Path) -> Result<RobotModel> 
                     .name
                     .clone()
                     .unwrap_or_else(|| format!("{}#{ci}", ul.name)),
-                kind: shape_from_geometry(&c.geometry, path, &ckey)?,
+                kind: shape_from_geometry(&c.geometry, path, &ckey, packages)?,
                 x_ls: pose(&c.origin, path, &ckey)?,
             });
         }

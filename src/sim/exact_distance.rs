@@ -420,7 +420,7 @@ impl Solid {
         match kind {
             ShapeKind::Capsule { .. } | ShapeKind::Sphere { .. } => Solid::Rounded,
             ShapeKind::Cylinder { .. } => Solid::Cylinder,
-            ShapeKind::Box { .. } => Solid::Other,
+            ShapeKind::Box { .. } | ShapeKind::Mesh(_) => Solid::Other,
         }
     }
 }

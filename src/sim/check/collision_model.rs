@@ -74,9 +74,9 @@ impl RobotCollisionModel {
         for (li, link) in robot.links.iter().enumerate() {
             for c in &link.collision {
                 let (shape, x_ls) = link_shape_to_parry(&c.kind, &c.x_ls);
-                let bound_center = c.x_ls.translation.vector;
+                let (centre, bound_radius) = c.kind.bounding_sphere();
+                let bound_center = (c.x_ls * nalgebra::Point3::from(centre)).coords;
                 let capsule = bounding_capsule(&c.kind, &c.x_ls);
-                let bound_radius = c.kind.bounding_radius();
                 let mut reach = [0.0; DOF];
                 for (j, r) in reach.iter_mut().enumerate().take(link.num_ancestor_joints) {
                     // Walk from the link up to joint j's child link, summing offsets.
@@ -206,7 +206,7 @@ pub(super) fn revolves_about(kind: &ShapeKind, x: &Iso3, kin: &KinematicsData, j
         ShapeKind::Cylinder { .. } | ShapeKind::Capsule { .. } => {
             centre_on_axis && (x.rotation * Vec3::z()).cross(&axis).norm() <= EPS
         }
-        ShapeKind::Box { .. } => false,
+        ShapeKind::Box { .. } | ShapeKind::Mesh(_) => false,
     }
 }
 
@@ -224,6 +224,11 @@ pub fn bounding_capsule(kind: &ShapeKind, x: &Iso3) -> ([Vec3; 2], f64) {
         ),
         ShapeKind::Sphere { radius } => ([at(Vec3::zeros()), at(Vec3::zeros())], radius),
         ShapeKind::Box { half_extents: h } => box_capsule(&h, x),
+        ShapeKind::Mesh(ref m) => {
+            // the capsule of the mesh's bounding box
+            let c = 0.5 * (m.aabb.0 + m.aabb.1);
+            box_capsule(&(0.5 * (m.aabb.1 - m.aabb.0)), &(x * Iso3::translation(c.x, c.y, c.z)))
+        }
     }
 }
 
@@ -241,10 +246,20 @@ pub fn lowest_z(kind: &ShapeKind, x: &Iso3) -> f64 {
         ShapeKind::Box { half_extents: h } => {
             c - (0..3).map(|i| h[i] * m[(2, i)].abs()).sum::<f64>()
         }
+        // the lowest vertex of the convex hull (the mesh's lowest point)
+        ShapeKind::Mesh(ref mesh) => {
+            let lowest = mesh
+                .hull
+                .iter()
+                .map(|v| m[(2, 0)] * v.x + m[(2, 1)] * v.y + m[(2, 2)] * v.z)
+                .fold(f64::INFINITY, f64::min);
+            c + lowest
+        }
     }
 }
 
-/// A capsule (segment and radius) inside a primitive placed at `x` (URDF conventions).
+/// A capsule (segment and radius) inside a primitive placed at `x` (URDF conventions); for a
+/// mesh, a point of it (a vertex, radius 0): what upper bounds on distances need.
 pub fn inner_capsule(kind: &ShapeKind, x: &Iso3) -> ([Vec3; 2], f64) {
     let at = |v: Vec3| (x * nalgebra::Point3::from(v)).coords;
     let along = |axis: Vec3, half: f64, r: f64| {
@@ -271,6 +286,10 @@ pub fn inner_capsule(kind: &ShapeKind, x: &Iso3) -> ([Vec3; 2], f64) {
             let mut axis = Vec3::zeros();
             axis[i] = 1.0;
             along(axis, h[i], r)
+        }
+        ShapeKind::Mesh(ref m) => {
+            let v = m.data.vertices.first().copied().unwrap_or(m.center);
+            ([at(v), at(v)], 0.0)
         }
     }
 }

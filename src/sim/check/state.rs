@@ -8,6 +8,7 @@ use super::collision_model::lowest_z;
 use crate::math::{DOF, Iso3, Joints, Vec3, to_glam};
 use crate::robot::KinematicsData;
 use crate::robot::kinematics::forward_kinematics;
+use crate::robot::model::ShapeKind;
 use crate::sim::exact_distance::{
     AxisCylinder, Solid, cylinder_box_distance, cylinder_pair_distance, inside_closed_mesh,
     mesh_distance, segment_segment_distance,
@@ -214,6 +215,9 @@ impl ExactChecker {
             Other::Floor => return g.low[a].max(0.0),
             Other::Shape(b) => (&self.robot.shapes[b].shape, g.x[b], false),
         };
+        if let ShapeKind::Mesh(m) = &sa.kind.0 {
+            return self.mesh_link_distance(g, a, m, other, sb, &xb, may_be_inside);
+        }
         let Some(tri) = sb.as_trimesh() else {
             // closed forms for a cylinder against a ball, a box and another cylinder's side
             if let Some(ca) = self.cylinder(g, a) {
@@ -282,6 +286,59 @@ impl ExactChecker {
             } else {
                 distance(f64::INFINITY)
             });
+        }
+        d
+    }
+
+    /// [`Self::exact`] for a mesh link `a` (its mesh `m`) against `sb` at `xb`: parry's
+    /// distance between the triangles and the other shape (a BVH walk), then the inside
+    /// tests that a surface distance cannot make: the link inside a closed obstacle mesh
+    /// (`may_be_inside`: its centre is in the obstacle's bounds), or an obstacle inside the
+    /// link's closed mesh. Self pairs have no inside test (a link cannot reach the inside of
+    /// another without crossing its surface first, which the continuous check sees).
+    #[allow(clippy::too_many_arguments)]
+    fn mesh_link_distance(
+        &self,
+        g: &StateGeom,
+        a: usize,
+        m: &crate::robot::link_mesh::LinkMesh,
+        other: Other,
+        sb: &parry3d_f64::shape::SharedShape,
+        xb: &Iso3,
+        may_be_inside: bool,
+    ) -> f64 {
+        let sa = &self.robot.shapes[a];
+        let d = crate::scene::shape_distance(&sa.shape, &g.x[a], sb, xb);
+        let Other::Obstacle(o) = other else {
+            return d;
+        };
+        if d <= 0.0 {
+            return d;
+        }
+        let local = |x: &Iso3, p: &Vec3| to_glam(&(x.inverse() * nalgebra::Point3::from(*p)).coords);
+        // the link inside a closed obstacle mesh: one of its vertices is
+        if may_be_inside
+            && let (Some(tri), Some(v)) = (sb.as_trimesh(), m.data.vertices.first())
+        {
+            let v_world = (g.x[a] * nalgebra::Point3::from(*v)).coords;
+            if inside_closed_mesh(tri, local(xb, &v_world)) {
+                return -d;
+            }
+        }
+        // an obstacle inside the link's closed mesh: its centre is (for a mesh, a vertex)
+        let ob = &self.obstacles[o];
+        if m.closed && ob.bound_radius <= m.radius {
+            let point = match sb.as_trimesh() {
+                Some(t) => t.vertices().first().map(|v| {
+                    (xb * nalgebra::Point3::new(v.x, v.y, v.z)).coords
+                }),
+                None => Some(xb.translation.vector),
+            };
+            if let (Some(p), Some(tri)) = (point, sa.shape.as_trimesh())
+                && inside_closed_mesh(tri, local(&g.x[a], &p))
+            {
+                return -d;
+            }
         }
         d
     }
