@@ -2,7 +2,8 @@
 //! and printing; each returns an [`Exit`] (or an error) that `main` maps to the exit code
 //! (0 ok, 1 runtime failure, 2 bad input or usage, 130 interrupted).
 //!
-//! The subcommand files import only this file's shared helpers, never each other.
+//! The subcommand files import this file's shared helpers; `suite` also reuses `study`'s
+//! shard and MCAP flags.
 
 pub mod inspect;
 pub mod merge;
@@ -10,6 +11,7 @@ pub mod plan;
 pub mod reproduce;
 pub mod robot;
 pub mod study;
+pub mod suite;
 
 use apf_arm::error::{Error, Result};
 use apf_arm::math::{DOF, Joints};
@@ -22,6 +24,11 @@ use clap::{Parser, Subcommand};
 #[derive(Debug, Parser)]
 #[command(name = "apf-arm", version, about, long_about = None, propagate_version = true)]
 pub struct Cli {
+    /// Directories searched for the URDF's `package://` mesh URIs after a scenario's own
+    /// `packages` (each a package directory or a directory holding packages; repeat the flag
+    /// or separate with `:`).
+    #[arg(long, global = true, value_delimiter = ':', value_name = "DIR")]
+    pub package_path: Vec<std::path::PathBuf>,
     /// What to do.
     #[command(subcommand)]
     pub command: Command,
@@ -44,6 +51,9 @@ pub enum Command {
     Study(study::StudyArgs),
     /// Combine the shards of a study into what an unsharded run writes.
     Merge(merge::MergeArgs),
+    /// Fixed problems (one scenario file each, sets = sub-directories, e.g. an imported
+    /// MotionBenchMaker set): every planner on each, executed and checked, summarized.
+    Suite(suite::SuiteArgs),
 }
 
 /// How a command ended, when it did not fail with an [`Error`].
@@ -94,6 +104,7 @@ pub fn usage(msg: impl Into<String>) -> Error {
 
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> Result<Exit> {
+    apf_arm::robot::link_mesh::set_package_path(cli.package_path);
     match cli.command {
         Command::Robot(c) => robot::run(c),
         Command::Inspect(a) => inspect::run(a),
@@ -101,6 +112,7 @@ pub fn run(cli: Cli) -> Result<Exit> {
         Command::Reproduce(a) => reproduce::run(a),
         Command::Study(a) => study::run(a),
         Command::Merge(a) => merge::run(a),
+        Command::Suite(a) => suite::run(a),
     }
 }
 

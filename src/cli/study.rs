@@ -83,7 +83,7 @@ impl From<McapMode> for trial::McapMode {
 }
 
 /// Parse `K/N`.
-fn parse_shard(s: &str) -> Result<(u64, u64)> {
+pub fn parse_shard(s: &str) -> Result<(u64, u64)> {
     let bad = || {
         usage(format!(
             "--shard {s}: expected K/N with 1 <= K <= N, e.g. 2/8"

@@ -253,6 +253,10 @@ pub struct ScenarioFile {
     /// SRDF path: its `disable_collisions` pairs are the self pairs not checked (default:
     /// a sampled list of the pairs never in contact).
     pub srdf: Option<PathBuf>,
+    /// Directories searched first for the URDF's `package://` mesh URIs (relative to this
+    /// file): each a package directory or a directory holding packages.
+    #[serde(default)]
+    pub packages: Vec<PathBuf>,
     /// Start.
     pub start: EndpointSpec,
     /// Goal.

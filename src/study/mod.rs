@@ -9,7 +9,10 @@
 //!   comparisons;
 //! - [`export`]: `trials.jsonl`, `trials.csv`, `summary.json`, `study.log` (OMPL's
 //!   benchmark log, [`ompl_log`]);
-//! - [`merge`]: the shards of a study into what one run writes.
+//! - [`merge`]: the shards of a study into what one run writes;
+//! - [`suite`]: fixed problems (one scenario file each, in sets), every planner on each, on
+//!   the same pool, journal and outputs as a study (a study is a suite whose problems are
+//!   sampled).
 
 pub mod export;
 pub mod journal;
@@ -17,5 +20,6 @@ pub mod merge;
 pub mod ompl_log;
 pub mod replay;
 pub mod runner;
+pub mod suite;
 pub mod summary;
 pub mod trial;

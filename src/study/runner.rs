@@ -371,58 +371,25 @@ pub fn run(
     if let Some(d) = &mcap_dir {
         ensure_dir(d)?;
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| Error::Internal(format!("thread pool: {e}")))?;
-    let cancel = &options.cancel;
-    // Stops the workers when the journal fails, without cancelling the caller's token.
-    let failed = AtomicBool::new(false);
     let t0 = Instant::now();
-    let mut records = finished.records;
-    let mut ran = 0usize;
-    let mut journal_err: Option<Error> = None;
-    let (tx, rx) = std::sync::mpsc::channel::<Message>();
-    std::thread::scope(|s| {
-        let (ctx, todo, failed) = (&ctx, &todo, &failed);
-        let mcap_dir = mcap_dir.as_deref();
-        s.spawn(move || {
-            pool.install(|| {
-                todo.par_iter().for_each_with(tx, |tx, &i| {
-                    if cancel.is_cancelled() || failed.load(Ordering::SeqCst) {
-                        return;
-                    }
-                    let run = ctx.run_trial_keeping(i, settings.mcap);
-                    if let Some(dir) = mcap_dir {
-                        for w in write_logs(ctx, dir, &run) {
-                            let _ = tx.send(Message::Warning(w));
-                        }
-                    }
-                    let _ = tx.send(Message::Trial(Box::new(run)));
-                });
-            });
-        });
-        for msg in rx {
-            match msg {
-                Message::Warning(w) => observer.warning(&w),
-                Message::Trial(run) => {
-                    if let Some(j) = journal.as_mut()
-                        && journal_err.is_none()
-                        && let Err(e) = j.append(&run.records)
-                    {
-                        journal_err = Some(e);
-                        failed.store(true, Ordering::SeqCst);
-                    }
-                    ran += 1;
-                    observer.trial_finished(&run);
-                    records.extend(run.records);
-                }
-            }
-        }
-    });
-    if let Some(e) = journal_err {
-        return Err(e);
-    }
+    let work = |i: u64| {
+        let run = ctx.run_trial_keeping(i, settings.mcap);
+        let warnings = match mcap_dir.as_deref() {
+            Some(dir) => write_logs(&ctx, dir, &run),
+            None => Vec::new(),
+        };
+        (run, warnings)
+    };
+    let (ran, mut records) = run_pool(
+        threads,
+        &todo,
+        &options.cancel,
+        journal.as_mut(),
+        observer,
+        finished.records,
+        work,
+    )?;
+    let cancel = &options.cancel;
     let wall = t0.elapsed().as_secs_f64();
     if cancel.is_cancelled() && records.len() < all.len() * per_trial {
         return Ok(StudyOutput::Interrupted {
@@ -451,9 +418,72 @@ pub fn run(
     })
 }
 
+/// Run `work` on each of `todo` on a pool of `threads`, in any order, until done or
+/// cancelled: each result's records go to the journal (when there is one) and then to
+/// `observer`, its warnings to `observer`, on the calling thread. Returns how many items ran
+/// and `records` (those finished before) followed by the new ones, in the order they
+/// finished. What a study and a suite share.
+pub(crate) fn run_pool(
+    threads: usize,
+    todo: &[u64],
+    cancel: &CancelToken,
+    mut journal: Option<&mut Journal>,
+    observer: &mut impl Observer,
+    mut records: Vec<TrialRecord>,
+    work: impl Fn(u64) -> (TrialRun, Vec<String>) + Sync,
+) -> Result<(usize, Vec<TrialRecord>)> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Error::Internal(format!("thread pool: {e}")))?;
+    // Stops the workers when the journal fails, without cancelling the caller's token.
+    let failed = AtomicBool::new(false);
+    let mut ran = 0usize;
+    let mut journal_err: Option<Error> = None;
+    let (tx, rx) = std::sync::mpsc::channel::<Message>();
+    std::thread::scope(|s| {
+        let (work, failed) = (&work, &failed);
+        s.spawn(move || {
+            pool.install(|| {
+                todo.par_iter().for_each_with(tx, |tx, &i| {
+                    if cancel.is_cancelled() || failed.load(Ordering::SeqCst) {
+                        return;
+                    }
+                    let (run, warnings) = work(i);
+                    for w in warnings {
+                        let _ = tx.send(Message::Warning(w));
+                    }
+                    let _ = tx.send(Message::Trial(Box::new(run)));
+                });
+            });
+        });
+        for msg in rx {
+            match msg {
+                Message::Warning(w) => observer.warning(&w),
+                Message::Trial(run) => {
+                    if let Some(j) = journal.as_deref_mut()
+                        && journal_err.is_none()
+                        && let Err(e) = j.append(&run.records)
+                    {
+                        journal_err = Some(e);
+                        failed.store(true, Ordering::SeqCst);
+                    }
+                    ran += 1;
+                    observer.trial_finished(&run);
+                    records.extend(run.records);
+                }
+            }
+        }
+    });
+    match journal_err {
+        Some(e) => Err(e),
+        None => Ok((ran, records)),
+    }
+}
+
 /// Write `DIR/trial-<index>-<planner>.mcap` for each run the trial kept; what could not be
 /// written comes back as warnings.
-fn write_logs(ctx: &StudyContext, dir: &Path, run: &TrialRun) -> Vec<String> {
+pub(crate) fn write_logs(ctx: &StudyContext, dir: &Path, run: &TrialRun) -> Vec<String> {
     let mut warnings = Vec::new();
     let mut scenario: Option<Scenario> = None;
     for r in run.runs.iter().flatten() {

@@ -112,8 +112,11 @@ impl Outcome {
 /// Lengths in metres, angles in radians, times in seconds. `None` where not applicable.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrialRecord {
-    /// Trial index.
+    /// Trial index (in a suite: the problem's index in the suite).
     pub trial: u64,
+    /// In a suite: the problem, `<set>/<name>` (none in a study).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub problem: Option<String>,
     /// Planner name.
     pub planner: String,
     /// How it ended.
@@ -377,6 +380,7 @@ impl StudyContext {
         }
         let base = |planner: &str| TrialRecord {
             trial: index,
+            problem: None,
             planner: planner.to_string(),
             outcome: Outcome::Invalid,
             status: "invalid".into(),

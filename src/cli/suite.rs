@@ -1,0 +1,196 @@
+//! `apf-arm suite DIR ...`: every scenario under DIR (sets = sub-directories) with every
+//! planner, executed and checked; `--resume D` finishes an interrupted one. The suite itself is
+//! [`apf_arm::study::suite::run`]; this file parses, shows progress, handles Ctrl-C and prints.
+
+use super::study::McapMode;
+use super::{Exit, planner_flag, print_json, usage};
+use apf_arm::error::Result;
+use apf_arm::study::runner::{CancelToken, Observer, RunOptions, Start};
+use apf_arm::study::suite::{SuiteObserver, SuiteOutput, SuiteSettings, discover, run as run_suite};
+use apf_arm::study::summary::table;
+use apf_arm::study::trial::TrialRun;
+use clap::Args;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+/// `suite`.
+#[derive(Debug, Args)]
+pub struct SuiteArgs {
+    /// The suite directory: one scenario file per problem, in sets (its sub-directories), e.g.
+    /// what `apf-arm import mbm` writes. Not needed with --resume.
+    #[arg(required_unless_present = "resume")]
+    pub dir: Option<PathBuf>,
+    /// Planners to run on every problem, comma-separated (built-in names or the scenarios'
+    /// [planners.NAME]).
+    #[arg(long, value_delimiter = ',', default_value = "improved-apf,rrt-connect")]
+    pub planners: Vec<String>,
+    /// Execute kinematically (the trajectory itself, no dynamics) instead of in physics.
+    #[arg(long)]
+    pub kinematic: bool,
+    /// Seed of the planners' random streams.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Worker threads (default: every CPU; at most 4096). Results do not depend on it.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=4096))]
+    pub threads: Option<u64>,
+    /// Run only shard K of N (problems i with i mod N = K - 1), e.g. 2/8.
+    #[arg(long)]
+    pub shard: Option<String>,
+    /// Time budget of every plan, s (a plan still running then ends as `timeout`).
+    #[arg(long, value_name = "SECONDS")]
+    pub plan_time_limit: Option<f64>,
+    /// Output directory: suite.json, trials.jsonl/.csv, summary.json, study.log (all
+    /// problems) and sets/<set>/ (the same per set), mcap/.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// MCAP logs under OUT/mcap/: none, failures, all.
+    #[arg(long, value_enum, default_value_t = McapMode::None)]
+    pub mcap: McapMode,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Print the overall summary.json on stdout instead of the tables.
+    #[arg(long)]
+    pub json: bool,
+    /// Continue the interrupted suite whose output directory is DIR.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["dir", "out", "shard", "seed", "planners", "kinematic", "plan_time_limit"])]
+    pub resume: Option<PathBuf>,
+}
+
+struct Progress {
+    bar: indicatif::ProgressBar,
+    resume: Option<PathBuf>,
+}
+
+impl Observer for Progress {
+    fn started(&mut self, s: &Start) {
+        if let Some(dir) = &self.resume {
+            eprintln!(
+                "resuming {}: {} of {} problems already finished, {} to run",
+                dir.display(),
+                s.finished_before,
+                s.finished_before + s.to_run,
+                s.to_run
+            );
+        }
+        self.bar.set_length(s.to_run as u64);
+        self.bar.set_position(0);
+        self.bar.set_message("");
+    }
+
+    fn trial_finished(&mut self, _run: &TrialRun) {
+        self.bar.inc(1);
+    }
+
+    fn warning(&mut self, message: &str) {
+        self.bar.suspend(|| eprintln!("warning: {message}"));
+    }
+}
+
+impl SuiteObserver for Progress {
+    fn loaded(&mut self, n: usize) {
+        self.bar.suspend(|| eprintln!("loaded {n} problem(s)"));
+    }
+}
+
+/// Run `suite`.
+pub fn run(a: SuiteArgs) -> Result<Exit> {
+    let (settings, out) = match &a.resume {
+        Some(dir) => (SuiteSettings::read(dir)?, Some(dir.clone())),
+        None => {
+            let dir = a.dir.clone().ok_or_else(|| usage("a suite directory is needed"))?;
+            let shard = a.shard.as_deref().map(super::study::parse_shard).transpose()?;
+            if let Some(t) = a.plan_time_limit
+                && !(t.is_finite() && t > 0.0 && t <= 1e6)
+            {
+                return Err(usage(format!(
+                    "--plan-time-limit {t}: expected seconds > 0 and at most 1e6"
+                )));
+            }
+            let problems = discover(&dir)?;
+            (
+                SuiteSettings {
+                    dir,
+                    problems,
+                    seed: a.seed,
+                    planners: a.planners.clone(),
+                    kinematic: a.kinematic,
+                    shard,
+                    mcap: a.mcap.into(),
+                    plan_time_limit_s: a.plan_time_limit,
+                },
+                a.out.clone(),
+            )
+        }
+    };
+    if settings.mcap != apf_arm::study::trial::McapMode::None && out.is_none() {
+        return Err(usage("--mcap needs --out DIR"));
+    }
+    let cancel = CancelToken::new();
+    let on_interrupt = cancel.clone();
+    let _ = ctrlc::set_handler(move || {
+        if on_interrupt.is_cancelled() {
+            std::process::exit(130);
+        }
+        on_interrupt.cancel();
+        eprintln!("\ninterrupted: finishing the problems in progress (Ctrl-C again to quit at once)");
+    });
+    let bar = if a.quiet || !std::io::stderr().is_terminal() {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let b = indicatif::ProgressBar::new(0);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {pos}/{len} problems  {per_sec}  ETA {eta}  {msg}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b.set_message("loading the scenarios");
+        b
+    };
+    let options = RunOptions {
+        threads: a.threads.map_or(0, |t| t as usize),
+        out: out.clone(),
+        resume: a.resume.is_some(),
+        cancel,
+    };
+    let mut progress = Progress {
+        bar,
+        resume: a.resume.clone(),
+    };
+    let output = run_suite(&settings, &options, &mut progress);
+    progress.bar.finish_and_clear();
+    let (overall, sets) = match output.map_err(|e| planner_flag("--planners", e))? {
+        SuiteOutput::Interrupted { finished, total } => {
+            match &out {
+                Some(dir) => eprintln!(
+                    "stopped after {finished} of {total} problems; finish with: apf-arm suite --resume {}",
+                    dir.display()
+                ),
+                None => eprintln!(
+                    "stopped after {finished} of {total} problems (no --out: nothing kept)"
+                ),
+            }
+            return Ok(Exit::Interrupted);
+        }
+        SuiteOutput::Finished { overall, sets } => (overall, sets),
+    };
+    if a.json {
+        print_json(&serde_json::to_value(&overall)?)?;
+    } else {
+        for (name, s) in &sets {
+            println!("== set {name}");
+            print!("{}", table(s));
+            println!();
+        }
+        println!("== all {} problems", settings.problems.len());
+        print!("{}", table(&overall));
+        if let Some(dir) = &out {
+            println!(
+                "wrote {}/{{suite.json, trials.jsonl, trials.csv, summary.json, study.log}} and sets/<set>/",
+                dir.display()
+            );
+        }
+    }
+    Ok(Exit::Ok)
+}

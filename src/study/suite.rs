@@ -1,0 +1,358 @@
+//! A suite: fixed problems, one scenario file each, in sets (the sub-directories of the suite
+//! directory; files directly in it form a set named after the directory), every planner on
+//! each problem, executed and checked as a study's trials are ([`StudyContext::run_sampled`]
+//! on the scenario's own start, goal and obstacles), on the same thread pool, journal and
+//! outputs as a study ([`super::runner::run_pool`], [`super::export::write_all`]).
+//!
+//! Problem `i` of the suite (in the sorted order of [`discover`]) is trial `i` of its records,
+//! with `problem = "<set>/<name>"`; a problem whose start or goal collides in the true
+//! geometry is `invalid`, counted apart. The suite directory gets `suite.json` (its settings),
+//! the journal while it runs, and what a study writes (`trials.jsonl`, `trials.csv`,
+//! `summary.json`, `study.log`) for all problems, and the same per set under `sets/<set>/`.
+//! Results do not depend on the thread count: each problem's planners draw from
+//! `(seed, i, planner)`.
+
+use crate::error::{Error, Result};
+use crate::output::ensure_dir;
+use crate::study::export::{sort_records, write_all};
+use crate::study::journal::{Journal, finished_trials};
+use crate::study::runner::{
+    Observer, RunOptions, Start, StudySettings, context, meta, now_utc, run_pool,
+    shard_indices, write_logs,
+};
+use crate::study::summary::{StudySummary, Timing, host, summarize};
+use crate::study::trial::{McapMode, StudyContext, TrialRecord};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// One problem of a suite.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SuiteProblem {
+    /// Its set (the sub-directory's name).
+    pub set: String,
+    /// Its name (the file name without `.toml`).
+    pub name: String,
+    /// The scenario file.
+    pub path: PathBuf,
+}
+
+impl SuiteProblem {
+    /// `<set>/<name>`.
+    pub fn id(&self) -> String {
+        format!("{}/{}", self.set, self.name)
+    }
+}
+
+/// The scenario files of the suite in `dir`: `dir/<set>/*.toml` for every sub-directory
+/// (`dir/*.toml` form a set named after `dir`), sorted by set, then name. Sub-directories
+/// without scenario files (e.g. the outputs' `sets/`) are skipped; so is `index.json` and
+/// every other non-TOML file.
+///
+/// # Errors
+/// When `dir` cannot be read, or holds no scenario file.
+pub fn discover(dir: &Path) -> Result<Vec<SuiteProblem>> {
+    let read = |d: &Path| -> Result<Vec<PathBuf>> {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(d)
+            .map_err(|e| Error::file(d, format!("cannot read the suite directory: {e}")))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .collect();
+        v.sort();
+        Ok(v)
+    };
+    let toml = |p: &PathBuf| p.is_file() && p.extension().is_some_and(|e| e == "toml");
+    let stem = |p: &Path| {
+        p.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
+    let mut out = Vec::new();
+    let entries = read(dir)?;
+    let top = std::path::absolute(dir)
+        .ok()
+        .and_then(|d| d.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .unwrap_or_else(|| "suite".into());
+    for p in entries.iter().filter(|p| toml(p)) {
+        out.push(SuiteProblem {
+            set: top.clone(),
+            name: stem(p),
+            path: p.clone(),
+        });
+    }
+    for d in entries.iter().filter(|p| p.is_dir()) {
+        for p in read(d)?.iter().filter(|p| toml(p)) {
+            out.push(SuiteProblem {
+                set: stem(d),
+                name: stem(p),
+                path: p.clone(),
+            });
+        }
+    }
+    if out.is_empty() {
+        return Err(Error::file(
+            dir,
+            "no scenario files (*.toml) in it or in its sub-directories",
+        ));
+    }
+    Ok(out)
+}
+
+/// The settings that define a suite, stored in `DIR/suite.json` so that it can be resumed.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct SuiteSettings {
+    /// The suite directory (as given).
+    pub dir: PathBuf,
+    /// Its problems, in order (what `trial` indexes).
+    pub problems: Vec<SuiteProblem>,
+    /// Seed of the planners' random streams.
+    pub seed: u64,
+    /// Planners.
+    pub planners: Vec<String>,
+    /// Kinematic execution.
+    pub kinematic: bool,
+    /// Shard `(k, n)`, 1-based k: problems `i` with `i mod n = k - 1`.
+    pub shard: Option<(u64, u64)>,
+    /// Which runs get an MCAP log.
+    pub mcap: McapMode,
+    /// Time budget of every plan, s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plan_time_limit_s: Option<f64>,
+}
+
+/// The settings file's name in a suite's output directory.
+pub const SETTINGS_FILE: &str = "suite.json";
+
+impl SuiteSettings {
+    /// Read a suite output directory's settings.
+    pub fn read(dir: &Path) -> Result<SuiteSettings> {
+        let p = dir.join(SETTINGS_FILE);
+        let text =
+            crate::input::read_to_string(&p, crate::input::InputKind::Text).map_err(|e| {
+                Error::file(&p, format!("cannot read (is this a suite directory?): {e}"))
+            })?;
+        serde_json::from_str(&text)
+            .map_err(|e| Error::file(&p, format!("not a suite settings file: {e}")))
+    }
+
+    fn write(&self, dir: &Path) -> Result<()> {
+        let text = serde_json::to_string_pretty(self)?;
+        crate::output::write_atomic(&dir.join(SETTINGS_FILE), (text + "\n").as_bytes())
+    }
+
+    /// The study settings of problem `i`: one trial of its scenario.
+    fn problem_settings(&self, i: usize) -> Result<StudySettings> {
+        let mut s = StudySettings::new(
+            self.problems[i].path.clone(),
+            1,
+            self.seed,
+            self.planners.clone(),
+            self.kinematic,
+            None,
+            self.mcap,
+        )?;
+        s.plan_time_limit_s = self.plan_time_limit_s;
+        Ok(s)
+    }
+}
+
+/// How a suite ended.
+#[derive(Debug, Clone)]
+pub enum SuiteOutput {
+    /// Every problem ran.
+    Finished {
+        /// All problems together.
+        overall: Box<StudySummary>,
+        /// Per set, in set order.
+        sets: Vec<(String, StudySummary)>,
+    },
+    /// Cancelled; what finished is in the journal (with an output directory).
+    Interrupted {
+        /// Problems finished (before and now).
+        finished: usize,
+        /// Problems of the suite (or shard).
+        total: usize,
+    },
+}
+
+/// Observers are told of each loaded problem too.
+pub trait SuiteObserver: Observer {
+    /// The problems' scenarios are loaded (`n` of them).
+    fn loaded(&mut self, _n: usize) {}
+}
+
+impl SuiteObserver for () {}
+
+/// Run the suite `settings` with `options` (`out`: the output directory, `resume`: continue
+/// the suite there).
+///
+/// # Errors
+/// A problem's scenario that does not load (its file and field named), an unknown planner,
+/// outputs that cannot be written.
+pub fn run(
+    settings: &SuiteSettings,
+    options: &RunOptions,
+    observer: &mut impl SuiteObserver,
+) -> Result<SuiteOutput> {
+    let out = options.out.as_deref();
+    if settings.mcap != McapMode::None && out.is_none() {
+        return Err(Error::InvalidArgument(
+            "MCAP logs need an output directory".into(),
+        ));
+    }
+    let threads = match options.threads {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        t => t,
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Error::Internal(format!("thread pool: {e}")))?;
+    let all = shard_indices(settings.problems.len() as u64, settings.shard);
+    // every problem's scenario is loaded (and checked) before any runs
+    let contexts: Vec<(u64, StudyContext)> = pool.install(|| {
+        all.par_iter()
+            .map(|&i| {
+                let s = settings.problem_settings(i as usize)?;
+                Ok((i, context(&s)?))
+            })
+            .collect::<Result<Vec<_>>>()
+    })?;
+    observer.loaded(contexts.len());
+    let per = settings.planners.len();
+    let mut finished = Default::default();
+    if let Some(dir) = out {
+        ensure_dir(dir)?;
+        if options.resume {
+            finished = finished_trials(dir, per)?;
+        } else {
+            settings.write(dir)?;
+        }
+    }
+    let todo: Vec<u64> = all
+        .iter()
+        .copied()
+        .filter(|i| !finished.trials.contains(i))
+        .collect();
+    observer.started(&Start {
+        total: all.len(),
+        finished_before: finished.trials.len(),
+        to_run: todo.len(),
+    });
+    let mut journal = match out {
+        Some(dir) => Some(Journal::start(dir, &finished.records)?),
+        None => None,
+    };
+    let mcap_dir = out
+        .filter(|_| settings.mcap != McapMode::None)
+        .map(|d| d.join("mcap"));
+    if let Some(d) = &mcap_dir {
+        ensure_dir(d)?;
+    }
+    let ctx_of = |i: u64| {
+        contexts
+            .binary_search_by_key(&i, |(k, _)| *k)
+            .ok()
+            .map(|k| &contexts[k].1)
+    };
+    let t0 = Instant::now();
+    let work = |i: u64| {
+        let Some(ctx) = ctx_of(i) else {
+            unreachable!("every problem to run has a context");
+        };
+        let mut trial = ctx.sample(0);
+        trial.index = i;
+        let mut run = ctx.run_sampled(trial, settings.mcap);
+        let id = settings.problems[i as usize].id();
+        for r in &mut run.records {
+            r.problem = Some(id.clone());
+        }
+        let warnings = match mcap_dir.as_deref() {
+            Some(dir) => write_logs(ctx, dir, &run),
+            None => Vec::new(),
+        };
+        (run, warnings)
+    };
+    let (ran, mut records) = run_pool(
+        threads,
+        &todo,
+        &options.cancel,
+        journal.as_mut(),
+        observer,
+        finished.records,
+        work,
+    )?;
+    let wall = t0.elapsed().as_secs_f64();
+    if options.cancel.is_cancelled() && records.len() < all.len() * per {
+        return Ok(SuiteOutput::Interrupted {
+            finished: records.len() / per.max(1),
+            total: all.len(),
+        });
+    }
+    sort_records(&mut records, &settings.planners);
+    let timing = Timing {
+        wall_time_s: wall,
+        trials_per_s: if wall > 0.0 { ran as f64 / wall } else { 0.0 },
+        threads,
+        trials_run: ran as u64,
+        shards_merged: None,
+    };
+    let Some((_, first)) = contexts.first() else {
+        return Err(Error::InvalidArgument("the suite (or shard) has no problems".into()));
+    };
+    let first_meta = meta(first, &settings.problem_settings(all[0] as usize)?);
+    let suite_meta = |name: &str, file: String, n: usize| {
+        let mut m = first_meta.clone();
+        m.scenario = name.to_string();
+        m.scenario_file = file;
+        m.scenario_hash = String::new();
+        m.trials_requested = n as u64;
+        m.seed = settings.seed;
+        m.shard = settings.shard.map(|(k, n)| format!("{k}/{n}"));
+        m
+    };
+    let dir_name = settings.dir.display().to_string();
+    let overall = summarize(
+        suite_meta("suite", dir_name.clone(), all.len()),
+        &records,
+        timing.clone(),
+        host(),
+    );
+    let mut sets: Vec<(String, StudySummary)> = Vec::new();
+    let mut set_names: Vec<&str> = all
+        .iter()
+        .map(|&i| settings.problems[i as usize].set.as_str())
+        .collect();
+    set_names.dedup();
+    let date = now_utc();
+    for set in set_names {
+        let of_set: Vec<TrialRecord> = records
+            .iter()
+            .filter(|r| r.problem.as_deref().and_then(|p| p.split_once('/')).map(|p| p.0) == Some(set))
+            .cloned()
+            .collect();
+        let n = of_set.len() / per.max(1);
+        let s = summarize(
+            suite_meta(set, format!("{dir_name}/{set}"), n),
+            &of_set,
+            timing.clone(),
+            host(),
+        );
+        if let Some(dir) = out {
+            let d = dir.join("sets").join(set);
+            ensure_dir(&d)?;
+            write_all(&d, &s, &of_set, &date)?;
+        }
+        sets.push((set.to_string(), s));
+    }
+    if let Some(dir) = out {
+        write_all(dir, &overall, &records, &date)?;
+        if let Some(j) = journal {
+            j.remove();
+        }
+    }
+    Ok(SuiteOutput::Finished {
+        overall: Box::new(overall),
+        sets,
+    })
+}
