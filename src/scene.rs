@@ -433,8 +433,13 @@ pub fn link_shape_to_parry(kind: &ShapeKind, x_ls: &Iso3) -> (SharedShape, Iso3)
     }
 }
 
-/// Exact distance between two placed parry shapes (m; 0 when they touch or overlap).
+/// Exact distance between two placed parry shapes (m; 0 when they touch or overlap); two
+/// triangle meshes by [`crate::sim::exact_distance::mesh_mesh_distance`] (parry's own query
+/// walks one mesh's BVH for every triangle of the other).
 pub fn shape_distance(a: &SharedShape, x_a: &Iso3, b: &SharedShape, x_b: &Iso3) -> f64 {
+    if let (Some(ta), Some(tb)) = (a.as_trimesh(), b.as_trimesh()) {
+        return crate::sim::exact_distance::mesh_mesh_distance(ta, x_a, tb, x_b, f64::INFINITY);
+    }
     parry3d_f64::query::distance(&to_pose(x_a), a.as_ref(), &to_pose(x_b), b.as_ref())
         .map(|d| d.distance)
         .unwrap_or(0.0)

@@ -239,6 +239,21 @@ impl ExactChecker {
                         from_a = from + 1;
                     }
                 }
+                // no joint moves the two relative to each other (links fixed to one another,
+                // e.g. a flange, a sensor and a gripper): their distance never changes, so
+                // the pair is checked only if they touch (then every state is in collision)
+                if from_a >= na && from_b >= nb {
+                    let (sa, sb) = (&rm.shapes[a], &rm.shapes[b]);
+                    let d = crate::scene::shape_distance(
+                        &sa.shape,
+                        &(kin.x_wl[sa.link] * sa.x_ls),
+                        &sb.shape,
+                        &(kin.x_wl[sb.link] * sb.x_ls),
+                    );
+                    if d > self.opts.tolerance {
+                        continue;
+                    }
+                }
                 v.push(Pair {
                     a,
                     other: Other::Shape(b),

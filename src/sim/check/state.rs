@@ -11,7 +11,7 @@ use crate::robot::kinematics::forward_kinematics;
 use crate::robot::model::ShapeKind;
 use crate::sim::exact_distance::{
     AxisCylinder, Solid, cylinder_box_distance, cylinder_pair_distance, inside_closed_mesh,
-    mesh_distance, segment_segment_distance,
+    mesh_distance, mesh_mesh_distance, segment_segment_distance,
 };
 
 /// Distance between two segments (m).
@@ -216,7 +216,7 @@ impl ExactChecker {
             Other::Shape(b) => (&self.robot.shapes[b].shape, g.x[b], false),
         };
         if let ShapeKind::Mesh(m) = &sa.kind.0 {
-            return self.mesh_link_distance(g, a, m, other, sb, &xb, may_be_inside);
+            return self.mesh_link_distance(g, a, m, other, sb, &xb, may_be_inside, below);
         }
         let Some(tri) = sb.as_trimesh() else {
             // closed forms for a cylinder against a ball, a box and another cylinder's side
@@ -290,8 +290,9 @@ impl ExactChecker {
         d
     }
 
-    /// [`Self::exact`] for a mesh link `a` (its mesh `m`) against `sb` at `xb`: parry's
-    /// distance between the triangles and the other shape (a BVH walk), then the inside
+    /// [`Self::exact`] for a mesh link `a` (its mesh `m`) against `sb` at `xb`: against a
+    /// mesh [`crate::sim::exact_distance::mesh_mesh_distance`], else parry's distance between the triangles and the other
+    /// shape (a BVH walk); then the inside
     /// tests that a surface distance cannot make: the link inside a closed obstacle mesh
     /// (`may_be_inside`: its centre is in the obstacle's bounds), or an obstacle inside the
     /// link's closed mesh. Self pairs have no inside test (a link cannot reach the inside of
@@ -306,9 +307,13 @@ impl ExactChecker {
         sb: &parry3d_f64::shape::SharedShape,
         xb: &Iso3,
         may_be_inside: bool,
+        below: f64,
     ) -> f64 {
         let sa = &self.robot.shapes[a];
-        let d = crate::scene::shape_distance(&sa.shape, &g.x[a], sb, xb);
+        let d = match (sa.shape.as_trimesh(), sb.as_trimesh()) {
+            (Some(ta), Some(tb)) => mesh_mesh_distance(ta, &g.x[a], tb, xb, below),
+            _ => crate::scene::shape_distance(&sa.shape, &g.x[a], sb, xb),
+        };
         let Other::Obstacle(o) = other else {
             return d;
         };
