@@ -44,6 +44,7 @@
 //! | MCAP recording | [`record`] |
 //! | studies: trials, runner, journal, summary, exports, merge | [`study`] |
 //! | the paper's experiments | [`reproduce`] |
+//! | importers of other tools' problem sets into scenario files (MotionBenchMaker) | [`import`] |
 //! | statistics, aliases, atomic output files, the error type | [`stats`], [`math`], [`output`], [`error`] |
 //!
 //! The `apf-arm` command line lives in the binary (`src/cli/`): it parses arguments, calls
@@ -52,6 +53,7 @@
 pub mod covering;
 pub mod envelope;
 pub mod error;
+pub mod import;
 pub mod input;
 pub mod math;
 pub mod mesh;
