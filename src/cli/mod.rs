@@ -4,6 +4,7 @@
 //!
 //! The subcommand files import only this file's shared helpers, never each other.
 
+pub mod import;
 pub mod inspect;
 pub mod merge;
 pub mod plan;
@@ -44,6 +45,9 @@ pub enum Command {
     Study(study::StudyArgs),
     /// Combine the shards of a study into what an unsharded run writes.
     Merge(merge::MergeArgs),
+    /// Turn another tool's problem set into scenario files (mbm: MotionBenchMaker).
+    #[command(subcommand)]
+    Import(import::ImportCommand),
 }
 
 /// How a command ended, when it did not fail with an [`Error`].
@@ -101,6 +105,7 @@ pub fn run(cli: Cli) -> Result<Exit> {
         Command::Reproduce(a) => reproduce::run(a),
         Command::Study(a) => study::run(a),
         Command::Merge(a) => merge::run(a),
+        Command::Import(c) => import::run(c),
     }
 }
 

@@ -1677,7 +1677,7 @@ goal_constraints:
 group_name: manipulator
 start_state:
   joint_state:
-    position: [9, 1.57, -1.5707, 0, -1.5707, -1.57, 3.14]
+    position: [9, 1.2, -1.1, 0, -1.3, -1.4, 2.5]
     name: [finger, j1, j2, j3, j4, j5, j6]
 "#;
 
@@ -1688,7 +1688,7 @@ start_state:
     #[test]
     fn joints_are_matched_by_name_and_extras_ignored() {
         let (start, goal) = request(REQUEST).unwrap();
-        assert_eq!(start, [1.57, -1.5707, 0.0, -1.5707, -1.57, 3.14]);
+        assert_eq!(start, [1.2, -1.1, 0.0, -1.3, -1.4, 2.5]);
         assert_eq!(goal, [-0.5, 0.1, 0.2, 0.3, 0.4, 0.5]);
     }
 
@@ -1719,7 +1719,7 @@ start_state:
             e.ends_with("joint_constraints[5].joint_name: joint \"j5\" is constrained twice"),
             "{e}"
         );
-        let e = request(&REQUEST.replace("[9, 1.57,", "[1.57,"))
+        let e = request(&REQUEST.replace("[9, 1.2,", "[1.2,"))
             .unwrap_err()
             .to_string();
         assert!(
