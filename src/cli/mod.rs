@@ -5,6 +5,7 @@
 //! The subcommand files import this file's shared helpers; `suite` also reuses `study`'s
 //! shard and MCAP flags.
 
+pub mod import;
 pub mod inspect;
 pub mod merge;
 pub mod plan;
@@ -54,6 +55,9 @@ pub enum Command {
     /// Fixed problems (one scenario file each, sets = sub-directories, e.g. an imported
     /// MotionBenchMaker set): every planner on each, executed and checked, summarized.
     Suite(suite::SuiteArgs),
+    /// Turn another tool's problem set into scenario files (mbm: MotionBenchMaker).
+    #[command(subcommand)]
+    Import(import::ImportCommand),
 }
 
 /// How a command ended, when it did not fail with an [`Error`].
@@ -113,6 +117,7 @@ pub fn run(cli: Cli) -> Result<Exit> {
         Command::Study(a) => study::run(a),
         Command::Merge(a) => merge::run(a),
         Command::Suite(a) => suite::run(a),
+        Command::Import(c) => import::run(c),
     }
 }
 
