@@ -622,3 +622,116 @@ fn a_pedestal_before_the_first_joint_is_part_of_the_base() {
             .any(|p| p[0].starts_with("pedestal/"))
     );
 }
+
+/// An ASCII STL of the box of half extents `h` centred at the origin (12 triangles, outward).
+fn box_stl(h: [f64; 3]) -> String {
+    let c = |i: usize| {
+        [
+            if i & 1 == 0 { -h[0] } else { h[0] },
+            if i & 2 == 0 { -h[1] } else { h[1] },
+            if i & 4 == 0 { -h[2] } else { h[2] },
+        ]
+    };
+    // faces as corner quads, counter-clockwise seen from outside
+    let faces = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    let mut s = String::from("solid box\n");
+    for f in faces {
+        for t in [[f[0], f[1], f[2]], [f[0], f[2], f[3]]] {
+            s.push_str("facet normal 0 0 0\nouter loop\n");
+            for k in t {
+                let v = c(k);
+                s.push_str(&format!("vertex {} {} {}\n", v[0], v[1], v[2]));
+            }
+            s.push_str("endloop\nendfacet\n");
+        }
+    }
+    s + "endsolid box\n"
+}
+
+#[test]
+fn a_mesh_gripper_under_a_package_uri_checks_like_its_box() {
+    use apf_arm::run::{Judge, JudgedWorld, RunExecution, plan_execute_check};
+    let gripper = |geometry: &str| {
+        format!(
+            r#"  <link name="gripper"><collision><origin xyz="0 0 0.05"/><geometry>{geometry}</geometry></collision></link>
+  <joint name="gripper_joint" type="fixed"><parent link="tool0"/><child link="gripper"/><origin xyz="0 0 0.01"/></joint>
+</robot>"#
+        )
+    };
+    let (dir, boxed) = sphere_on_arm(
+        "mesh-gripper-box",
+        "</robot>",
+        &gripper(r#"<box size="0.06 0.08 0.1"/>"#),
+    );
+    // the same box as an STL in a package found through the scenario's `packages`
+    let (mdir, meshed) = sphere_on_arm(
+        "mesh-gripper-stl",
+        "</robot>",
+        &gripper(r#"<mesh filename="package://my_gripper/meshes/box.stl"/>"#),
+    );
+    let pkg = mdir.join("pkgs/my_gripper/meshes");
+    std::fs::create_dir_all(&pkg).unwrap();
+    std::fs::write(pkg.join("box.stl"), box_stl([0.03, 0.04, 0.05])).unwrap();
+    let meshed = meshed.replacen("robot = ", "packages = [\"pkgs\"]\nrobot = ", 1);
+    let run = |text: &str, dir: &Path| {
+        let s = Scenario::from_str(text, &dir.join("s.toml")).unwrap();
+        let planner = apf_arm::planner::from_scenario("improved-apf", &s).unwrap();
+        let model = PlanningModel::for_planner(&s, &s.obstacles, planner.as_ref());
+        let judge = Judge::new(&s, Some(apf_arm::sim::execute::Mode::Kinematic)).unwrap();
+        let checker = judge.checker(&s.obstacles).unwrap();
+        let problem = apf_arm::planner::Problem::new(&model, s.start.q, s.goal.q);
+        let run = plan_execute_check(
+            planner.as_ref(),
+            &problem,
+            Some(JudgedWorld {
+                judge: &judge,
+                checker: &checker,
+                obstacles: &s.obstacles,
+            }),
+        );
+        let RunExecution::Executed(x) = run.execution else {
+            panic!("{:?}", run.plan.status)
+        };
+        (s, x.verdict)
+    };
+    let (sb, vb) = run(&boxed, &dir);
+    let (sm, vm) = run(&meshed, &mdir);
+    let shape = sm
+        .collision
+        .shapes
+        .iter()
+        .find(|s| s.name.starts_with("gripper/"))
+        .unwrap();
+    assert!(
+        matches!(shape.kind.0, ShapeKind::Mesh(ref m) if m.closed && m.data.triangles.len() == 12)
+    );
+    // the paper model plans with points: the same plan, so the same verdict and clearances
+    assert_eq!(vb.collision, vm.collision);
+    assert!(
+        (vb.min_clearance_m - vm.min_clearance_m).abs() < 1e-9,
+        "{} vs {}",
+        vb.min_clearance_m,
+        vm.min_clearance_m
+    );
+    assert!((vb.min_self_clearance_m - vm.min_self_clearance_m).abs() < 1e-9);
+    assert!((vb.min_floor_clearance_m - vm.min_floor_clearance_m).abs() < 1e-9);
+    assert_eq!(sb.collision.self_pairs.len(), sm.collision.self_pairs.len());
+    // an unresolvable URI names the field and the places tried
+    let e = Scenario::from_str(
+        &meshed.replace("packages = [\"pkgs\"]\n", ""),
+        &mdir.join("s.toml"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("geometry.mesh.filename") && e.contains("cannot resolve"),
+        "{e}"
+    );
+}

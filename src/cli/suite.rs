@@ -6,7 +6,9 @@ use super::study::McapMode;
 use super::{Exit, planner_flag, print_json, usage};
 use apf_arm::error::Result;
 use apf_arm::study::runner::{CancelToken, Observer, RunOptions, Start};
-use apf_arm::study::suite::{SuiteObserver, SuiteOutput, SuiteSettings, discover, run as run_suite};
+use apf_arm::study::suite::{
+    SuiteObserver, SuiteOutput, SuiteSettings, discover, run as run_suite,
+};
 use apf_arm::study::summary::table;
 use apf_arm::study::trial::TrialRun;
 use clap::Args;
@@ -22,7 +24,11 @@ pub struct SuiteArgs {
     pub dir: Option<PathBuf>,
     /// Planners to run on every problem, comma-separated (built-in names or the scenarios'
     /// [planners.NAME]).
-    #[arg(long, value_delimiter = ',', default_value = "improved-apf,rrt-connect")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "improved-apf,rrt-connect"
+    )]
     pub planners: Vec<String>,
     /// Execute kinematically (the trajectory itself, no dynamics) instead of in physics.
     #[arg(long)]
@@ -98,8 +104,15 @@ pub fn run(a: SuiteArgs) -> Result<Exit> {
     let (settings, out) = match &a.resume {
         Some(dir) => (SuiteSettings::read(dir)?, Some(dir.clone())),
         None => {
-            let dir = a.dir.clone().ok_or_else(|| usage("a suite directory is needed"))?;
-            let shard = a.shard.as_deref().map(super::study::parse_shard).transpose()?;
+            let dir = a
+                .dir
+                .clone()
+                .ok_or_else(|| usage("a suite directory is needed"))?;
+            let shard = a
+                .shard
+                .as_deref()
+                .map(super::study::parse_shard)
+                .transpose()?;
             if let Some(t) = a.plan_time_limit
                 && !(t.is_finite() && t > 0.0 && t <= 1e6)
             {
@@ -133,7 +146,9 @@ pub fn run(a: SuiteArgs) -> Result<Exit> {
             std::process::exit(130);
         }
         on_interrupt.cancel();
-        eprintln!("\ninterrupted: finishing the problems in progress (Ctrl-C again to quit at once)");
+        eprintln!(
+            "\ninterrupted: finishing the problems in progress (Ctrl-C again to quit at once)"
+        );
     });
     let bar = if a.quiet || !std::io::stderr().is_terminal() {
         indicatif::ProgressBar::hidden()

@@ -144,8 +144,10 @@ pub fn add_collision_shape(e: &mut SceneEntity, shape: &CollisionShape, c: Rgba)
         }
         // the triangles themselves: a viewer cannot resolve the URDF's package:// URIs
         ShapeKind::Mesh(ref m) => {
-            e.metadata
-                .push(kv(&format!("{}.mesh", shape.name), m.file.display().to_string()));
+            e.metadata.push(kv(
+                &format!("{}.mesh", shape.name),
+                m.file.display().to_string(),
+            ));
             e.triangles.push(TriangleListPrimitive {
                 pose: pose(&shape.x_ls),
                 points: m.data.vertices.iter().map(point3).collect(),

@@ -99,7 +99,11 @@ pub fn resolve(uri: &str, urdf_dir: &Path, packages: &[PathBuf]) -> Result<PathB
         let mut tried = Vec::new();
         for b in bases {
             let named = b.file_name().is_some_and(|n| n == pkg);
-            let candidate = if named { b.join(rel) } else { b.join(pkg).join(rel) };
+            let candidate = if named {
+                b.join(rel)
+            } else {
+                b.join(pkg).join(rel)
+            };
             if candidate.is_file() {
                 return Ok(candidate);
             }
@@ -209,11 +213,7 @@ impl LinkMesh {
             scale,
             data,
             closed,
-            hull: if hull.is_empty() {
-                vec![center]
-            } else {
-                hull
-            },
+            hull: if hull.is_empty() { vec![center] } else { hull },
             center,
             radius,
             aabb,
@@ -301,7 +301,11 @@ mod tests {
         assert_eq!(found, dir.path().join("my_robot/meshes/a.stl"));
         // a `packages` entry that is the package itself, from elsewhere
         let other = tempfile::tempdir().unwrap();
-        let found = resolve("package://my_robot/meshes/a.stl", other.path(), &[pkg.clone()]);
+        let found = resolve(
+            "package://my_robot/meshes/a.stl",
+            other.path(),
+            std::slice::from_ref(&pkg),
+        );
         assert_eq!(found.unwrap(), pkg.join("meshes/a.stl"));
         // a `packages` entry holding packages
         let found = resolve(
@@ -316,10 +320,16 @@ mod tests {
             pkg.join("meshes/a.stl")
         );
         let abs = format!("file://{}", pkg.join("meshes/a.stl").display());
-        assert_eq!(resolve(&abs, other.path(), &[]).unwrap(), pkg.join("meshes/a.stl"));
+        assert_eq!(
+            resolve(&abs, other.path(), &[]).unwrap(),
+            pkg.join("meshes/a.stl")
+        );
         // a miss names the places tried
         let e = resolve("package://nope/a.stl", other.path(), &[]).unwrap_err();
-        assert!(e.contains("cannot resolve") && e.contains("nope/a.stl"), "{e}");
+        assert!(
+            e.contains("cannot resolve") && e.contains("nope/a.stl"),
+            "{e}"
+        );
         let e = resolve("missing.stl", other.path(), &[]).unwrap_err();
         assert!(e.contains("not found"), "{e}");
     }

@@ -192,9 +192,15 @@ fn shape_from_geometry(
             let mkey = format!("{key}.geometry.mesh");
             let file = link_mesh::resolve(filename, &urdf_dir(path), packages)
                 .map_err(|e| Error::input(path, format!("{mkey}.filename"), e))?;
-            let scale = scale.as_ref().map_or(Vec3::repeat(1.0), |s| Vec3::from(s.0));
+            let scale = scale
+                .as_ref()
+                .map_or(Vec3::repeat(1.0), |s| Vec3::from(s.0));
             let m = link_mesh::LinkMesh::load(filename, &file, scale).map_err(|e| {
-                let field = if e.starts_with("scale") { "scale" } else { "filename" };
+                let field = if e.starts_with("scale") {
+                    "scale"
+                } else {
+                    "filename"
+                };
                 Error::input(path, format!("{mkey}.{field}"), e)
             })?;
             ShapeKind::Mesh(m)

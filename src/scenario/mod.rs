@@ -253,7 +253,8 @@ impl Scenario {
                 if !p.exists() {
                     return Err(ck.err("robot", format!("URDF file {} not found", p.display())));
                 }
-                let packages: Vec<PathBuf> = raw.packages.iter().map(|d| base_dir.join(d)).collect();
+                let packages: Vec<PathBuf> =
+                    raw.packages.iter().map(|d| base_dir.join(d)).collect();
                 if let Some(d) = packages.iter().find(|d| !d.is_dir()) {
                     return Err(ck.err("packages", format!("{} is not a directory", d.display())));
                 }

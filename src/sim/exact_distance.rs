@@ -607,6 +607,52 @@ pub fn inside_closed_mesh(
     mesh.contains_local_point(p)
 }
 
+/// Exact distance between two triangle meshes placed at `x_a` and `x_b` (m; 0 when a triangle
+/// of one meets one of the other): a simultaneous walk of both BVHs (parry's `leaf_pairs`)
+/// that skips a pair of nodes when the distance from `a`'s box to the sphere around `b`'s
+/// box (carried into `a`'s frame) is not below the best distance so far, and the closed-form
+/// distance of two triangles at the leaves: the least distance of an edge of either to the
+/// other ([`segment_triangle_distance`], 0 when an edge crosses), which is where a closest
+/// pair of two triangles lies. Surfaces only: a mesh inside the other is not seen here. With
+/// a finite `below`, meshes no nearer than that get `below` (a lower bound) instead of their
+/// distance, and the walk skips every pair of nodes that far apart.
+pub fn mesh_mesh_distance(
+    a: &parry3d_f64::shape::TriMesh,
+    x_a: &Iso3,
+    b: &parry3d_f64::shape::TriMesh,
+    x_b: &Iso3,
+    below: f64,
+) -> f64 {
+    use parry3d_f64::partitioning::BvhNode;
+    let x_ab = x_a.inverse() * x_b;
+    let to_a = |v: V| to_glam(&(x_ab * nalgebra::Point3::new(v.x, v.y, v.z)).coords);
+    let best = std::cell::Cell::new(below);
+    let check = |n1: &BvhNode, n2: &BvhNode| {
+        let (lo, hi) = (n2.mins(), n2.maxs());
+        let c2 = to_a((lo + hi) * 0.5);
+        let r2 = (hi - lo).length() * 0.5;
+        let gap = (n1.mins() - c2).max(c2 - n1.maxs()).max(V::ZERO).length();
+        gap - r2 < best.get()
+    };
+    for (ia, ib) in a.bvh().leaf_pairs(b.bvh(), check) {
+        let ta = a.triangle(ia);
+        let tb = b.triangle(ib);
+        let tb = parry3d_f64::shape::Triangle::new(to_a(tb.a), to_a(tb.b), to_a(tb.c));
+        let mut d = best.get();
+        for e in [[ta.a, ta.b], [ta.b, ta.c], [ta.c, ta.a]] {
+            d = d.min(segment_triangle_distance(&e, &tb));
+        }
+        for e in [[tb.a, tb.b], [tb.b, tb.c], [tb.c, tb.a]] {
+            d = d.min(segment_triangle_distance(&e, &ta));
+        }
+        best.set(d);
+        if d == 0.0 {
+            return 0.0;
+        }
+    }
+    best.get()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1043,50 +1089,4 @@ mod tests {
             "near {near}, touching {touching}"
         );
     }
-}
-
-/// Exact distance between two triangle meshes placed at `x_a` and `x_b` (m; 0 when a triangle
-/// of one meets one of the other): a simultaneous walk of both BVHs (parry's `leaf_pairs`)
-/// that skips a pair of nodes when the distance from `a`'s box to the sphere around `b`'s
-/// box (carried into `a`'s frame) is not below the best distance so far, and the closed-form
-/// distance of two triangles at the leaves: the least distance of an edge of either to the
-/// other ([`segment_triangle_distance`], 0 when an edge crosses), which is where a closest
-/// pair of two triangles lies. Surfaces only: a mesh inside the other is not seen here. With
-/// a finite `below`, meshes no nearer than that get `below` (a lower bound) instead of their
-/// distance, and the walk skips every pair of nodes that far apart.
-pub fn mesh_mesh_distance(
-    a: &parry3d_f64::shape::TriMesh,
-    x_a: &Iso3,
-    b: &parry3d_f64::shape::TriMesh,
-    x_b: &Iso3,
-    below: f64,
-) -> f64 {
-    use parry3d_f64::partitioning::BvhNode;
-    let x_ab = x_a.inverse() * x_b;
-    let to_a = |v: V| to_glam(&(x_ab * nalgebra::Point3::new(v.x, v.y, v.z)).coords);
-    let best = std::cell::Cell::new(below);
-    let check = |n1: &BvhNode, n2: &BvhNode| {
-        let (lo, hi) = (n2.mins(), n2.maxs());
-        let c2 = to_a((lo + hi) * 0.5);
-        let r2 = (hi - lo).length() * 0.5;
-        let gap = (n1.mins() - c2).max(c2 - n1.maxs()).max(V::ZERO).length();
-        gap - r2 < best.get()
-    };
-    for (ia, ib) in a.bvh().leaf_pairs(b.bvh(), check) {
-        let ta = a.triangle(ia);
-        let tb = b.triangle(ib);
-        let tb = parry3d_f64::shape::Triangle::new(to_a(tb.a), to_a(tb.b), to_a(tb.c));
-        let mut d = best.get();
-        for e in [[ta.a, ta.b], [ta.b, ta.c], [ta.c, ta.a]] {
-            d = d.min(segment_triangle_distance(&e, &tb));
-        }
-        for e in [[tb.a, tb.b], [tb.b, tb.c], [tb.c, tb.a]] {
-            d = d.min(segment_triangle_distance(&e, &ta));
-        }
-        best.set(d);
-        if d == 0.0 {
-            return 0.0;
-        }
-    }
-    best.get()
 }

@@ -17,8 +17,8 @@ use crate::output::ensure_dir;
 use crate::study::export::{sort_records, write_all};
 use crate::study::journal::{Journal, finished_trials};
 use crate::study::runner::{
-    Observer, RunOptions, Start, StudySettings, context, meta, now_utc, run_pool,
-    shard_indices, write_logs,
+    Observer, RunOptions, Start, StudySettings, context, meta, now_utc, run_pool, shard_indices,
+    write_logs,
 };
 use crate::study::summary::{StudySummary, Timing, host, summarize};
 use crate::study::trial::{McapMode, StudyContext, TrialRecord};
@@ -298,7 +298,9 @@ pub fn run(
         shards_merged: None,
     };
     let Some((_, first)) = contexts.first() else {
-        return Err(Error::InvalidArgument("the suite (or shard) has no problems".into()));
+        return Err(Error::InvalidArgument(
+            "the suite (or shard) has no problems".into(),
+        ));
     };
     let first_meta = meta(first, &settings.problem_settings(all[0] as usize)?);
     let suite_meta = |name: &str, file: String, n: usize| {
@@ -328,7 +330,13 @@ pub fn run(
     for set in set_names {
         let of_set: Vec<TrialRecord> = records
             .iter()
-            .filter(|r| r.problem.as_deref().and_then(|p| p.split_once('/')).map(|p| p.0) == Some(set))
+            .filter(|r| {
+                r.problem
+                    .as_deref()
+                    .and_then(|p| p.split_once('/'))
+                    .map(|p| p.0)
+                    == Some(set)
+            })
             .cloned()
             .collect();
         let n = of_set.len() / per.max(1);

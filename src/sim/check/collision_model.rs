@@ -227,7 +227,10 @@ pub fn bounding_capsule(kind: &ShapeKind, x: &Iso3) -> ([Vec3; 2], f64) {
         ShapeKind::Mesh(ref m) => {
             // the capsule of the mesh's bounding box
             let c = 0.5 * (m.aabb.0 + m.aabb.1);
-            box_capsule(&(0.5 * (m.aabb.1 - m.aabb.0)), &(x * Iso3::translation(c.x, c.y, c.z)))
+            box_capsule(
+                &(0.5 * (m.aabb.1 - m.aabb.0)),
+                &(x * Iso3::translation(c.x, c.y, c.z)),
+            )
         }
     }
 }

@@ -320,11 +320,10 @@ impl ExactChecker {
         if d <= 0.0 {
             return d;
         }
-        let local = |x: &Iso3, p: &Vec3| to_glam(&(x.inverse() * nalgebra::Point3::from(*p)).coords);
+        let local =
+            |x: &Iso3, p: &Vec3| to_glam(&(x.inverse() * nalgebra::Point3::from(*p)).coords);
         // the link inside a closed obstacle mesh: one of its vertices is
-        if may_be_inside
-            && let (Some(tri), Some(v)) = (sb.as_trimesh(), m.data.vertices.first())
-        {
+        if may_be_inside && let (Some(tri), Some(v)) = (sb.as_trimesh(), m.data.vertices.first()) {
             let v_world = (g.x[a] * nalgebra::Point3::from(*v)).coords;
             if inside_closed_mesh(tri, local(xb, &v_world)) {
                 return -d;
@@ -334,9 +333,10 @@ impl ExactChecker {
         let ob = &self.obstacles[o];
         if m.closed && ob.bound_radius <= m.radius {
             let point = match sb.as_trimesh() {
-                Some(t) => t.vertices().first().map(|v| {
-                    (xb * nalgebra::Point3::new(v.x, v.y, v.z)).coords
-                }),
+                Some(t) => t
+                    .vertices()
+                    .first()
+                    .map(|v| (xb * nalgebra::Point3::new(v.x, v.y, v.z)).coords),
                 None => Some(xb.translation.vector),
             };
             if let (Some(p), Some(tri)) = (point, sa.shape.as_trimesh())
