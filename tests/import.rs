@@ -99,6 +99,14 @@ fn joints(k: f64) -> ([f64; 6], [f64; 6]) {
 }
 
 /// The archive's entries: (name, text).
+/// [`entries`] with `from` replaced by `to` in the entry `name`.
+fn edited(name: &str, from: &str, to: &str) -> Vec<(String, String)> {
+    let mut es = entries();
+    let e = es.iter_mut().find(|(n, _)| n == name).unwrap();
+    e.1 = e.1.replace(from, to);
+    es
+}
+
 fn entries() -> Vec<(String, String)> {
     let mut out = Vec::new();
     for (dir, n, scene, k) in [
@@ -399,12 +407,11 @@ fn import_is_deterministic_and_a_non_empty_dir_needs_force() {
 
 #[test]
 fn import_of_a_bad_document_names_archive_entry_and_field() {
-    let mut es = entries();
-    let scene = es
-        .iter_mut()
-        .find(|(n, _)| n == "problems/shelf_rocr6/scene0001.yaml")
-        .unwrap();
-    scene.1 = scene.1.replace("[0.4, 0.2, 0.02]", "[0.4, 0.2]");
+    let es = edited(
+        "problems/shelf_rocr6/scene0001.yaml",
+        "[0.4, 0.2, 0.02]",
+        "[0.4, 0.2]",
+    );
     let f = fixture(&es);
     let out = f.root.join("out");
     let e = mbm::import(&f.archive, &f.settings, &out)
@@ -421,12 +428,11 @@ fn import_of_a_bad_document_names_archive_entry_and_field() {
     assert!(!out.exists(), "nothing is written for a bad archive");
 
     // a request without one of the arm's joints
-    let mut es = entries();
-    let req = es
-        .iter_mut()
-        .find(|(n, _)| n == "problems/table_rocr6/request0002.yaml")
-        .unwrap();
-    req.1 = req.1.replace("joint_name: joint5", "joint_name: joint7");
+    let es = edited(
+        "problems/table_rocr6/request0002.yaml",
+        "joint_name: joint5",
+        "joint_name: joint7",
+    );
     let f = fixture(&es);
     let e = mbm::import(&f.archive, &f.settings, &f.root.join("out"))
         .unwrap_err()

@@ -525,6 +525,33 @@ fn sphere_on_arm(name: &str, from: &str, to: &str) -> (std::path::PathBuf, Strin
     (dir, text)
 }
 
+/// The improved APF's plan of `s`, executed (`mode`, or the scenario's) and checked; and the
+/// checker that judged it.
+fn plan_and_execute(
+    s: &Scenario,
+    mode: Option<apf_arm::sim::execute::Mode>,
+) -> (apf_arm::run::Executed, apf_arm::sim::check::ExactChecker) {
+    use apf_arm::run::{Judge, JudgedWorld, RunExecution, plan_execute_check};
+    let planner = apf_arm::planner::from_scenario("improved-apf", s).unwrap();
+    let model = PlanningModel::for_planner(s, &s.obstacles, planner.as_ref());
+    let judge = Judge::new(s, mode).unwrap();
+    let checker = judge.checker(&s.obstacles).unwrap();
+    let problem = apf_arm::planner::Problem::new(&model, s.start.q, s.goal.q);
+    let run = plan_execute_check(
+        planner.as_ref(),
+        &problem,
+        Some(JudgedWorld {
+            judge: &judge,
+            checker: &checker,
+            obstacles: &s.obstacles,
+        }),
+    );
+    let RunExecution::Executed(x) = run.execution else {
+        panic!("{:?}", run.plan.status)
+    };
+    (*x, checker)
+}
+
 #[test]
 fn the_scenario_names_the_tool_frame() {
     // the ROCR6 with a gripper after tool0: a fixed link with a box, its tip 0.12 m out
@@ -580,7 +607,6 @@ fn the_scenario_names_the_tool_frame() {
 
 #[test]
 fn a_pedestal_before_the_first_joint_is_part_of_the_base() {
-    use apf_arm::run::{Judge, JudgedWorld, RunExecution, plan_execute_check};
     let (dir, text) = sphere_on_arm(
         "pedestal",
         "<robot name=\"rocr6\">",
@@ -596,23 +622,7 @@ fn a_pedestal_before_the_first_joint_is_part_of_the_base() {
     let x = apf_arm::robot::kinematics::tool_pose(&s.robot, &s.start.q);
     assert!((x.translation.vector - Vec3::new(0.590, -0.131, 0.112)).norm() < 1e-9);
     // plans, executes in physics and checks, the pedestal a fixed shape of the base
-    let planner = apf_arm::planner::from_scenario("improved-apf", &s).unwrap();
-    let model = PlanningModel::for_planner(&s, &s.obstacles, planner.as_ref());
-    let judge = Judge::new(&s, None).unwrap();
-    let checker = judge.checker(&s.obstacles).unwrap();
-    let problem = apf_arm::planner::Problem::new(&model, s.start.q, s.goal.q);
-    let run = plan_execute_check(
-        planner.as_ref(),
-        &problem,
-        Some(JudgedWorld {
-            judge: &judge,
-            checker: &checker,
-            obstacles: &s.obstacles,
-        }),
-    );
-    let RunExecution::Executed(x) = &run.execution else {
-        panic!("{:?}", run.plan.status)
-    };
+    let (x, checker) = plan_and_execute(&s, None);
     assert!(!x.verdict.collision, "{:?}", x.verdict.first_contact);
     assert!(x.execution.max_tracking_error_rad < 0.005);
     assert!(
@@ -657,7 +667,6 @@ fn box_stl(h: [f64; 3]) -> String {
 
 #[test]
 fn a_mesh_gripper_under_a_package_uri_checks_like_its_box() {
-    use apf_arm::run::{Judge, JudgedWorld, RunExecution, plan_execute_check};
     let gripper = |geometry: &str| {
         format!(
             r#"  <link name="gripper"><collision><origin xyz="0 0 0.05"/><geometry>{geometry}</geometry></collision></link>
@@ -682,23 +691,7 @@ fn a_mesh_gripper_under_a_package_uri_checks_like_its_box() {
     let meshed = meshed.replacen("robot = ", "packages = [\"pkgs\"]\nrobot = ", 1);
     let run = |text: &str, dir: &Path| {
         let s = Scenario::from_str(text, &dir.join("s.toml")).unwrap();
-        let planner = apf_arm::planner::from_scenario("improved-apf", &s).unwrap();
-        let model = PlanningModel::for_planner(&s, &s.obstacles, planner.as_ref());
-        let judge = Judge::new(&s, Some(apf_arm::sim::execute::Mode::Kinematic)).unwrap();
-        let checker = judge.checker(&s.obstacles).unwrap();
-        let problem = apf_arm::planner::Problem::new(&model, s.start.q, s.goal.q);
-        let run = plan_execute_check(
-            planner.as_ref(),
-            &problem,
-            Some(JudgedWorld {
-                judge: &judge,
-                checker: &checker,
-                obstacles: &s.obstacles,
-            }),
-        );
-        let RunExecution::Executed(x) = run.execution else {
-            panic!("{:?}", run.plan.status)
-        };
+        let (x, _) = plan_and_execute(&s, Some(apf_arm::sim::execute::Mode::Kinematic));
         (s, x.verdict)
     };
     let (sb, vb) = run(&boxed, &dir);

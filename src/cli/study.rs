@@ -100,25 +100,65 @@ pub fn parse_shard(s: &str) -> Result<(u64, u64)> {
     Ok((k, n))
 }
 
-/// The progress bar on stderr (hidden with --quiet or when stderr is not a terminal) and the
-/// study's messages.
-struct Progress {
-    bar: indicatif::ProgressBar,
-    resume: Option<PathBuf>,
+/// The progress bar on stderr and the messages of a study (or a suite: `items` names what
+/// it counts, `trials` or `problems`).
+pub struct Progress {
+    /// The bar ([`progress_bar`]).
+    pub bar: indicatif::ProgressBar,
+    /// The directory being resumed, if any.
+    pub resume: Option<PathBuf>,
+    /// What the bar counts.
+    pub items: &'static str,
+}
+
+/// A progress bar counting `items` on stderr; hidden with `quiet` or when stderr is not a
+/// terminal.
+pub fn progress_bar(quiet: bool, items: &str) -> indicatif::ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let b = indicatif::ProgressBar::new(0);
+    b.set_style(
+        indicatif::ProgressStyle::with_template(&format!(
+            "{{bar:40}} {{pos}}/{{len}} {items}  {{per_sec}}  ETA {{eta}}  {{msg}}"
+        ))
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    b
+}
+
+/// A token the first Ctrl-C cancels (the `items` in progress finish); a second one exits
+/// with 130 at once.
+pub fn cancel_on_ctrl_c(items: &'static str) -> CancelToken {
+    let cancel = CancelToken::new();
+    let on_interrupt = cancel.clone();
+    let _ = ctrlc::set_handler(move || {
+        if on_interrupt.is_cancelled() {
+            std::process::exit(130);
+        }
+        on_interrupt.cancel();
+        eprintln!(
+            "\ninterrupted: finishing the {items} in progress (Ctrl-C again to quit at once)"
+        );
+    });
+    cancel
 }
 
 impl Observer for Progress {
     fn started(&mut self, s: &Start) {
         if let Some(dir) = &self.resume {
             eprintln!(
-                "resuming {}: {} of {} trials already finished, {} to run",
+                "resuming {}: {} of {} {} already finished, {} to run",
                 dir.display(),
                 s.finished_before,
                 s.finished_before + s.to_run,
+                self.items,
                 s.to_run
             );
         }
         self.bar.set_length(s.to_run as u64);
+        self.bar.set_position(0);
+        self.bar.set_message("");
     }
 
     fn trial_finished(&mut self, _run: &TrialRun) {
@@ -163,27 +203,8 @@ pub fn run(a: StudyArgs) -> Result<Exit> {
     if settings.mcap != trial::McapMode::None && out.is_none() {
         return Err(usage("--mcap needs --out DIR"));
     }
-    let cancel = CancelToken::new();
-    let on_interrupt = cancel.clone();
-    let _ = ctrlc::set_handler(move || {
-        if on_interrupt.is_cancelled() {
-            std::process::exit(130);
-        }
-        on_interrupt.cancel();
-        eprintln!("\ninterrupted: finishing the trials in progress (Ctrl-C again to quit at once)");
-    });
-    let bar = if a.quiet || !std::io::stderr().is_terminal() {
-        indicatif::ProgressBar::hidden()
-    } else {
-        let b = indicatif::ProgressBar::new(0);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{bar:40} {pos}/{len} trials  {per_sec}  ETA {eta}  {msg}",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        b
-    };
+    let cancel = cancel_on_ctrl_c("trials");
+    let bar = progress_bar(a.quiet, "trials");
     let options = RunOptions {
         threads: a.threads.map_or(0, |t| t as usize),
         out: out.clone(),
@@ -193,6 +214,7 @@ pub fn run(a: StudyArgs) -> Result<Exit> {
     let mut progress = Progress {
         bar,
         resume: a.resume.clone(),
+        items: "trials",
     };
     let output = run_study(&settings, &options, &mut progress);
     progress.bar.finish_and_clear();

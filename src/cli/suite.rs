@@ -2,17 +2,15 @@
 //! planner, executed and checked; `--resume D` finishes an interrupted one. The suite itself is
 //! [`apf_arm::study::suite::run`]; this file parses, shows progress, handles Ctrl-C and prints.
 
-use super::study::McapMode;
+use super::study::{McapMode, Progress, cancel_on_ctrl_c, progress_bar};
 use super::{Exit, planner_flag, print_json, usage};
 use apf_arm::error::Result;
-use apf_arm::study::runner::{CancelToken, Observer, RunOptions, Start};
+use apf_arm::study::runner::RunOptions;
 use apf_arm::study::suite::{
     SuiteObserver, SuiteOutput, SuiteSettings, discover, run as run_suite,
 };
 use apf_arm::study::summary::table;
-use apf_arm::study::trial::TrialRun;
 use clap::Args;
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 /// `suite`.
@@ -63,36 +61,6 @@ pub struct SuiteArgs {
     pub resume: Option<PathBuf>,
 }
 
-struct Progress {
-    bar: indicatif::ProgressBar,
-    resume: Option<PathBuf>,
-}
-
-impl Observer for Progress {
-    fn started(&mut self, s: &Start) {
-        if let Some(dir) = &self.resume {
-            eprintln!(
-                "resuming {}: {} of {} problems already finished, {} to run",
-                dir.display(),
-                s.finished_before,
-                s.finished_before + s.to_run,
-                s.to_run
-            );
-        }
-        self.bar.set_length(s.to_run as u64);
-        self.bar.set_position(0);
-        self.bar.set_message("");
-    }
-
-    fn trial_finished(&mut self, _run: &TrialRun) {
-        self.bar.inc(1);
-    }
-
-    fn warning(&mut self, message: &str) {
-        self.bar.suspend(|| eprintln!("warning: {message}"));
-    }
-}
-
 impl SuiteObserver for Progress {
     fn loaded(&mut self, n: usize) {
         self.bar.suspend(|| eprintln!("loaded {n} problem(s)"));
@@ -139,30 +107,9 @@ pub fn run(a: SuiteArgs) -> Result<Exit> {
     if settings.mcap != apf_arm::study::trial::McapMode::None && out.is_none() {
         return Err(usage("--mcap needs --out DIR"));
     }
-    let cancel = CancelToken::new();
-    let on_interrupt = cancel.clone();
-    let _ = ctrlc::set_handler(move || {
-        if on_interrupt.is_cancelled() {
-            std::process::exit(130);
-        }
-        on_interrupt.cancel();
-        eprintln!(
-            "\ninterrupted: finishing the problems in progress (Ctrl-C again to quit at once)"
-        );
-    });
-    let bar = if a.quiet || !std::io::stderr().is_terminal() {
-        indicatif::ProgressBar::hidden()
-    } else {
-        let b = indicatif::ProgressBar::new(0);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{bar:40} {pos}/{len} problems  {per_sec}  ETA {eta}  {msg}",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        b.set_message("loading the scenarios");
-        b
-    };
+    let cancel = cancel_on_ctrl_c("problems");
+    let bar = progress_bar(a.quiet, "problems");
+    bar.set_message("loading the scenarios");
     let options = RunOptions {
         threads: a.threads.map_or(0, |t| t as usize),
         out: out.clone(),
@@ -172,6 +119,7 @@ pub fn run(a: SuiteArgs) -> Result<Exit> {
     let mut progress = Progress {
         bar,
         resume: a.resume.clone(),
+        items: "problems",
     };
     let output = run_suite(&settings, &options, &mut progress);
     progress.bar.finish_and_clear();

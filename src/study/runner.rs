@@ -329,28 +329,102 @@ pub fn run(
             settings.scenario.display()
         ));
     }
-    let threads = match options.threads {
+    let write_settings = |dir: &Path| {
+        let mut written = settings.clone();
+        if let Ok(ck) = ctx.judge.checker(&ctx.scenario.obstacles) {
+            written.checker = Some(CheckerRules {
+                contact_tolerance_m: ck.tolerance(),
+                self_pairs: ck.self_pairs(),
+            });
+        }
+        written.write(dir)
+    };
+    let work = |i: u64| (&ctx, ctx.run_trial_keeping(i, settings.mcap));
+    let batch = Batch {
+        all: &settings.indices(),
+        planners: &settings.planners,
+        mcap: settings.mcap,
+    };
+    let done = match run_batch(&batch, options, observer, write_settings, work)? {
+        Ran::Finished(done) => done,
+        Ran::Interrupted { finished, total } => {
+            return Ok(StudyOutput::Interrupted { finished, total });
+        }
+    };
+    let summary = summarize(meta(&ctx, settings), &done.records, done.timing, host());
+    if let Some(dir) = out {
+        write_all(dir, &summary, &done.records, &now_utc())?;
+        if let Some(j) = done.journal {
+            j.remove();
+        }
+    }
+    Ok(StudyOutput::Finished {
+        summary: Box::new(summary),
+        records: done.records,
+    })
+}
+
+/// Worker threads for `requested` (0: one per CPU).
+pub(crate) fn resolve_threads(requested: usize) -> usize {
+    match requested {
         0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
         t => t,
-    };
-    let per_trial = settings.planners.len();
+    }
+}
+
+/// The items of a study or suite run ([`run_batch`]).
+pub(crate) struct Batch<'a> {
+    /// Every item (trial or problem) index of this run (a shard's only).
+    pub all: &'a [u64],
+    /// The planners: one record per planner and item, sorted in this order.
+    pub planners: &'a [String],
+    /// Which runs get MCAP logs (under `OUT/mcap/`).
+    pub mcap: McapMode,
+}
+
+/// A [`run_batch`] whose every item ran.
+pub(crate) struct Done {
+    /// The records, sorted.
+    pub records: Vec<TrialRecord>,
+    /// Its timing.
+    pub timing: Timing,
+    /// The journal, to remove once the outputs are written.
+    pub journal: Option<Journal>,
+}
+
+/// How [`run_batch`] ended.
+pub(crate) enum Ran {
+    /// Every item ran.
+    Finished(Done),
+    /// Cancelled: items finished (before and now) of all.
+    Interrupted { finished: usize, total: usize },
+}
+
+/// What a study and a suite share around [`run_pool`]: with an output directory, create it
+/// and either read what an earlier run finished (`options.resume`) or `write_settings` into
+/// it; tell `observer` where the run stands; keep the journal; run `work(item)` (the item's
+/// context and run) on the rest, writing the MCAP logs of the runs it kept; time it; sort the
+/// records.
+pub(crate) fn run_batch<'c>(
+    batch: &Batch,
+    options: &RunOptions,
+    observer: &mut impl Observer,
+    write_settings: impl FnOnce(&Path) -> Result<()>,
+    work: impl Fn(u64) -> (&'c StudyContext, TrialRun) + Sync,
+) -> Result<Ran> {
+    let out = options.out.as_deref();
+    let threads = resolve_threads(options.threads);
+    let per = batch.planners.len();
     let mut finished = Default::default();
     if let Some(dir) = out {
         ensure_dir(dir)?;
         if options.resume {
-            finished = finished_trials(dir, per_trial)?;
+            finished = finished_trials(dir, per)?;
         } else {
-            let mut written = settings.clone();
-            if let Ok(ck) = ctx.judge.checker(&ctx.scenario.obstacles) {
-                written.checker = Some(CheckerRules {
-                    contact_tolerance_m: ck.tolerance(),
-                    self_pairs: ck.self_pairs(),
-                });
-            }
-            written.write(dir)?;
+            write_settings(dir)?;
         }
     }
-    let all = settings.indices();
+    let all = batch.all;
     let todo: Vec<u64> = all
         .iter()
         .copied()
@@ -366,20 +440,12 @@ pub fn run(
         None => None,
     };
     let mcap_dir = out
-        .filter(|_| settings.mcap != McapMode::None)
+        .filter(|_| batch.mcap != McapMode::None)
         .map(|d| d.join("mcap"));
     if let Some(d) = &mcap_dir {
         ensure_dir(d)?;
     }
     let t0 = Instant::now();
-    let work = |i: u64| {
-        let run = ctx.run_trial_keeping(i, settings.mcap);
-        let warnings = match mcap_dir.as_deref() {
-            Some(dir) => write_logs(&ctx, dir, &run),
-            None => Vec::new(),
-        };
-        (run, warnings)
-    };
     let (ran, mut records) = run_pool(
         threads,
         &todo,
@@ -387,17 +453,23 @@ pub fn run(
         journal.as_mut(),
         observer,
         finished.records,
-        work,
+        |i| {
+            let (ctx, run) = work(i);
+            let warnings = match mcap_dir.as_deref() {
+                Some(dir) => write_logs(ctx, dir, &run),
+                None => Vec::new(),
+            };
+            (run, warnings)
+        },
     )?;
-    let cancel = &options.cancel;
     let wall = t0.elapsed().as_secs_f64();
-    if cancel.is_cancelled() && records.len() < all.len() * per_trial {
-        return Ok(StudyOutput::Interrupted {
-            finished: records.len() / per_trial.max(1),
+    if options.cancel.is_cancelled() && records.len() < all.len() * per {
+        return Ok(Ran::Interrupted {
+            finished: records.len() / per.max(1),
             total: all.len(),
         });
     }
-    sort_records(&mut records, &settings.planners);
+    sort_records(&mut records, batch.planners);
     let timing = Timing {
         wall_time_s: wall,
         trials_per_s: if wall > 0.0 { ran as f64 / wall } else { 0.0 },
@@ -405,17 +477,11 @@ pub fn run(
         trials_run: ran as u64,
         shards_merged: None,
     };
-    let summary = summarize(meta(&ctx, settings), &records, timing, host());
-    if let Some(dir) = out {
-        write_all(dir, &summary, &records, &now_utc())?;
-        if let Some(j) = journal {
-            j.remove();
-        }
-    }
-    Ok(StudyOutput::Finished {
-        summary: Box::new(summary),
+    Ok(Ran::Finished(Done {
         records,
-    })
+        timing,
+        journal,
+    }))
 }
 
 /// Run `work` on each of `todo` on a pool of `threads`, in any order, until done or
@@ -423,7 +489,7 @@ pub fn run(
 /// `observer`, its warnings to `observer`, on the calling thread. Returns how many items ran
 /// and `records` (those finished before) followed by the new ones, in the order they
 /// finished. What a study and a suite share.
-pub(crate) fn run_pool(
+fn run_pool(
     threads: usize,
     todo: &[u64],
     cancel: &CancelToken,
@@ -483,7 +549,7 @@ pub(crate) fn run_pool(
 
 /// Write `DIR/trial-<index>-<planner>.mcap` for each run the trial kept; what could not be
 /// written comes back as warnings.
-pub(crate) fn write_logs(ctx: &StudyContext, dir: &Path, run: &TrialRun) -> Vec<String> {
+fn write_logs(ctx: &StudyContext, dir: &Path, run: &TrialRun) -> Vec<String> {
     let mut warnings = Vec::new();
     let mut scenario: Option<Scenario> = None;
     for r in run.runs.iter().flatten() {

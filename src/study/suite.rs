@@ -2,7 +2,7 @@
 //! directory; files directly in it form a set named after the directory), every planner on
 //! each problem, executed and checked as a study's trials are ([`StudyContext::run_sampled`]
 //! on the scenario's own start, goal and obstacles), on the same thread pool, journal and
-//! outputs as a study ([`super::runner::run_pool`], [`super::export::write_all`]).
+//! outputs as a study (`runner::run_batch`, [`super::export::write_all`]).
 //!
 //! Problem `i` of the suite (in the sorted order of [`discover`]) is trial `i` of its records,
 //! with `problem = "<set>/<name>"`; a problem whose start or goal collides in the true
@@ -14,18 +14,16 @@
 
 use crate::error::{Error, Result};
 use crate::output::ensure_dir;
-use crate::study::export::{sort_records, write_all};
-use crate::study::journal::{Journal, finished_trials};
+use crate::study::export::write_all;
 use crate::study::runner::{
-    Observer, RunOptions, Start, StudySettings, context, meta, now_utc, run_pool, shard_indices,
-    write_logs,
+    Batch, Observer, Ran, RunOptions, StudySettings, context, meta, now_utc, resolve_threads,
+    run_batch, shard_indices,
 };
-use crate::study::summary::{StudySummary, Timing, host, summarize};
+use crate::study::summary::{StudySummary, host, summarize};
 use crate::study::trial::{McapMode, StudyContext, TrialRecord};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 /// One problem of a suite.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -200,12 +198,8 @@ pub fn run(
             "MCAP logs need an output directory".into(),
         ));
     }
-    let threads = match options.threads {
-        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
-        t => t,
-    };
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
+        .num_threads(resolve_threads(options.threads))
         .build()
         .map_err(|e| Error::Internal(format!("thread pool: {e}")))?;
     let all = shard_indices(settings.problems.len() as u64, settings.shard);
@@ -220,42 +214,12 @@ pub fn run(
     })?;
     observer.loaded(contexts.len());
     let per = settings.planners.len();
-    let mut finished = Default::default();
-    if let Some(dir) = out {
-        ensure_dir(dir)?;
-        if options.resume {
-            finished = finished_trials(dir, per)?;
-        } else {
-            settings.write(dir)?;
-        }
-    }
-    let todo: Vec<u64> = all
-        .iter()
-        .copied()
-        .filter(|i| !finished.trials.contains(i))
-        .collect();
-    observer.started(&Start {
-        total: all.len(),
-        finished_before: finished.trials.len(),
-        to_run: todo.len(),
-    });
-    let mut journal = match out {
-        Some(dir) => Some(Journal::start(dir, &finished.records)?),
-        None => None,
-    };
-    let mcap_dir = out
-        .filter(|_| settings.mcap != McapMode::None)
-        .map(|d| d.join("mcap"));
-    if let Some(d) = &mcap_dir {
-        ensure_dir(d)?;
-    }
     let ctx_of = |i: u64| {
         contexts
             .binary_search_by_key(&i, |(k, _)| *k)
             .ok()
             .map(|k| &contexts[k].1)
     };
-    let t0 = Instant::now();
     let work = |i: u64| {
         let Some(ctx) = ctx_of(i) else {
             unreachable!("every problem to run has a context");
@@ -267,36 +231,20 @@ pub fn run(
         for r in &mut run.records {
             r.problem = Some(id.clone());
         }
-        let warnings = match mcap_dir.as_deref() {
-            Some(dir) => write_logs(ctx, dir, &run),
-            None => Vec::new(),
-        };
-        (run, warnings)
+        (ctx, run)
     };
-    let (ran, mut records) = run_pool(
-        threads,
-        &todo,
-        &options.cancel,
-        journal.as_mut(),
-        observer,
-        finished.records,
-        work,
-    )?;
-    let wall = t0.elapsed().as_secs_f64();
-    if options.cancel.is_cancelled() && records.len() < all.len() * per {
-        return Ok(SuiteOutput::Interrupted {
-            finished: records.len() / per.max(1),
-            total: all.len(),
-        });
-    }
-    sort_records(&mut records, &settings.planners);
-    let timing = Timing {
-        wall_time_s: wall,
-        trials_per_s: if wall > 0.0 { ran as f64 / wall } else { 0.0 },
-        threads,
-        trials_run: ran as u64,
-        shards_merged: None,
+    let batch = Batch {
+        all: &all,
+        planners: &settings.planners,
+        mcap: settings.mcap,
     };
+    let done = match run_batch(&batch, options, observer, |dir| settings.write(dir), work)? {
+        Ran::Finished(done) => done,
+        Ran::Interrupted { finished, total } => {
+            return Ok(SuiteOutput::Interrupted { finished, total });
+        }
+    };
+    let (records, timing) = (done.records, done.timing);
     let Some((_, first)) = contexts.first() else {
         return Err(Error::InvalidArgument(
             "the suite (or shard) has no problems".into(),
@@ -355,7 +303,7 @@ pub fn run(
     }
     if let Some(dir) = out {
         write_all(dir, &overall, &records, &date)?;
-        if let Some(j) = journal {
+        if let Some(j) = done.journal {
             j.remove();
         }
     }
