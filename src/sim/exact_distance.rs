@@ -613,7 +613,10 @@ pub fn inside_closed_mesh(
 /// box (carried into `a`'s frame) is not below the best distance so far, and the closed-form
 /// distance of two triangles at the leaves: the least distance of an edge of either to the
 /// other ([`segment_triangle_distance`], 0 when an edge crosses), which is where a closest
-/// pair of two triangles lies. Surfaces only: a mesh inside the other is not seen here. With
+/// pair of two triangles lies. The walk starts from an upper bound found by projecting points
+/// from one surface to the other, and skips node pairs by the gap between `a`'s box and the
+/// box holding `b`'s box turned into `a`'s frame. Surfaces only: a mesh inside the other is
+/// not seen here. With
 /// a finite `below`, meshes no nearer than that get `below` (a lower bound) instead of their
 /// distance, and the walk skips every pair of nodes that far apart.
 pub fn mesh_mesh_distance(
@@ -624,15 +627,42 @@ pub fn mesh_mesh_distance(
     below: f64,
 ) -> f64 {
     use parry3d_f64::partitioning::BvhNode;
+    use parry3d_f64::query::PointQuery;
     let x_ab = x_a.inverse() * x_b;
+    let x_ba = x_ab.inverse();
     let to_a = |v: V| to_glam(&(x_ab * nalgebra::Point3::new(v.x, v.y, v.z)).coords);
-    let best = std::cell::Cell::new(below);
+    let to_b = |v: V| to_glam(&(x_ba * nalgebra::Point3::new(v.x, v.y, v.z)).coords);
+    // An upper bound first, so that the walk prunes from its start: a point of `a` nearest to
+    // `b`'s centre, the point of `b` nearest to it, and back, twice (each a distance between
+    // points of the two surfaces).
+    let mut upper = f64::INFINITY;
+    let root_b = b.bvh().root_aabb();
+    let mut p = to_a((root_b.mins + root_b.maxs) * 0.5);
+    for _ in 0..3 {
+        let pa = a.project_local_point(p, false).point;
+        let pb = b.project_local_point(to_b(pa), false).point;
+        p = to_a(pb);
+        upper = upper.min((p - pa).length());
+    }
+    let best = std::cell::Cell::new(below.min(upper));
+    // `b`'s rotation into `a`'s frame, for the boxes of its nodes there
+    let rabs = x_ab.rotation.matrix().abs();
     let check = |n1: &BvhNode, n2: &BvhNode| {
         let (lo, hi) = (n2.mins(), n2.maxs());
         let c2 = to_a((lo + hi) * 0.5);
-        let r2 = (hi - lo).length() * 0.5;
-        let gap = (n1.mins() - c2).max(c2 - n1.maxs()).max(V::ZERO).length();
-        gap - r2 < best.get()
+        let h = (hi - lo) * 0.5;
+        // the box holding n2's box turned into a's frame
+        let h2 = V::new(
+            rabs[(0, 0)] * h.x + rabs[(0, 1)] * h.y + rabs[(0, 2)] * h.z,
+            rabs[(1, 0)] * h.x + rabs[(1, 1)] * h.y + rabs[(1, 2)] * h.z,
+            rabs[(2, 0)] * h.x + rabs[(2, 1)] * h.y + rabs[(2, 2)] * h.z,
+        );
+        let gap = (n1.mins() - (c2 + h2))
+            .max((c2 - h2) - n1.maxs())
+            .max(V::ZERO)
+            .length_squared();
+        let b2 = best.get();
+        gap < b2 * b2
     };
     for (ia, ib) in a.bvh().leaf_pairs(b.bvh(), check) {
         let ta = a.triangle(ia);
@@ -1088,5 +1118,64 @@ mod tests {
             near > 20 && touching > 0,
             "near {near}, touching {touching}"
         );
+    }
+
+    /// Two fixture meshes (640 triangles each) in random relative poses, near and touching:
+    /// the walk gives the least of parry's triangle-triangle distances over every pair.
+    #[test]
+    fn mesh_mesh_distance_is_the_smallest_triangle_pair_distance() {
+        let s = crate::scenario::Scenario::load(std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/scenarios/fixture.toml"
+        )))
+        .unwrap();
+        let (mshape, _) = s.obstacles[0].shape.to_parry().unwrap();
+        let tri = mshape.as_trimesh().unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let (mut near, mut touching) = (0, 0);
+        for _ in 0..12 {
+            let xa = Iso3::identity();
+            let axis = nalgebra::Unit::new_normalize(Vec3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            ));
+            let off = Vec3::new(
+                rng.random_range(-0.25..0.25),
+                rng.random_range(-0.25..0.25),
+                rng.random_range(-0.1..0.3),
+            );
+            let xb = Iso3::from_parts(
+                off.into(),
+                nalgebra::Rotation3::from_axis_angle(&axis, rng.random_range(0.0..3.0)),
+            );
+            let d = mesh_mesh_distance(tri, &xa, tri, &xb, f64::INFINITY);
+            let pb = to_pose(&xb);
+            let mut brute = f64::INFINITY;
+            for i in 0..tri.num_triangles() as u32 {
+                let ta = tri.triangle(i);
+                for j in 0..tri.num_triangles() as u32 {
+                    let tb = tri.triangle(j);
+                    let dd = parry3d_f64::query::distance(
+                        &parry3d_f64::math::Pose::IDENTITY,
+                        &ta,
+                        &pb,
+                        &tb,
+                    )
+                    .unwrap();
+                    brute = brute.min(dd.distance);
+                }
+            }
+            assert!((d - brute).abs() < 1e-7, "walk {d} vs every pair {brute}");
+            // a `below` under the distance gives it back; above, the distance
+            if d > 1e-3 {
+                assert_eq!(mesh_mesh_distance(tri, &xa, tri, &xb, 0.5 * d), 0.5 * d);
+                assert!((mesh_mesh_distance(tri, &xa, tri, &xb, 2.0 * d) - d).abs() < 1e-12);
+                near += 1;
+            } else {
+                touching += 1;
+            }
+        }
+        assert!(near > 2 && touching >= 2, "near {near}, touching {touching}");
     }
 }
