@@ -9,7 +9,9 @@
 //!
 //! Validity ([`ValidityChecker`]) is checked in the true geometry (`checker = "exact"`, the
 //! default, as MoveIt validates OMPL's plans) or in the planning model's spheres
-//! (`checker = "model"`): a state is valid iff `clearance >= margin`; a step is valid iff its
+//! (`checker = "model"`): a state is valid iff `clearance >= margin` (the margin lowered to
+//! the start's or goal's clearance when one of them is closer but not touching); a step is
+//! valid iff its
 //! states every `resolution` rad of the largest joint move are (and, exact, the certified
 //! continuous check finds no contact along it). The path is then shortened by `shortcut_attempts` random shortcuts (two
 //! waypoints drawn at random, the path between them replaced by the straight motion when that
@@ -276,23 +278,33 @@ impl Planner for RrtConnect {
             Checker::Exact => "in the true geometry",
             Checker::Model => "in the planning model",
         };
-        if !checker.is_valid(&start) {
-            stats.field_evaluations = checker.checks;
-            return finish(
-                PlanStatus::InvalidStart,
-                vec![start],
-                stats,
-                Some(format!("start closer than the margin {margin} m {where_}")),
-            );
+        // The margin is never more than the endpoints' own clearance: a start or goal closer
+        // than it but not touching (a grasp beside a shelf) lowers it to theirs for the whole
+        // plan, as no path can keep more there. A contact, or a joint limit, leaves an
+        // endpoint invalid.
+        let clear =
+            |q: &Joints, c: &mut ValidityChecker| m.within_limits(q).then(|| c.clearance(q));
+        let (cs, cg) = (clear(&start, &mut checker), clear(&goal, &mut checker));
+        if let (Some(a), Some(b)) = (cs, cg)
+            && a.min(b) > 0.0
+        {
+            checker.margin = checker.margin.min(a.min(b));
         }
-        if !checker.is_valid(&goal) {
+        let invalid = |c: Option<f64>, status, what| {
+            let mut stats = stats;
             stats.field_evaluations = checker.checks;
-            return finish(
-                PlanStatus::InvalidGoal,
-                vec![start],
-                stats,
-                Some(format!("goal closer than the margin {margin} m {where_}")),
-            );
+            let why = match c {
+                Some(c) if c > 0.0 => format!("{what} closer than the margin {margin} m {where_}"),
+                Some(_) => format!("{what} in contact {where_}"),
+                None => format!("{what} outside the joint limits"),
+            };
+            finish(status, vec![start], stats, Some(why))
+        };
+        if !cs.is_some_and(|c| c >= checker.margin) {
+            return invalid(cs, PlanStatus::InvalidStart, "start");
+        }
+        if !cg.is_some_and(|c| c >= checker.margin) {
+            return invalid(cg, PlanStatus::InvalidGoal, "goal");
         }
         let mut rng = ChaCha8Rng::seed_from_u64(problem.seed);
         let mut trees = [Tree::rooted_at(start), Tree::rooted_at(goal)];

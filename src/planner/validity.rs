@@ -104,21 +104,14 @@ impl<'a> ValidityChecker<'a> {
         self.model
     }
 
-    /// Clearance of `q` in the sphere model (m; negative inside an envelope, under the
-    /// floor or with a self pair overlapping; in the model at most [`Self::cutoff`]); one
-    /// check.
+    /// Clearance of `q` (m; negative inside an envelope, under the floor or with a self pair
+    /// overlapping, just below zero in contact in the true geometry; at most
+    /// [`Self::cutoff`]); one check.
     #[inline]
     pub fn clearance(&mut self, q: &Joints) -> f64 {
         self.checks += 1;
         if let Some((world, scratch)) = self.exact.as_mut() {
-            let c = world.check_state(q, scratch);
-            if c.collision {
-                return -f64::MIN_POSITIVE;
-            }
-            return c
-                .min_clearance_m
-                .min(c.min_floor_clearance_m)
-                .min(c.min_self_clearance_m);
+            return world.clearance_within(q, scratch, self.cutoff);
         }
         field::clearance_within(self.model, q, &mut self.scratch, self.cutoff, true)
     }
@@ -158,7 +151,7 @@ impl<'a> ValidityChecker<'a> {
         match &self.exact {
             Some((world, _)) => {
                 self.checks += 1;
-                !world.check(&[(0.0, *a), (1.0, *b)]).collision
+                world.motion_is_free(a, b)
             }
             None => true,
         }

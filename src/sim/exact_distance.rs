@@ -1176,6 +1176,9 @@ mod tests {
                 touching += 1;
             }
         }
-        assert!(near > 2 && touching >= 2, "near {near}, touching {touching}");
+        assert!(
+            near > 2 && touching >= 2,
+            "near {near}, touching {touching}"
+        );
     }
 }

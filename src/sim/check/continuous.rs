@@ -145,6 +145,28 @@ impl ExactChecker {
         samples: &[(f64, Joints)],
         motion: &M,
     ) -> Verdict {
+        self.check_motion_with(samples, motion, false)
+    }
+
+    /// Whether the straight joint-space motion `a -> b` is free of contact, certified as
+    /// [`Self::check`] certifies it, without the clearances a verdict reports: a distance is
+    /// computed only as far as the certification needs it (a mesh pair farther than its
+    /// motion bound gets that bound), and the minimum clearances are not refined. What a
+    /// planner's motion validity needs.
+    pub fn motion_is_free(&self, a: &Joints, b: &Joints) -> bool {
+        let states = [(0.0, *a), (1.0, *b)];
+        !self
+            .check_motion_with(&states, &PiecewiseLinear::new(&states), true)
+            .collision
+    }
+
+    /// [`Self::check_motion`]; with `free_only`, as [`Self::motion_is_free`] needs it.
+    fn check_motion_with<M: Motion + ?Sized>(
+        &self,
+        samples: &[(f64, Joints)],
+        motion: &M,
+        free_only: bool,
+    ) -> Verdict {
         let rm = &self.robot;
         let n = rm.shapes.len();
         let mut kin = KinematicsData::new(&rm.robot);
@@ -275,7 +297,11 @@ impl ExactChecker {
                     in_contact[p] = false;
                     v.log_clear_at_sample(a, other, t);
                 } else {
-                    let d = self.exact(&ga, a, other);
+                    let d = if free_only {
+                        self.exact_below(&ga, a, other, m + tol)
+                    } else {
+                        self.exact(&ga, a, other)
+                    };
                     v.exact_queries += 1;
                     bound[p] = d;
                     known[p].push((k, d));
@@ -335,7 +361,7 @@ impl ExactChecker {
                         pair,
                         p,
                         &rho,
-                        0,
+                        (0, free_only),
                     );
                 } else if let Other::Obstacle(_) = other {
                     // in contact from this sample on: no clearance to certify
@@ -355,6 +381,9 @@ impl ExactChecker {
         // key, and only if it still lies below the best so far is the exact distance computed.
         // Keys only grow, so the order stays best-first; the loop ends when the smallest bound
         // reaches the largest best.
+        if free_only {
+            pending.clear();
+        }
         pending.retain(|e| e.0 < upper[category(pairs[e.2].other)]);
         let mut heap: std::collections::BinaryHeap<std::cmp::Reverse<Pending>> = pending
             .into_iter()
@@ -385,7 +414,9 @@ impl ExactChecker {
                 heap.push(std::cmp::Reverse(Pending(t, k, p)));
             }
         }
-        self.certify_clearance(&mut v, motion, &mut kin, &mut gm);
+        if !free_only {
+            self.certify_clearance(&mut v, motion, &mut kin, &mut gm);
+        }
         v.contacts = std::mem::take(&mut v.log).intervals();
         v.first_contact = v.contacts.first().cloned();
         v.collision = !v.contacts.is_empty();
@@ -409,7 +440,7 @@ impl ExactChecker {
         pair: &Pair,
         p: usize,
         rho: &PairRho,
-        depth: usize,
+        (depth, free_only): (usize, bool),
     ) {
         let (ta, qa, da) = a;
         let (tb, qb) = b;
@@ -461,7 +492,13 @@ impl ExactChecker {
             }
             return;
         }
-        let dm = self.interior_distance(v, kin, gm, pair, (tm, &qm));
+        // (for a freedom check only: no more than the halves' certification needs)
+        let below = if free_only {
+            m + self.opts.tolerance
+        } else {
+            f64::INFINITY
+        };
+        let dm = self.interior_distance(v, kin, gm, pair, (tm, &qm), below);
         // Left half first (an earlier first contact); when the midpoint is in contact the
         // right half needs no search (the contact interval is reported from the midpoint on).
         self.bisect(
@@ -474,7 +511,7 @@ impl ExactChecker {
             pair,
             p,
             rho,
-            depth + 1,
+            (depth + 1, free_only),
         );
         if dm > 0.0 {
             self.bisect(
@@ -487,7 +524,7 @@ impl ExactChecker {
                 pair,
                 p,
                 rho,
-                depth + 1,
+                (depth + 1, free_only),
             );
         }
     }
@@ -589,7 +626,7 @@ impl ExactChecker {
     }
 
     /// The exact distance of `pair` at an interior point `(t, q)` of the motion, counted and
-    /// recorded.
+    /// recorded; with a finite `below`, a mesh pair no nearer than that gets `below`.
     fn interior_distance(
         &self,
         v: &mut Verdict,
@@ -597,9 +634,10 @@ impl ExactChecker {
         gm: &mut StateGeom,
         pair: &Pair,
         (t, q): (f64, &Joints),
+        below: f64,
     ) -> f64 {
         self.pair_geom(q, kin, gm, pair);
-        let d = self.exact(gm, pair.a, pair.other);
+        let d = self.exact_below(gm, pair.a, pair.other, below);
         v.exact_queries += 1;
         v.subdivisions += 1;
         self.record(v, gm, t, pair.a, pair.other, d, Observed::Interior);
@@ -630,7 +668,7 @@ impl ExactChecker {
         }
         let tm = 0.5 * (ta + tb);
         let qm = motion.at(tm);
-        let dm = self.interior_distance(v, kin, gm, pair, (tm, &qm));
+        let dm = self.interior_distance(v, kin, gm, pair, (tm, &qm), f64::INFINITY);
         let l = self.tighten(
             v,
             motion,

@@ -180,4 +180,35 @@ mod tests {
         }
         assert!(shifted > 0, "some link pair skips a coaxial joint");
     }
+
+    /// The freedom check a planner uses agrees with the verdict's on contact, for random
+    /// motions of the ROCR6 around the fixture mesh (obstacle, floor and self pairs), many
+    /// of them in contact.
+    #[test]
+    fn motion_is_free_agrees_with_the_full_check() {
+        let s = crate::scenario::Scenario::load(std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/scenarios/fixture.toml"
+        )))
+        .unwrap();
+        let ck =
+            ExactChecker::new(s.collision.clone(), &s.obstacles, CheckOptions::default()).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let (mut free, mut hit) = (0, 0);
+        for k in 0..80 {
+            let w = k as f64 / 79.0;
+            let mid = s.start.q * (1.0 - w) + s.goal.q * w;
+            let jitter =
+                |rng: &mut ChaCha8Rng| mid + Joints::from_fn(|_, _| rng.random_range(-0.6..0.6));
+            let (a, b) = (jitter(&mut rng), jitter(&mut rng));
+            let full = ck.check(&[(0.0, a), (1.0, b)]).collision;
+            assert_eq!(ck.motion_is_free(&a, &b), !full, "motion {k}");
+            if full {
+                hit += 1;
+            } else {
+                free += 1;
+            }
+        }
+        assert!(free > 10 && hit > 10, "free {free}, in contact {hit}");
+    }
 }

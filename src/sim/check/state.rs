@@ -363,19 +363,7 @@ impl ExactChecker {
     /// allocation.
     pub fn check_state(&self, q: &Joints, scratch: &mut CheckScratch) -> StateClearance {
         let CheckScratch { kin, g, order } = scratch;
-        self.geom(q, kin, g);
-        // Nearest-looking pairs first, so that the best distances drop early and cull more.
-        // The many self pairs are ordered by their spheres, and their capsules are measured
-        // only for those the spheres do not cull.
-        order.clear();
-        order.extend(self.pairs.iter().enumerate().map(|(i, p)| {
-            let bound = match p.other {
-                Other::Shape(_) => self.sphere_bound(g, p.a, p.other),
-                _ => self.lower_bound(g, p.a, p.other),
-            };
-            (bound, i)
-        }));
-        order.sort_unstable_by(|x, y| x.0.total_cmp(&y.0));
+        self.ordered_pairs(q, kin, g, order);
         let mut c = StateClearance {
             collision: false,
             min_clearance_m: f64::INFINITY,
@@ -403,6 +391,56 @@ impl ExactChecker {
             c.collision |= d <= 0.0;
         }
         c
+    }
+
+    /// The world geometry at `q`, and the pairs in `order` nearest-looking first (by their
+    /// lower bounds; the many self pairs by their spheres, their capsules measured only for
+    /// those the spheres do not cull), so that best distances drop early and cull more.
+    fn ordered_pairs(
+        &self,
+        q: &Joints,
+        kin: &mut KinematicsData,
+        g: &mut StateGeom,
+        order: &mut Vec<(f64, usize)>,
+    ) {
+        self.geom(q, kin, g);
+        order.clear();
+        order.extend(self.pairs.iter().enumerate().map(|(i, p)| {
+            let bound = match p.other {
+                Other::Shape(_) => self.sphere_bound(g, p.a, p.other),
+                _ => self.lower_bound(g, p.a, p.other),
+            };
+            (bound, i)
+        }));
+        order.sort_unstable_by(|x, y| x.0.total_cmp(&y.0));
+    }
+
+    /// The clearance of `q` over every pair (obstacles, floor, self), or `cutoff` when it is
+    /// at least that (m; just below zero in contact): what a validity check needs, without
+    /// the exact minima of [`Self::check_state`]. Pairs whose bound reaches `cutoff` are not
+    /// measured; meshes prune what lies beyond it.
+    pub fn clearance_within(&self, q: &Joints, scratch: &mut CheckScratch, cutoff: f64) -> f64 {
+        let CheckScratch { kin, g, order } = scratch;
+        self.ordered_pairs(q, kin, g, order);
+        let mut best = cutoff;
+        for &(lb, i) in order.iter() {
+            if lb > 0.0 && lb >= best {
+                break; // sorted: every later bound is at least as large
+            }
+            let p = &self.pairs[i];
+            if matches!(p.other, Other::Shape(_)) {
+                let cb = self.capsule_bound(g, p.a, p.other, lb);
+                if cb > 0.0 && cb >= best {
+                    continue;
+                }
+            }
+            let d = self.exact_below(g, p.a, p.other, best);
+            if d <= 0.0 {
+                return -f64::MIN_POSITIVE;
+            }
+            best = best.min(d);
+        }
+        best
     }
 }
 
