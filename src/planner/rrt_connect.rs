@@ -193,15 +193,16 @@ fn branch(tree: &[Node], mut i: usize) -> Vec<Joints> {
 
 impl RrtConnect {
     /// Random shortcuts: replace the path between two random waypoints by the straight motion
-    /// when it is valid.
+    /// when it is valid. The plan's time budget ends them too (the path found stands).
     fn shortcut(
         &self,
         path: &mut Vec<Joints>,
         rng: &mut ChaCha8Rng,
         checker: &mut ValidityChecker,
+        budget: &mut super::Deadline,
     ) {
         for _ in 0..self.params.shortcut_attempts {
-            if path.len() < 3 {
+            if path.len() < 3 || budget.expired() {
                 break;
             }
             let i = rng.random_range(0..path.len());
@@ -365,7 +366,7 @@ impl Planner for RrtConnect {
         if *path.last().unwrap_or(&start) != goal {
             path.push(goal);
         }
-        self.shortcut(&mut path, &mut rng, &mut checker);
+        self.shortcut(&mut path, &mut rng, &mut checker, &mut budget);
         if p.interpolate {
             path = self.interpolate(&path);
         }
