@@ -82,6 +82,16 @@ impl From<McapMode> for trial::McapMode {
     }
 }
 
+/// Check `--plan-time-limit`: seconds > 0 and at most 1e6.
+pub fn plan_time_limit_arg(t: Option<f64>) -> Result<Option<f64>> {
+    match t {
+        Some(t) if !(t.is_finite() && t > 0.0 && t <= 1e6) => Err(usage(format!(
+            "--plan-time-limit {t}: expected seconds > 0 and at most 1e6"
+        ))),
+        t => Ok(t),
+    }
+}
+
 /// Parse `K/N`.
 pub fn parse_shard(s: &str) -> Result<(u64, u64)> {
     let bad = || {
@@ -180,13 +190,7 @@ pub fn run(a: StudyArgs) -> Result<Exit> {
                 .clone()
                 .ok_or_else(|| usage("a scenario file is needed"))?;
             let shard = a.shard.as_deref().map(parse_shard).transpose()?;
-            if let Some(t) = a.plan_time_limit
-                && !(t.is_finite() && t > 0.0 && t <= 1e6)
-            {
-                return Err(usage(format!(
-                    "--plan-time-limit {t}: expected seconds > 0 and at most 1e6"
-                )));
-            }
+            plan_time_limit_arg(a.plan_time_limit)?;
             let mut s = StudySettings::new(
                 scenario,
                 a.trials.unwrap_or(1),

@@ -81,13 +81,7 @@ pub fn run(a: SuiteArgs) -> Result<Exit> {
                 .as_deref()
                 .map(super::study::parse_shard)
                 .transpose()?;
-            if let Some(t) = a.plan_time_limit
-                && !(t.is_finite() && t > 0.0 && t <= 1e6)
-            {
-                return Err(usage(format!(
-                    "--plan-time-limit {t}: expected seconds > 0 and at most 1e6"
-                )));
-            }
+            super::study::plan_time_limit_arg(a.plan_time_limit)?;
             let problems = discover(&dir)?;
             (
                 SuiteSettings {
