@@ -431,14 +431,30 @@ impl PlanningModel {
                 .extend(s.arm.extra_points.iter().map(|p| given_point(&s.robot, p)));
             m.groups = point_groups(&m.points, true);
             m.floor = Some(0.0);
-            let pairs: std::collections::BTreeSet<(usize, usize)> =
-                s.collision.self_pairs.iter().copied().collect();
-            for a in 0..m.points.len() {
-                for b in a + 1..m.points.len() {
-                    if let (Some(sa), Some(sb)) = (m.points[a].shape, m.points[b].shape)
-                        && (pairs.contains(&(sa, sb)) || pairs.contains(&(sb, sa)))
-                    {
-                        m.self_pairs.push((a, b));
+            // the points of each shape, then every point pair of each allowed shape pair
+            let pairs: std::collections::BTreeSet<(usize, usize)> = s
+                .collision
+                .self_pairs
+                .iter()
+                .map(|&(a, b)| (a.min(b), a.max(b)))
+                .collect();
+            let mut of_shape: Vec<Vec<usize>> = vec![Vec::new(); s.collision.shapes.len()];
+            for (i, p) in m.points.iter().enumerate() {
+                if let Some(sh) = p.shape
+                    && let Some(list) = of_shape.get_mut(sh)
+                {
+                    list.push(i);
+                }
+            }
+            for &(sa, sb) in &pairs {
+                let (Some(pa), Some(pb)) = (of_shape.get(sa), of_shape.get(sb)) else {
+                    continue;
+                };
+                for &i in pa {
+                    for &j in pb {
+                        if i != j && (sa != sb || i < j) {
+                            m.self_pairs.push((i.min(j), i.max(j)));
+                        }
                     }
                 }
             }

@@ -58,7 +58,7 @@ pub enum ObstacleShape {
 /// loaded and shared by every copy of the obstacle, moved or not (a study's trials move the
 /// obstacle, not its collider).
 #[derive(Clone)]
-pub struct MeshCollider(SharedShape);
+pub struct MeshCollider(SharedShape, Option<SharedShape>);
 
 impl MeshCollider {
     /// Build from vertices and triangles.
@@ -70,7 +70,15 @@ impl MeshCollider {
             TriMeshFlags::ORIENTED,
         )
         .map_err(|e| format!("cannot build the triangle mesh: {e:?}"))?;
-        Ok(MeshCollider(SharedShape::new(tri)))
+        let (hull, faces) = parry3d_f64::transformation::convex_hull(tri.vertices());
+        let hull = SharedShape::convex_mesh(hull, &faces);
+        Ok(MeshCollider(SharedShape::new(tri), hull))
+    }
+
+    /// The convex hull (the mesh's frame as loaded; none for a flat mesh): a shape holding
+    /// the mesh, for lower bounds on its distances.
+    pub fn hull(&self) -> Option<&SharedShape> {
+        self.1.as_ref()
     }
 }
 

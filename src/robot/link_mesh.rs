@@ -42,6 +42,7 @@ pub struct LinkMesh {
     /// Axis-aligned bounds (m).
     pub aabb: (Vec3, Vec3),
     collider: SharedShape,
+    hull_collider: Option<SharedShape>,
     covers: Mutex<Vec<(f64, Arc<Vec<Sphere>>)>>,
 }
 
@@ -195,7 +196,8 @@ impl LinkMesh {
         )
         .map_err(|e| format!("cannot build the triangle mesh: {e:?}"))?;
         let pts: Vec<_> = data.vertices.iter().map(to_glam).collect();
-        let (hull, _) = parry3d_f64::transformation::convex_hull(&pts);
+        let (hull, faces) = parry3d_f64::transformation::convex_hull(&pts);
+        let hull_collider = SharedShape::convex_mesh(hull.clone(), &faces);
         let hull: Vec<Vec3> = hull
             .iter()
             .map(|v| Vec3::new(v.x, v.y, v.z))
@@ -218,6 +220,7 @@ impl LinkMesh {
             radius,
             aabb,
             collider: SharedShape::new(tri),
+            hull_collider,
             covers: Mutex::new(Vec::new()),
         })
     }
@@ -225,6 +228,13 @@ impl LinkMesh {
     /// The parry shape (a `TriMesh`, shared: cloning is cheap).
     pub fn collider(&self) -> SharedShape {
         self.collider.clone()
+    }
+
+    /// The convex hull as a parry shape (mesh frame; none for a flat or degenerate mesh): it
+    /// holds the mesh, so its distance to a shape bounds the mesh's from below (the exact
+    /// checker's cheap test before the triangles).
+    pub fn hull_collider(&self) -> Option<SharedShape> {
+        self.hull_collider.clone()
     }
 
     /// Distance from `p` (mesh frame) to the mesh (m), negative inside: for a closed mesh by

@@ -59,6 +59,8 @@ pub(super) struct ObstacleGeom {
     /// A capsule inside it (world), for upper bounds on distances (none for meshes).
     pub(super) inner: Option<([Vec3; 2], f64)>,
     pub(super) is_mesh: bool,
+    /// A mesh's convex hull (at `pose`), for lower bounds on its distances.
+    pub(super) hull: Option<SharedShape>,
     /// Axis-aligned bounds (for the inside test of meshes).
     pub(super) aabb: (Vec3, Vec3),
 }
@@ -158,6 +160,10 @@ impl ExactChecker {
                 inner,
                 aabb: (lo, hi),
                 is_mesh: matches!(o.shape, ObstacleShape::Mesh { .. }),
+                hull: match &o.shape {
+                    ObstacleShape::Mesh { collider, .. } => collider.hull().cloned(),
+                    _ => None,
+                },
             });
         }
         let mut ck = ExactChecker {

@@ -9,9 +9,10 @@ use crate::robot::kinematics::forward_kinematics;
 use crate::robot::model::ShapeKind;
 use crate::robot::{KinematicsData, RobotModel};
 use crate::scene::link_shape_to_parry;
+use crate::sphere_tree::SphereTree;
 use parry3d_f64::shape::SharedShape;
 use rand::{RngExt, SeedableRng};
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 /// One collision shape of the robot, ready for parry.
 #[derive(Clone)]
@@ -22,6 +23,12 @@ pub struct LinkShape {
     pub name: String,
     /// The parry shape.
     pub shape: SharedShape,
+    /// A mesh's convex hull (in the frame of `shape`): distances to it bound the mesh's from
+    /// below, at the cost of one GJK query instead of a walk over the triangles.
+    pub hull: Option<SharedShape>,
+    /// A mesh's covering spheres (frame of `shape`, [`CHECK_COVER_TOLERANCE`]) in a sphere
+    /// tree, built when first asked for ([`LinkShape::cover`]) and shared by clones.
+    cover: Arc<OnceLock<Option<SphereTree>>>,
     /// Pose of the parry shape in the link frame.
     pub x_ls: Iso3,
     /// Centre of the shape's bounding sphere in the link frame.
@@ -43,6 +50,26 @@ pub struct LinkShape {
     /// last joint that moves it: that joint turns it onto itself, so its rotation changes no
     /// distance (`Some(joints - 1)`).
     pub symmetric_about_own_joint: Option<usize>,
+}
+
+/// Tolerance of the covering spheres the exact checker bounds mesh distances with (m): the
+/// union holds the mesh, so its distance bounds the mesh's from below, and a pair whose
+/// spheres are farther than what a query needs is decided without the triangles.
+pub const CHECK_COVER_TOLERANCE: f64 = 0.01;
+
+impl LinkShape {
+    /// The covering spheres of a mesh shape in a tree (none for primitives).
+    pub fn cover(&self) -> Option<&SphereTree> {
+        self.cover
+            .get_or_init(|| match &self.kind.0 {
+                ShapeKind::Mesh(m) => {
+                    let spheres = m.cover(CHECK_COVER_TOLERANCE);
+                    Some(SphereTree::new(&spheres, 0..spheres.len()))
+                }
+                _ => None,
+            })
+            .as_ref()
+    }
 }
 
 /// The robot's side of the exact check: shapes, allowed self pairs, motion bounds. Built
@@ -96,6 +123,11 @@ impl RobotCollisionModel {
                     link: li,
                     name: format!("{}/{}", link.name, c.name),
                     shape,
+                    hull: match &c.kind {
+                        ShapeKind::Mesh(m) => m.hull_collider(),
+                        _ => None,
+                    },
+                    cover: Arc::default(),
                     x_ls,
                     bound_center,
                     bound_radius,
@@ -173,7 +205,7 @@ impl RobotCollisionModel {
                 let (si, sj) = (&self.shapes[i], &self.shapes[j]);
                 let xi = kin.x_wl[si.link] * si.x_ls;
                 let xj = kin.x_wl[sj.link] * sj.x_ls;
-                if crate::scene::shape_distance(&si.shape, &xi, &sj.shape, &xj) <= 0.0 {
+                if in_contact(si, &xi, sj, &xj) {
                     hits[k] += 1;
                 }
             }
@@ -191,6 +223,34 @@ impl RobotCollisionModel {
     pub fn motion_bound(&self, s: usize, dq: &Joints) -> f64 {
         let sh = &self.shapes[s];
         (0..sh.joints).map(|j| dq[j].abs() * sh.reach[j]).sum()
+    }
+}
+
+/// Whether two shapes at world poses `xa` and `xb` touch: their bounding spheres, then their
+/// hulls (meshes) or themselves (primitives) apart say no at once; else the exact test (a
+/// mesh pair's walk needs no distance beyond contact).
+fn in_contact(a: &LinkShape, xa: &Iso3, b: &LinkShape, xb: &Iso3) -> bool {
+    // bounding spheres (centres in the link frame: x times x_ls^-1 takes them to the world)
+    let centre =
+        |s: &LinkShape, x: &Iso3| x * (s.x_ls.inverse() * nalgebra::Point3::from(s.bound_center));
+    if (centre(a, xa) - centre(b, xb)).norm() > a.bound_radius + b.bound_radius {
+        return false;
+    }
+    let (ha, hb) = (
+        a.hull.as_ref().unwrap_or(&a.shape),
+        b.hull.as_ref().unwrap_or(&b.shape),
+    );
+    if ha.as_trimesh().is_none()
+        && hb.as_trimesh().is_none()
+        && crate::scene::shape_distance(ha, xa, hb, xb) > 0.0
+    {
+        return false;
+    }
+    match (a.shape.as_trimesh(), b.shape.as_trimesh()) {
+        (Some(ta), Some(tb)) => {
+            crate::sim::exact_distance::mesh_mesh_distance(ta, xa, tb, xb, 1e-9) <= 0.0
+        }
+        _ => crate::scene::shape_distance(&a.shape, xa, &b.shape, xb) <= 0.0,
     }
 }
 

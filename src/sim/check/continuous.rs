@@ -266,7 +266,14 @@ impl ExactChecker {
                 } else if propagated > m && propagated > tol {
                     propagated
                 } else {
-                    self.lower_bound(&ga, a, other).max(propagated)
+                    let lb = self.lower_bound(&ga, a, other).max(propagated);
+                    if lb > m && lb > tol {
+                        lb
+                    } else {
+                        // a mesh pair: its hulls and covering spheres, before any
+                        // triangle walk
+                        lb.max(self.mesh_bound(&ga, a, other, m + tol))
+                    }
                 };
                 if lb > m && lb > tol {
                     bound[p] = lb;
@@ -298,7 +305,7 @@ impl ExactChecker {
                     v.log_clear_at_sample(a, other, t);
                 } else {
                     let d = if free_only {
-                        self.exact_below(&ga, a, other, m + tol)
+                        self.free_distance(&ga, a, other, m + tol)
                     } else {
                         self.exact(&ga, a, other)
                     };
@@ -498,7 +505,7 @@ impl ExactChecker {
         } else {
             f64::INFINITY
         };
-        let dm = self.interior_distance(v, kin, gm, pair, (tm, &qm), below);
+        let dm = self.interior_distance(v, kin, gm, pair, (tm, &qm), below, free_only);
         // Left half first (an earlier first contact); when the midpoint is in contact the
         // right half needs no search (the contact interval is reported from the midpoint on).
         self.bisect(
@@ -594,7 +601,14 @@ impl ExactChecker {
                 // volume's), then bisection
                 let pair = self.pairs[piece.p];
                 self.pair_geom(&piece.qa, kin, gm, &pair);
-                let da = self.exact(gm, pair.a, pair.other).max(piece.da);
+                let m = Self::motion(
+                    &piece.rho,
+                    &motion.excursion(piece.ta, &piece.qa, piece.tb, &piece.qb),
+                );
+                let below = Self::needed_below(v, m, tol);
+                let da = self
+                    .exact_below(gm, pair.a, pair.other, below)
+                    .max(piece.da);
                 v.exact_queries += 1;
                 self.record(v, gm, piece.ta, pair.a, pair.other, da, Observed::Interior);
                 self.tighten(
@@ -625,8 +639,11 @@ impl ExactChecker {
         };
     }
 
-    /// The exact distance of `pair` at an interior point `(t, q)` of the motion, counted and
-    /// recorded; with a finite `below`, a mesh pair no nearer than that gets `below`.
+    /// The distance of `pair` at an interior point `(t, q)` of the motion, counted and
+    /// recorded: exact below `below` ([`Self::exact_below`]: a mesh pair no nearer may get a
+    /// bound of at least `below`); with `free`, the freedom check's bound
+    /// ([`Self::free_distance`]).
+    #[allow(clippy::too_many_arguments)]
     fn interior_distance(
         &self,
         v: &mut Verdict,
@@ -635,13 +652,25 @@ impl ExactChecker {
         pair: &Pair,
         (t, q): (f64, &Joints),
         below: f64,
+        free: bool,
     ) -> f64 {
         self.pair_geom(q, kin, gm, pair);
-        let d = self.exact_below(gm, pair.a, pair.other, below);
+        let d = if free {
+            self.free_distance(gm, pair.a, pair.other, below)
+        } else {
+            self.exact_below(gm, pair.a, pair.other, below)
+        };
         v.exact_queries += 1;
         v.subdivisions += 1;
         self.record(v, gm, t, pair.a, pair.other, d, Observed::Interior);
         d
+    }
+
+    /// How far a distance must be known to certify a piece of motion bound `m` within the
+    /// tolerance of the best clearance: up to `min - tol + m`, and never below the best
+    /// clearance itself (so a bound returned instead of a distance cannot lower it).
+    fn needed_below(v: &Verdict, m: f64, tol: f64) -> f64 {
+        (v.min_clearance_m - tol + m).max(v.min_clearance_m)
     }
 
     /// The lower bound of a piece's distance after splitting it until each part's bound is
@@ -668,7 +697,8 @@ impl ExactChecker {
         }
         let tm = 0.5 * (ta + tb);
         let qm = motion.at(tm);
-        let dm = self.interior_distance(v, kin, gm, pair, (tm, &qm), f64::INFINITY);
+        let below = Self::needed_below(v, m, tol);
+        let dm = self.interior_distance(v, kin, gm, pair, (tm, &qm), below, false);
         let l = self.tighten(
             v,
             motion,

@@ -19,6 +19,16 @@ fn segment_distance(a: &[Vec3; 2], b: &[Vec3; 2]) -> f64 {
     segment_segment_distance(&a.map(|p| to_glam(&p)), &b.map(|p| to_glam(&p)))
 }
 
+/// The smallest mesh bound [`ExactChecker::free_distance`] trusts without the triangles (m):
+/// below it the exact distance is cheaper than the bisection a tiny bound would need.
+const FREE_BOUND_FLOOR: f64 = 1e-3;
+
+thread_local! {
+    /// The placed nodes of [`ExactChecker::cover_clears`]'s sphere-tree queries (reused).
+    static PLACED: std::cell::RefCell<crate::sphere_tree::PlacedNodes> =
+        std::cell::RefCell::default();
+}
+
 /// Scratch per evaluated state: world poses of the shapes.
 #[derive(Clone)]
 pub(super) struct StateGeom {
@@ -169,6 +179,115 @@ impl ExactChecker {
         }
     }
 
+    /// Lower bound on the distance of a pair with a mesh (m): the larger of its hulls' bound
+    /// ([`Self::hull_bound`]) and, when that is below `above`, its covering spheres'
+    /// ([`Self::cover_bound`]); minus infinity for a pair without a mesh.
+    pub(super) fn mesh_bound(&self, g: &StateGeom, a: usize, other: Other, above: f64) -> f64 {
+        let hull = self.hull_bound(g, a, other);
+        if hull >= above {
+            return hull;
+        }
+        hull.max(self.cover_bound(g, a, other, above))
+    }
+
+    /// Lower bound on a pair's distance from the covering spheres of its meshes
+    /// ([`LinkShape::cover`]): the smallest distance of a mesh link's sphere to the other
+    /// side (its spheres, for a mesh link; else the shape itself), or `above` when none is
+    /// nearer (the union of a cover holds its mesh, so the mesh is at least as far). Minus
+    /// infinity when no side has a cover (a mesh obstacle is not covered here).
+    ///
+    /// [`LinkShape::cover`]: super::LinkShape::cover
+    fn cover_bound(&self, g: &StateGeom, a: usize, other: Other, above: f64) -> f64 {
+        fn point_distance<'s>(
+            shape: &'s parry3d_f64::shape::SharedShape,
+            x: &Iso3,
+        ) -> impl Fn(&Vec3) -> f64 + 's {
+            let pose = crate::math::to_pose(x);
+            move |p: &Vec3| shape.distance_to_point(&pose, to_glam(p), true)
+        }
+        let sa = &self.robot.shapes[a];
+        let found = match other {
+            Other::Floor => return f64::NEG_INFINITY,
+            Other::Obstacle(o) => {
+                let ob = &self.obstacles[o];
+                match sa.cover() {
+                    Some(tree) if !ob.is_mesh => tree
+                        .min_distance(&g.x[a], &point_distance(&ob.shape, &ob.pose), above)
+                        .map(|(_, d)| d),
+                    _ => return f64::NEG_INFINITY,
+                }
+            }
+            Other::Shape(b) => {
+                let sb = &self.robot.shapes[b];
+                match (sa.cover(), sb.cover()) {
+                    (Some(ta), Some(tb)) => PLACED.with_borrow_mut(|scratch| {
+                        ta.closest_pair(&(g.x[b].inverse() * g.x[a]), tb, above, scratch)
+                            .map(|(_, _, d)| d)
+                    }),
+                    (Some(ta), None) => ta
+                        .min_distance(&g.x[a], &point_distance(&sb.shape, &g.x[b]), above)
+                        .map(|(_, d)| d),
+                    (None, Some(tb)) => tb
+                        .min_distance(&g.x[b], &point_distance(&sa.shape, &g.x[a]), above)
+                        .map(|(_, d)| d),
+                    (None, None) => return f64::NEG_INFINITY,
+                }
+            }
+        };
+        found.unwrap_or(above)
+    }
+
+    /// A lower bound on a pair's distance that is positive only when the pair is apart and
+    /// exact when it is not (m): what certifying a motion free of contact needs. For a pair
+    /// with a mesh, the larger of its hull and cover bounds when that exceeds
+    /// [`FREE_BOUND_FLOOR`] or reaches `below` (no triangle walk); else, and for every other
+    /// pair, [`Self::exact_below`].
+    pub(super) fn free_distance(&self, g: &StateGeom, a: usize, other: Other, below: f64) -> f64 {
+        let sa = &self.robot.shapes[a];
+        let mesh_pair = sa.hull.is_some()
+            || sa.cover().is_some()
+            || match other {
+                Other::Obstacle(o) => self.obstacles[o].hull.is_some(),
+                Other::Shape(b) => self.robot.shapes[b].hull.is_some(),
+                Other::Floor => false,
+            };
+        if mesh_pair {
+            let lb = self.mesh_bound(g, a, other, below);
+            if lb >= below || lb > FREE_BOUND_FLOOR {
+                return lb;
+            }
+        }
+        self.exact_below(g, a, other, below)
+    }
+
+    /// Lower bound on the distance of a pair with a mesh on either side: the distance
+    /// between the convex hulls standing for the meshes (one GJK query; a hull holds its
+    /// mesh). Minus infinity for pairs without a mesh (their exact distances are closed forms
+    /// or GJK already), for the floor, and for a flat mesh (no hull).
+    fn hull_bound(&self, g: &StateGeom, a: usize, other: Other) -> f64 {
+        let sa = &self.robot.shapes[a];
+        let (sb, hull_b, xb) = match other {
+            Other::Obstacle(o) => {
+                let ob = &self.obstacles[o];
+                (&ob.shape, ob.hull.as_ref(), &ob.pose)
+            }
+            Other::Floor => return f64::NEG_INFINITY,
+            Other::Shape(b) => {
+                let s = &self.robot.shapes[b];
+                (&s.shape, s.hull.as_ref(), &g.x[b])
+            }
+        };
+        if sa.hull.is_none() && hull_b.is_none() {
+            return f64::NEG_INFINITY;
+        }
+        let ha = sa.hull.as_ref().unwrap_or(&sa.shape);
+        let hb = hull_b.unwrap_or(sb);
+        if ha.as_trimesh().is_some() || hb.as_trimesh().is_some() {
+            return f64::NEG_INFINITY;
+        }
+        crate::scene::shape_distance(ha, &g.x[a], hb, xb)
+    }
+
     /// Upper bound on the distance of a pair (m; >= 0): the distance of capsules inside the
     /// shapes (infinite against a mesh). The floor's is exact.
     pub(super) fn upper_bound(&self, g: &StateGeom, a: usize, other: Other) -> f64 {
@@ -215,6 +334,14 @@ impl ExactChecker {
             Other::Floor => return g.low[a].max(0.0),
             Other::Shape(b) => (&self.robot.shapes[b].shape, g.x[b], false),
         };
+        let mesh_pair = matches!(sa.kind.0, ShapeKind::Mesh(_)) || sb.as_trimesh().is_some();
+        if mesh_pair && below.is_finite() && !may_be_inside {
+            // the hulls first: far enough apart, the triangles need no walk
+            let bound = self.mesh_bound(g, a, other, below);
+            if bound >= below {
+                return bound;
+            }
+        }
         if let ShapeKind::Mesh(m) = &sa.kind.0 {
             return self.mesh_link_distance(g, a, m, other, sb, &xb, may_be_inside, below);
         }
@@ -452,6 +579,7 @@ mod tests {
     use crate::sim::check::tests::{model, random_q};
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
+    use std::sync::Arc;
 
     /// The inner capsules lie inside their shapes: their distance is never below the exact
     /// one (else the refinement could drop the true minimum).
@@ -488,6 +616,78 @@ mod tests {
             }
         }
         assert!(tight > 100, "the upper bounds are often tight ({tight})");
+    }
+
+    /// For a mesh robot (`assets/rocr6-mesh.urdf`) against a box and a ball: the hull and
+    /// cover bounds never exceed the exact distance, `free_distance` is a lower bound and
+    /// exact wherever it says contact, and `exact_below` is exact below its cutoff.
+    #[test]
+    fn mesh_bounds_never_exceed_the_exact_distance() {
+        let urdf = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/rocr6-mesh.urdf");
+        let rm = Arc::new(super::super::RobotCollisionModel::new(Arc::new(
+            crate::robot::urdf::load(&urdf).unwrap(),
+        )));
+        let obstacles = [
+            Obstacle {
+                name: "board".into(),
+                shape: ObstacleShape::Cuboid {
+                    pose: Iso3::new(Vec3::new(0.35, 0.0, 0.3), Vec3::new(0.2, 0.3, 0.1)),
+                    half_extents: Vec3::new(0.15, 0.2, 0.02),
+                },
+                envelope: vec![],
+                cover: vec![],
+                exact: false,
+            },
+            Obstacle {
+                name: "ball".into(),
+                shape: ObstacleShape::Ball {
+                    center: Vec3::new(-0.2, 0.3, 0.35),
+                    radius: 0.06,
+                },
+                envelope: vec![],
+                cover: vec![],
+                exact: false,
+            },
+        ];
+        let ck = ExactChecker::new(rm.clone(), &obstacles, CheckOptions::default()).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(23);
+        let mut kin = KinematicsData::new(&rm.robot);
+        let mut g = StateGeom::new(rm.shapes.len());
+        let (mut trusted, mut near) = (0, 0);
+        for _ in 0..60 {
+            let q = random_q(&mut rng, &rm.robot);
+            ck.geom(&q, &mut kin, &mut g);
+            for p in &ck.pairs {
+                let d = ck.exact(&g, p.a, p.other);
+                for below in [0.005, 0.03, 0.2] {
+                    let mb = ck.mesh_bound(&g, p.a, p.other, below);
+                    assert!(
+                        mb <= d.max(0.0) + 1e-9,
+                        "{}: bound {mb} > {d}",
+                        rm.shapes[p.a].name
+                    );
+                    let f = ck.free_distance(&g, p.a, p.other, below);
+                    assert!(f <= d.max(0.0) + 1e-9, "free {f} > {d}");
+                    if f <= FREE_BOUND_FLOOR {
+                        assert!((f - ck.exact_below(&g, p.a, p.other, below)).abs() < 1e-12);
+                    } else {
+                        trusted += 1;
+                    }
+                    assert_eq!(f <= 0.0, d <= 0.0, "contact is decided exactly");
+                    let e = ck.exact_below(&g, p.a, p.other, below);
+                    if d < below {
+                        assert!((e - d).abs() < 1e-9, "exact below the cutoff: {e} vs {d}");
+                        near += 1;
+                    } else {
+                        assert!(e >= below - 1e-12 && e <= d.max(0.0) + 1e-9);
+                    }
+                }
+            }
+        }
+        assert!(
+            trusted > 100 && near > 100,
+            "trusted {trusted}, near {near}"
+        );
     }
 
     /// `check_state` gives the same minima as a one-sample `check`.
