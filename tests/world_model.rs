@@ -427,6 +427,46 @@ fn clearance_within_a_cutoff_is_the_clearance_cut_off() {
     }
 }
 
+/// The exact validity clearance is the true clearance cut off, with the arm's own pairs
+/// credited by the self credit (a contact still counts); so with the default self margin
+/// (0) a state whose links are a few millimetres apart is valid under a 10 mm margin, and
+/// with `self_margin = margin` it is not.
+#[test]
+fn exact_validity_takes_the_self_margin_apart_from_the_margin() {
+    use apf_arm::planner::validity::{Checker, ValidityChecker};
+    let s = scenario("conveyor-beam");
+    let m = PlanningModel::of_kind(&s, &s.obstacles, ModelKind::Spheres);
+    let world = m.exact.clone().unwrap();
+    let mut scratch = world.scratch();
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let mut close_links = 0;
+    for _ in 0..400 {
+        let q = Joints::from_fn(|i, _| rng.random_range(m.lower[i]..m.upper[i]));
+        let c = world.check_state(&q, &mut scratch);
+        let world_clear = c.min_clearance_m.min(c.min_floor_clearance_m);
+        for (cutoff, credit) in [(0.01, 0.0), (0.01, 0.01), (0.05, 0.02), (1.0, 0.0)] {
+            let got = world.clearance_within(&q, &mut scratch, cutoff, credit);
+            if c.collision {
+                assert!(got < 0.0, "contact counts whatever the credit");
+                continue;
+            }
+            let want = world_clear.min(c.min_self_clearance_m + credit).min(cutoff);
+            assert!((got - want).abs() < 1e-9, "{got} != {want}");
+        }
+        if !c.collision && world_clear > 0.02 && c.min_self_clearance_m < 0.009 {
+            close_links += 1;
+            let mut v = ValidityChecker::of_kind(Checker::Exact, &m, 0.01, 0.02).unwrap();
+            assert!(v.is_valid(&q) || !m.within_limits(&q));
+            v.self_margin = 0.01;
+            assert!(!v.is_valid(&q));
+        }
+    }
+    assert!(
+        close_links > 0,
+        "some random states have links closer than 9 mm"
+    );
+}
+
 #[test]
 fn an_srdf_names_the_self_pairs_not_checked() {
     use std::collections::BTreeSet;

@@ -53,6 +53,9 @@ pub struct RrtConnectParams {
     /// Required clearance of a valid state, m (default: 10 mm exact, 0 in the model; see
     /// [`Checker::default_margin`]).
     pub margin: Option<f64>,
+    /// Required distance between the arm's own links (self pairs) of a valid state in the
+    /// true geometry, m (default 0: contact-free; see [`Checker::default_self_margin`]).
+    pub self_margin: f64,
     /// Motion-check resolution, rad of the largest joint move.
     pub resolution: f64,
     /// Random shortcut attempts after a path is found (0: none).
@@ -69,6 +72,7 @@ impl Default for RrtConnectParams {
             max_iterations: 10_000,
             checker: Checker::Exact,
             margin: None,
+            self_margin: 0.0,
             resolution: 0.02,
             shortcut_attempts: 100,
             interpolate: true,
@@ -91,6 +95,7 @@ impl CheckParams for RrtConnectParams {
         if let Some(m) = self.margin {
             non_negative("margin", m)?;
         }
+        non_negative("self_margin", self.self_margin)?;
         positive("resolution", self.resolution)?;
         Ok(())
     }
@@ -275,6 +280,7 @@ impl Planner for RrtConnect {
                 Some("checker = \"exact\" needs the true world, which this model lacks".into()),
             );
         };
+        checker.self_margin = p.self_margin.min(margin);
         let where_ = match p.checker {
             Checker::Exact => "in the true geometry",
             Checker::Model => "in the planning model",

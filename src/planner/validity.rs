@@ -16,7 +16,7 @@
 //! state's clearance is the exact checker's ([`ExactChecker::check_state`]: every link shape
 //! to every obstacle, the floor and the self pairs; a state in contact has a clearance just
 //! below zero), and a motion is valid iff its states every `resolution` rad are clear by
-//! `margin` and the certified continuous check ([`ExactChecker::check`]) finds no contact
+//! `margin` (the arm's self pairs: `self_margin`, default 0) and the certified continuous check ([`ExactChecker::check`]) finds no contact
 //! anywhere along it (one more check per motion). The margin between the resolution samples
 //! is not certified, contact-freedom is.
 
@@ -48,6 +48,16 @@ impl Checker {
             Checker::Model => 0.0,
         }
     }
+
+    /// The default distance required between the arm's own links in the true geometry (m):
+    /// 0, contact-free (MoveIt's and OMPL's rule). The tracking error that the world margin
+    /// absorbs moves a link against the world through the whole chain, but two links against
+    /// each other only through the joints between them, near which they sit; and arms are
+    /// built with links a few millimetres apart (the UR5's base and upper arm were 11 mm
+    /// apart on average over one plan), which a 10 mm self margin would make invalid.
+    pub fn default_self_margin(self) -> f64 {
+        0.0
+    }
 }
 
 /// A validity checker with its own scratch buffers and check counter.
@@ -56,6 +66,9 @@ pub struct ValidityChecker<'a> {
     model: &'a PlanningModel,
     /// Required clearance, m.
     pub margin: f64,
+    /// Required distance between the arm's own links (self pairs) in the true geometry, m
+    /// (at most `margin`; default 0: contact-free, see [`Checker::default_self_margin`]).
+    pub self_margin: f64,
     /// Motion-check resolution, rad of the largest joint move.
     pub resolution: f64,
     /// Clearance evaluations so far.
@@ -74,6 +87,7 @@ impl<'a> ValidityChecker<'a> {
         ValidityChecker {
             model,
             margin,
+            self_margin: Checker::Exact.default_self_margin(),
             resolution,
             checks: 0,
             cutoff: margin.max(0.0) + 1e-6,
@@ -111,7 +125,8 @@ impl<'a> ValidityChecker<'a> {
     pub fn clearance(&mut self, q: &Joints) -> f64 {
         self.checks += 1;
         if let Some((world, scratch)) = self.exact.as_mut() {
-            return world.clearance_within(q, scratch, self.cutoff);
+            let credit = (self.margin - self.self_margin).max(0.0);
+            return world.clearance_within(q, scratch, self.cutoff, credit);
         }
         field::clearance_within(self.model, q, &mut self.scratch, self.cutoff, true)
     }

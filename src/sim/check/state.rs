@@ -544,28 +544,46 @@ impl ExactChecker {
 
     /// The clearance of `q` over every pair (obstacles, floor, self), or `cutoff` when it is
     /// at least that (m; just below zero in contact): what a validity check needs, without
-    /// the exact minima of [`Self::check_state`]. Pairs whose bound reaches `cutoff` are not
+    /// the exact minima of [`Self::check_state`]. A self pair counts as `self_credit`
+    /// (m, not negative) farther apart than it is: a validity margin that does not apply to
+    /// the arm's own links (a contact still counts). Pairs whose bound reaches `cutoff` are not
     /// measured; meshes prune what lies beyond it.
-    pub fn clearance_within(&self, q: &Joints, scratch: &mut CheckScratch, cutoff: f64) -> f64 {
+    pub fn clearance_within(
+        &self,
+        q: &Joints,
+        scratch: &mut CheckScratch,
+        cutoff: f64,
+        self_credit: f64,
+    ) -> f64 {
         let CheckScratch { kin, g, order } = scratch;
         self.ordered_pairs(q, kin, g, order);
         let mut best = cutoff;
+        // (a distance that must be known: contact, whatever the credit)
+        const CONTACT: f64 = 1e-9;
         for &(lb, i) in order.iter() {
+            let p = &self.pairs[i];
+            let credit = if matches!(p.other, Other::Shape(_)) {
+                self_credit
+            } else {
+                0.0
+            };
             if lb > 0.0 && lb >= best {
                 break; // sorted: every later bound is at least as large
             }
-            let p = &self.pairs[i];
-            if matches!(p.other, Other::Shape(_)) {
+            if lb > 0.0 && lb + credit >= best {
+                continue;
+            }
+            if credit > 0.0 || matches!(p.other, Other::Shape(_)) {
                 let cb = self.capsule_bound(g, p.a, p.other, lb);
-                if cb > 0.0 && cb >= best {
+                if cb > 0.0 && cb + credit >= best {
                     continue;
                 }
             }
-            let d = self.exact_below(g, p.a, p.other, best);
+            let d = self.exact_below(g, p.a, p.other, (best - credit).max(CONTACT));
             if d <= 0.0 {
                 return -f64::MIN_POSITIVE;
             }
-            best = best.min(d);
+            best = best.min(d + credit);
         }
         best
     }
