@@ -90,7 +90,7 @@ pub fn run(a: PlanArgs) -> Result<Exit> {
         );
         return Ok(Exit::Failed);
     }
-    let problem = Problem {
+    let mut problem = Problem {
         seed: a.seed,
         diagnostics: a.diagnostics || a.mcap.is_some(),
         ..Problem::new(&model, scenario.start.q, scenario.goal.q)
@@ -104,6 +104,10 @@ pub fn run(a: PlanArgs) -> Result<Exit> {
         )?),
         false => None,
     };
+    // (the plan's margins follow the execution it is for)
+    problem.kinematic = judge
+        .as_ref()
+        .is_some_and(|j| j.settings.mode == Mode::Kinematic);
     let checker = match &judge {
         Some(j) => Some(j.checker(&scenario.obstacles).map_err(Error::Internal)?),
         None => None,

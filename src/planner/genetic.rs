@@ -110,8 +110,8 @@ pub struct GeneticParams {
     /// geometry, certified between samples) or `"model"` (the planning model's spheres). The
     /// fitness always takes the model's clearances (some 4e5 per plan).
     pub checker: Checker,
-    /// Clearance the final check requires, m (default: 10 mm exact, 0 in the model; see
-    /// [`Checker::default_margin`]).
+    /// Clearance the final check requires, m (default: 10 mm exact, 0 in the model and for a kinematic
+    /// execution; see [`Checker::default_margin_for`]).
     pub margin: Option<f64>,
 }
 
@@ -480,7 +480,9 @@ impl Planner for Genetic {
             let msg = super::timeout_message(problem, stats.iterations);
             return finish(PlanStatus::Timeout, path, stats, Some(msg));
         }
-        let margin = p.margin.unwrap_or(p.checker.default_margin());
+        let margin = p
+            .margin
+            .unwrap_or(p.checker.default_margin_for(problem.kinematic));
         let valid = match ValidityChecker::of_kind(p.checker, m, margin, p.check_resolution) {
             Some(mut last) => {
                 // the model's own start check is check_endpoints'; the true geometry's is here

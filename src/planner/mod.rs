@@ -91,6 +91,10 @@ pub struct Problem<'a> {
     /// [`PlanStatus::Timeout`] (and the path so far). `None`: no budget. With a budget the
     /// result depends on the machine's speed, not only on the seed.
     pub time_limit: Option<Duration>,
+    /// The plan is to be executed kinematically (the trajectory itself, no tracking error):
+    /// the exact validity checkers then default to no world margin, the margin they keep
+    /// for the physics tracking error ([`validity::Checker::default_margin_for`]).
+    pub kinematic: bool,
 }
 
 impl<'a> Problem<'a> {
@@ -104,6 +108,7 @@ impl<'a> Problem<'a> {
             seed: 0,
             diagnostics: false,
             time_limit: None,
+            kinematic: false,
         }
     }
 

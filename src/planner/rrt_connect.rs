@@ -50,8 +50,8 @@ pub struct RrtConnectParams {
     /// What validity is checked against: `"exact"` (default: the true geometry, certified
     /// between states) or `"model"` (the planning model's spheres).
     pub checker: Checker,
-    /// Required clearance of a valid state, m (default: 10 mm exact, 0 in the model; see
-    /// [`Checker::default_margin`]).
+    /// Required clearance of a valid state, m (default: 10 mm exact, 0 in the model and
+    /// for a kinematic execution; see [`Checker::default_margin_for`]).
     pub margin: Option<f64>,
     /// Required distance between the arm's own links (self pairs) of a valid state in the
     /// true geometry, m (default 0: contact-free; see [`Checker::default_self_margin`]).
@@ -271,7 +271,9 @@ impl Planner for RrtConnect {
         if let Some((status, msg)) = endpoints {
             return finish(status, vec![start], stats, Some(msg));
         }
-        let margin = p.margin.unwrap_or(p.checker.default_margin());
+        let margin = p
+            .margin
+            .unwrap_or(p.checker.default_margin_for(problem.kinematic));
         let Some(mut checker) = ValidityChecker::of_kind(p.checker, m, margin, p.resolution) else {
             return finish(
                 PlanStatus::InvalidStart,

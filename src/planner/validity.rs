@@ -49,6 +49,17 @@ impl Checker {
         }
     }
 
+    /// [`Self::default_margin`] for a plan executed kinematically or not: a kinematic
+    /// execution follows the plan exactly, so no tracking error needs a margin (0; MoveIt's,
+    /// OMPL's and VAMP's default too); in physics, the default margin.
+    pub fn default_margin_for(self, kinematic: bool) -> f64 {
+        if kinematic {
+            0.0
+        } else {
+            self.default_margin()
+        }
+    }
+
     /// The default distance required between the arm's own links in the true geometry (m):
     /// 0, contact-free (MoveIt's and OMPL's rule). The tracking error that the world margin
     /// absorbs moves a link against the world through the whole chain, but two links against

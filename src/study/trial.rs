@@ -476,6 +476,7 @@ impl StudyContext {
                 seed: planner_seed(self.seed, index, p.name()),
                 diagnostics: mcap != McapMode::None,
                 time_limit: self.plan_time_limit,
+                kinematic: self.judge.settings.mode == crate::sim::execute::Mode::Kinematic,
                 ..Problem::new(model, start, trial.goal)
             };
             let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
