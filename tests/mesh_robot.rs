@@ -2,8 +2,8 @@
 //! cylinder written as a closed STL prism around it) loads, plans, executes and checks like
 //! the cylinder one: the same self pairs, the same verdicts on the shipped scenarios, and,
 //! along the same executed motion, clearances that differ by no more than the prisms stick
-//! out; and the cheap bounds the checker puts before a mesh's triangles never exceed the
-//! exact distance.
+//! out (the freedom check of the mesh robot and the checker's bounds are tested beside the
+//! checker, in `sim::check`).
 
 use apf_arm::math::Joints;
 use apf_arm::planning_model::PlanningModel;
@@ -12,8 +12,6 @@ use apf_arm::run::{Judge, JudgedWorld, RunExecution, plan_execute_check};
 use apf_arm::scenario::Scenario;
 use apf_arm::sim::check::{CheckOptions, ExactChecker};
 use apf_arm::sim::execute::Mode;
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use std::path::Path;
 
 fn root() -> &'static Path {
@@ -112,29 +110,4 @@ fn the_mesh_rocr6_plans_executes_and_checks_like_the_cylinder_one() {
             }
         }
     }
-}
-
-/// Random states of the mesh robot around the beam: what a planner's freedom check
-/// gets for a motion agrees with the full check's verdict, many motions in contact.
-#[test]
-fn the_freedom_check_of_a_mesh_robot_agrees_with_the_full_check() {
-    let (_, s) = both("beam");
-    let ck = ExactChecker::new(s.collision.clone(), &s.obstacles, CheckOptions::default()).unwrap();
-    let mut rng = ChaCha8Rng::seed_from_u64(5);
-    let (mut free, mut hit) = (0, 0);
-    for k in 0..60 {
-        let w = k as f64 / 59.0;
-        let mid = s.start.q * (1.0 - w) + s.goal.q * w;
-        let jitter =
-            |rng: &mut ChaCha8Rng| mid + Joints::from_fn(|_, _| rng.random_range(-0.4..0.4));
-        let (a, b) = (jitter(&mut rng), jitter(&mut rng));
-        let full = ck.check(&[(0.0, a), (1.0, b)]).collision;
-        assert_eq!(ck.motion_is_free(&a, &b), !full, "motion {k}");
-        if full {
-            hit += 1;
-        } else {
-            free += 1;
-        }
-    }
-    assert!(free > 10 && hit > 10, "free {free}, in contact {hit}");
 }

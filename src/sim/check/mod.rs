@@ -181,25 +181,24 @@ mod tests {
         assert!(shifted > 0, "some link pair skips a coaxial joint");
     }
 
-    /// The freedom check a planner uses agrees with the verdict's on contact, for random
-    /// motions of the ROCR6 around the fixture mesh (obstacle, floor and self pairs), many
-    /// of them in contact.
-    #[test]
-    fn motion_is_free_agrees_with_the_full_check() {
-        let s = crate::scenario::Scenario::load(std::path::Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/scenarios/fixture.toml"
-        )))
-        .unwrap();
+    /// `n` random motions of jitter `j` (rad) about the start-goal line of `s`: the freedom
+    /// check a planner uses agrees with the full check on contact each time; how many were
+    /// free and how many in contact.
+    fn freedom_agrees(
+        s: &crate::scenario::Scenario,
+        seed: u64,
+        n: usize,
+        j: f64,
+    ) -> (usize, usize) {
         let ck =
             ExactChecker::new(s.collision.clone(), &s.obstacles, CheckOptions::default()).unwrap();
-        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let (mut free, mut hit) = (0, 0);
-        for k in 0..80 {
-            let w = k as f64 / 79.0;
+        for k in 0..n {
+            let w = k as f64 / (n - 1) as f64;
             let mid = s.start.q * (1.0 - w) + s.goal.q * w;
             let jitter =
-                |rng: &mut ChaCha8Rng| mid + Joints::from_fn(|_, _| rng.random_range(-0.6..0.6));
+                |rng: &mut ChaCha8Rng| mid + Joints::from_fn(|_, _| rng.random_range(-j..j));
             let (a, b) = (jitter(&mut rng), jitter(&mut rng));
             let full = ck.check(&[(0.0, a), (1.0, b)]).collision;
             assert_eq!(ck.motion_is_free(&a, &b), !full, "motion {k}");
@@ -209,6 +208,31 @@ mod tests {
                 free += 1;
             }
         }
+        (free, hit)
+    }
+
+    /// The freedom check a planner uses agrees with the verdict's on contact, for random
+    /// motions of the ROCR6 around the fixture mesh (obstacle, floor and self pairs), many
+    /// of them in contact.
+    #[test]
+    fn motion_is_free_agrees_with_the_full_check() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let s = crate::scenario::Scenario::load(&dir.join("scenarios/fixture.toml")).unwrap();
+        let (free, hit) = freedom_agrees(&s, 11, 80, 0.6);
+        assert!(free > 10 && hit > 10, "free {free}, in contact {hit}");
+    }
+
+    /// The same for the mesh ROCR6 (`assets/rocr6-mesh.urdf`: hull, cover and triangle
+    /// bounds) around the beam.
+    #[test]
+    fn motion_is_free_of_a_mesh_robot_agrees_with_the_full_check() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let path = dir.join("scenarios/beam.toml");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let urdf = dir.join("assets/rocr6-mesh.urdf");
+        let text = format!("robot = {:?}\n{text}", urdf.display().to_string());
+        let s = crate::scenario::Scenario::from_str(&text, &path).unwrap();
+        let (free, hit) = freedom_agrees(&s, 5, 60, 0.4);
         assert!(free > 10 && hit > 10, "free {free}, in contact {hit}");
     }
 }
