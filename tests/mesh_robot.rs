@@ -6,13 +6,13 @@
 //! checker, in `sim::check`).
 
 use apf_arm::math::Joints;
-use apf_arm::planning_model::PlanningModel;
 use apf_arm::robot::model::ShapeKind;
-use apf_arm::run::{Judge, JudgedWorld, RunExecution, plan_execute_check};
 use apf_arm::scenario::Scenario;
 use apf_arm::sim::check::{CheckOptions, ExactChecker};
 use apf_arm::sim::execute::Mode;
 use std::path::Path;
+
+mod common;
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -32,24 +32,8 @@ fn both(name: &str) -> (Scenario, Scenario) {
 
 /// `planner`'s plan of `s`, executed kinematically and checked.
 fn run(s: &Scenario, planner: &str) -> (apf_arm::planner::PlanStatus, apf_arm::run::Executed) {
-    let p = apf_arm::planner::from_scenario(planner, s).unwrap();
-    let model = PlanningModel::for_planner(s, &s.obstacles, p.as_ref());
-    let judge = Judge::new(s, Some(Mode::Kinematic)).unwrap();
-    let checker = judge.checker(&s.obstacles).unwrap();
-    let problem = apf_arm::planner::Problem::new(&model, s.start.q, s.goal.q);
-    let r = plan_execute_check(
-        p.as_ref(),
-        &problem,
-        Some(JudgedWorld {
-            judge: &judge,
-            checker: &checker,
-            obstacles: &s.obstacles,
-        }),
-    );
-    let RunExecution::Executed(x) = r.execution else {
-        panic!("{name}: {:?}", r.plan.status, name = s.name)
-    };
-    (r.plan.status, *x)
+    let (status, x, _) = common::plan_and_execute(s, planner, Some(Mode::Kinematic));
+    (status, x)
 }
 
 /// How far a 48-sided prism around a cylinder of radius r sticks out: r (1/cos(pi/48) - 1).

@@ -571,25 +571,8 @@ fn plan_and_execute(
     s: &Scenario,
     mode: Option<apf_arm::sim::execute::Mode>,
 ) -> (apf_arm::run::Executed, apf_arm::sim::check::ExactChecker) {
-    use apf_arm::run::{Judge, JudgedWorld, RunExecution, plan_execute_check};
-    let planner = apf_arm::planner::from_scenario("improved-apf", s).unwrap();
-    let model = PlanningModel::for_planner(s, &s.obstacles, planner.as_ref());
-    let judge = Judge::new(s, mode).unwrap();
-    let checker = judge.checker(&s.obstacles).unwrap();
-    let problem = apf_arm::planner::Problem::new(&model, s.start.q, s.goal.q);
-    let run = plan_execute_check(
-        planner.as_ref(),
-        &problem,
-        Some(JudgedWorld {
-            judge: &judge,
-            checker: &checker,
-            obstacles: &s.obstacles,
-        }),
-    );
-    let RunExecution::Executed(x) = run.execution else {
-        panic!("{:?}", run.plan.status)
-    };
-    (*x, checker)
+    let (_, x, checker) = common::plan_and_execute(s, "improved-apf", mode);
+    (x, checker)
 }
 
 #[test]
