@@ -50,6 +50,7 @@
 //! The `apf-arm` command line lives in the binary (`src/cli/`): it parses arguments, calls
 //! these functions, shows progress and prints; it is not part of the library.
 
+pub mod convex_hull;
 pub mod covering;
 pub mod envelope;
 pub mod error;

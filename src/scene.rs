@@ -3,6 +3,7 @@
 //! Planners never see these shapes, only their sphere envelopes
 //! ([`crate::envelope`]). Everything here is in metres, in the world frame (the URDF root).
 
+use crate::convex_hull::ConvexHull;
 use crate::envelope::Sphere;
 use crate::math::{Iso3, Vec3, to_glam, to_pose};
 use crate::mesh::TriMeshData;
@@ -58,7 +59,7 @@ pub enum ObstacleShape {
 /// loaded and shared by every copy of the obstacle, moved or not (a study's trials move the
 /// obstacle, not its collider).
 #[derive(Clone)]
-pub struct MeshCollider(SharedShape, Option<SharedShape>);
+pub struct MeshCollider(SharedShape, Option<Arc<ConvexHull>>);
 
 impl MeshCollider {
     /// Build from vertices and triangles.
@@ -70,14 +71,13 @@ impl MeshCollider {
             TriMeshFlags::ORIENTED,
         )
         .map_err(|e| format!("cannot build the triangle mesh: {e:?}"))?;
-        let (hull, faces) = parry3d_f64::transformation::convex_hull(tri.vertices());
-        let hull = SharedShape::convex_mesh(hull, &faces);
+        let hull = ConvexHull::of_points(tri.vertices()).map(Arc::new);
         Ok(MeshCollider(SharedShape::new(tri), hull))
     }
 
     /// The convex hull (the mesh's frame as loaded; none for a flat mesh): a shape holding
     /// the mesh, for lower bounds on its distances.
-    pub fn hull(&self) -> Option<&SharedShape> {
+    pub fn hull(&self) -> Option<&Arc<ConvexHull>> {
         self.1.as_ref()
     }
 }

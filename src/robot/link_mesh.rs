@@ -13,6 +13,7 @@
 //! surface: contacts are found where surfaces meet, and its covering spheres cover the surface.
 //! Units: metres (the file's coordinates times `scale`).
 
+use crate::convex_hull::ConvexHull;
 use crate::envelope::Sphere;
 use crate::math::{Vec3, to_glam};
 use crate::mesh::TriMeshData;
@@ -42,7 +43,7 @@ pub struct LinkMesh {
     /// Axis-aligned bounds (m).
     pub aabb: (Vec3, Vec3),
     collider: SharedShape,
-    hull_collider: Option<SharedShape>,
+    convex: Option<Arc<ConvexHull>>,
     covers: Mutex<Vec<(f64, Arc<Vec<Sphere>>)>>,
 }
 
@@ -196,9 +197,11 @@ impl LinkMesh {
         )
         .map_err(|e| format!("cannot build the triangle mesh: {e:?}"))?;
         let pts: Vec<_> = data.vertices.iter().map(to_glam).collect();
-        let (hull, faces) = parry3d_f64::transformation::convex_hull(&pts);
-        let hull_collider = SharedShape::convex_mesh(hull.clone(), &faces);
-        let hull: Vec<Vec3> = hull
+        let convex = ConvexHull::of_points(&pts).map(Arc::new);
+        // (a flat mesh: its vertices, whose extremes are its hull's)
+        let hull: Vec<Vec3> = convex
+            .as_ref()
+            .map_or(&pts[..], |c| c.vertices())
             .iter()
             .map(|v| Vec3::new(v.x, v.y, v.z))
             .collect::<Vec<_>>();
@@ -220,7 +223,7 @@ impl LinkMesh {
             radius,
             aabb,
             collider: SharedShape::new(tri),
-            hull_collider,
+            convex,
             covers: Mutex::new(Vec::new()),
         })
     }
@@ -230,11 +233,11 @@ impl LinkMesh {
         self.collider.clone()
     }
 
-    /// The convex hull as a parry shape (mesh frame; none for a flat or degenerate mesh): it
+    /// The convex hull as a support map (mesh frame; none for a flat or degenerate mesh): it
     /// holds the mesh, so its distance to a shape bounds the mesh's from below (the exact
     /// checker's cheap test before the triangles).
-    pub fn hull_collider(&self) -> Option<SharedShape> {
-        self.hull_collider.clone()
+    pub fn convex_hull(&self) -> Option<&Arc<ConvexHull>> {
+        self.convex.as_ref()
     }
 
     /// Distance from `p` (mesh frame) to the mesh (m), negative inside: for a closed mesh by

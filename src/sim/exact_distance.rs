@@ -609,16 +609,17 @@ pub fn inside_closed_mesh(
 
 /// Exact distance between two triangle meshes placed at `x_a` and `x_b` (m; 0 when a triangle
 /// of one meets one of the other): a simultaneous walk of both BVHs (parry's `leaf_pairs`)
-/// that skips a pair of nodes when the distance from `a`'s box to the sphere around `b`'s
-/// box (carried into `a`'s frame) is not below the best distance so far, and the closed-form
-/// distance of two triangles at the leaves: the least distance of an edge of either to the
-/// other ([`segment_triangle_distance`], 0 when an edge crosses), which is where a closest
-/// pair of two triangles lies. The walk starts from an upper bound found by projecting points
-/// from one surface to the other, and skips node pairs by the gap between `a`'s box and the
-/// box holding `b`'s box turned into `a`'s frame. Surfaces only: a mesh inside the other is
-/// not seen here. With
-/// a finite `below`, meshes no nearer than that get `below` (a lower bound) instead of their
-/// distance, and the walk skips every pair of nodes that far apart.
+/// that skips a pair of nodes by the gap between `a`'s box and the box holding `b`'s box
+/// turned into `a`'s frame, when that is not below the best distance so far, and the
+/// closed-form distance of two triangles at the leaves ([`triangle_pair_distance`], after
+/// cheap bounds that skip most leaf pairs). The walk starts from an upper bound, so that it
+/// prunes from its start: the distance, at the new poses, of the pair of triangles that was
+/// nearest when this pair of meshes was last measured on this thread (the checks of one
+/// motion or plan ask the same pair at nearby poses again and again); for a pair never
+/// measured, points projected from one surface to the other. Surfaces only: a mesh inside the
+/// other is not seen here. With a finite `below`, meshes no nearer than that get `below` (a
+/// lower bound) instead of their distance, and the walk skips every pair of nodes that far
+/// apart.
 pub fn mesh_mesh_distance(
     a: &parry3d_f64::shape::TriMesh,
     x_a: &Iso3,
@@ -628,21 +629,36 @@ pub fn mesh_mesh_distance(
 ) -> f64 {
     use parry3d_f64::partitioning::BvhNode;
     use parry3d_f64::query::PointQuery;
+    use parry3d_f64::shape::Triangle;
     let x_ab = x_a.inverse() * x_b;
     let x_ba = x_ab.inverse();
     let to_a = |v: V| to_glam(&(x_ab * nalgebra::Point3::new(v.x, v.y, v.z)).coords);
     let to_b = |v: V| to_glam(&(x_ba * nalgebra::Point3::new(v.x, v.y, v.z)).coords);
-    // An upper bound first, so that the walk prunes from its start: a point of `a` nearest to
-    // `b`'s centre, the point of `b` nearest to it, and back, twice (each a distance between
-    // points of the two surfaces).
+    let placed_b = |ib: u32| {
+        let t = b.triangle(ib);
+        Triangle::new(to_a(t.a), to_a(t.b), to_a(t.c))
+    };
+    let key = (a as *const _ as usize, b as *const _ as usize);
+    let hint = NEAREST_TRIANGLES.with_borrow(|m| m.get(&key).copied());
     let mut upper = f64::INFINITY;
-    let root_b = b.bvh().root_aabb();
-    let mut p = to_a((root_b.mins + root_b.maxs) * 0.5);
-    for _ in 0..3 {
-        let pa = a.project_local_point(p, false).point;
-        let pb = b.project_local_point(to_b(pa), false).point;
-        p = to_a(pb);
-        upper = upper.min((p - pa).length());
+    let mut witness = None;
+    match hint {
+        Some((ia, ib)) if ia < a.num_triangles() as u32 && ib < b.num_triangles() as u32 => {
+            upper = triangle_pair_distance(&a.triangle(ia), &placed_b(ib), f64::INFINITY);
+            witness = Some((ia, ib));
+        }
+        _ => {
+            // a point of `a` nearest to `b`'s centre, the point of `b` nearest to it, and
+            // back, twice (each a distance between points of the two surfaces)
+            let root_b = b.bvh().root_aabb();
+            let mut p = to_a((root_b.mins + root_b.maxs) * 0.5);
+            for _ in 0..3 {
+                let pa = a.project_local_point(p, false).point;
+                let pb = b.project_local_point(to_b(pa), false).point;
+                p = to_a(pb);
+                upper = upper.min((p - pa).length());
+            }
+        }
     }
     let best = std::cell::Cell::new(below.min(upper));
     // `b`'s rotation into `a`'s frame, for the boxes of its nodes there
@@ -665,22 +681,77 @@ pub fn mesh_mesh_distance(
         gap < b2 * b2
     };
     for (ia, ib) in a.bvh().leaf_pairs(b.bvh(), check) {
-        let ta = a.triangle(ia);
-        let tb = b.triangle(ib);
-        let tb = parry3d_f64::shape::Triangle::new(to_a(tb.a), to_a(tb.b), to_a(tb.c));
-        let mut d = best.get();
-        for e in [[ta.a, ta.b], [ta.b, ta.c], [ta.c, ta.a]] {
-            d = d.min(segment_triangle_distance(&e, &tb));
-        }
-        for e in [[tb.a, tb.b], [tb.b, tb.c], [tb.c, tb.a]] {
-            d = d.min(segment_triangle_distance(&e, &ta));
-        }
-        best.set(d);
-        if d == 0.0 {
-            return 0.0;
+        let d = triangle_pair_distance(&a.triangle(ia), &placed_b(ib), best.get());
+        if d < best.get() {
+            best.set(d);
+            witness = Some((ia, ib));
+            if d == 0.0 {
+                break;
+            }
         }
     }
+    if let Some(w) = witness {
+        NEAREST_TRIANGLES.with_borrow_mut(|m| m.insert(key, w));
+    }
     best.get()
+}
+
+thread_local! {
+    /// Per pair of meshes (by address), the pair of triangles found nearest when it was last
+    /// measured on this thread: [`mesh_mesh_distance`]'s first upper bound. (A stale entry,
+    /// of meshes dropped and others allocated at the same addresses, only gives a poorer
+    /// start: indices are checked.)
+    static NEAREST_TRIANGLES: std::cell::RefCell<std::collections::HashMap<(usize, usize), (u32, u32)>> =
+        std::cell::RefCell::new(std::collections::HashMap::new());
+}
+
+/// Distance between two triangles (m; 0 when they meet), or a value no less than `above` when
+/// they are no nearer than that: the separation of each from the other's plane and of their
+/// bounding spheres first (lower bounds, a few dot products), then the least distance of an
+/// edge of either to the other ([`segment_triangle_distance`], 0 when an edge crosses), which
+/// is where a closest pair of two triangles lies.
+pub fn triangle_pair_distance(
+    ta: &parry3d_f64::shape::Triangle,
+    tb: &parry3d_f64::shape::Triangle,
+    above: f64,
+) -> f64 {
+    if above.is_finite() {
+        // bounding spheres about the centroids
+        let (ca, cb) = ((ta.a + ta.b + ta.c) / 3.0, (tb.a + tb.b + tb.c) / 3.0);
+        let ra = (ta.a - ca)
+            .length()
+            .max((ta.b - ca).length())
+            .max((ta.c - ca).length());
+        let rb = (tb.a - cb)
+            .length()
+            .max((tb.b - cb).length())
+            .max((tb.c - cb).length());
+        if (ca - cb).length() - ra - rb >= above {
+            return above;
+        }
+        // one triangle wholly on one side of the other's plane, that far
+        let plane_gap = |t: &parry3d_f64::shape::Triangle, o: &parry3d_f64::shape::Triangle| {
+            let n = t.scaled_normal();
+            let len = n.length();
+            if len == 0.0 {
+                return 0.0;
+            }
+            let s = [o.a, o.b, o.c].map(|v| (v - t.a).dot(n) / len);
+            let (lo, hi) = (s[0].min(s[1]).min(s[2]), s[0].max(s[1]).max(s[2]));
+            lo.max(-hi).max(0.0)
+        };
+        if plane_gap(ta, tb) >= above || plane_gap(tb, ta) >= above {
+            return above;
+        }
+    }
+    let mut d = above;
+    for e in [[ta.a, ta.b], [ta.b, ta.c], [ta.c, ta.a]] {
+        d = d.min(segment_triangle_distance(&e, tb));
+    }
+    for e in [[tb.a, tb.b], [tb.b, tb.c], [tb.c, tb.a]] {
+        d = d.min(segment_triangle_distance(&e, ta));
+    }
+    d
 }
 
 #[cfg(test)]

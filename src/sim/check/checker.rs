@@ -60,7 +60,7 @@ pub(super) struct ObstacleGeom {
     pub(super) inner: Option<([Vec3; 2], f64)>,
     pub(super) is_mesh: bool,
     /// A mesh's convex hull (at `pose`), for lower bounds on its distances.
-    pub(super) hull: Option<SharedShape>,
+    pub(super) hull: Option<Arc<crate::convex_hull::ConvexHull>>,
     /// Axis-aligned bounds (for the inside test of meshes).
     pub(super) aabb: (Vec3, Vec3),
 }

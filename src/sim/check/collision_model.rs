@@ -4,6 +4,7 @@
 //! a joint's axis ([`revolves_about`], left out of the motion bounds); and the bounding
 //! volumes of a primitive: a capsule holding it, a capsule inside it, its lowest point.
 
+use crate::convex_hull::ConvexHull;
 use crate::math::{DOF, Iso3, Joints, Vec3};
 use crate::robot::kinematics::forward_kinematics;
 use crate::robot::model::ShapeKind;
@@ -25,7 +26,7 @@ pub struct LinkShape {
     pub shape: SharedShape,
     /// A mesh's convex hull (in the frame of `shape`): distances to it bound the mesh's from
     /// below, at the cost of one GJK query instead of a walk over the triangles.
-    pub hull: Option<SharedShape>,
+    pub hull: Option<Arc<ConvexHull>>,
     /// A mesh's covering spheres (frame of `shape`, [`CHECK_COVER_TOLERANCE`]) in a sphere
     /// tree, built when first asked for ([`LinkShape::cover`]) and shared by clones.
     cover: Arc<OnceLock<Option<SphereTree>>>,
@@ -69,6 +70,15 @@ impl LinkShape {
                 _ => None,
             })
             .as_ref()
+    }
+
+    /// The shape as a convex support map holding it, for GJK lower bounds: a mesh's hull, a
+    /// primitive itself; none for a flat mesh.
+    pub fn convex(&self) -> Option<&dyn parry3d_f64::shape::SupportMap> {
+        match &self.hull {
+            Some(h) => Some(h.as_ref()),
+            None => self.shape.as_support_map(),
+        }
     }
 }
 
@@ -124,7 +134,7 @@ impl RobotCollisionModel {
                     name: format!("{}/{}", link.name, c.name),
                     shape,
                     hull: match &c.kind {
-                        ShapeKind::Mesh(m) => m.hull_collider(),
+                        ShapeKind::Mesh(m) => m.convex_hull().cloned(),
                         _ => None,
                     },
                     cover: Arc::default(),
@@ -236,13 +246,8 @@ fn in_contact(a: &LinkShape, xa: &Iso3, b: &LinkShape, xb: &Iso3) -> bool {
     if (centre(a, xa) - centre(b, xb)).norm() > a.bound_radius + b.bound_radius {
         return false;
     }
-    let (ha, hb) = (
-        a.hull.as_ref().unwrap_or(&a.shape),
-        b.hull.as_ref().unwrap_or(&b.shape),
-    );
-    if ha.as_trimesh().is_none()
-        && hb.as_trimesh().is_none()
-        && crate::scene::shape_distance(ha, xa, hb, xb) > 0.0
+    if let (Some(ha), Some(hb)) = (a.convex(), b.convex())
+        && crate::convex_hull::support_distance(ha, xa, hb, xb) > 0.0
     {
         return false;
     }
@@ -311,11 +316,15 @@ pub fn lowest_z(kind: &ShapeKind, x: &Iso3) -> f64 {
         }
         // the lowest vertex of the convex hull (the mesh's lowest point)
         ShapeKind::Mesh(ref mesh) => {
-            let lowest = mesh
-                .hull
-                .iter()
-                .map(|v| m[(2, 0)] * v.x + m[(2, 1)] * v.y + m[(2, 2)] * v.z)
-                .fold(f64::INFINITY, f64::min);
+            let height = |v: &Vec3| m[(2, 0)] * v.x + m[(2, 1)] * v.y + m[(2, 2)] * v.z;
+            let lowest = match mesh.convex_hull() {
+                Some(h) => {
+                    let down = parry3d_f64::math::Vector::new(-m[(2, 0)], -m[(2, 1)], -m[(2, 2)]);
+                    let v = h.vertices()[h.support_index(down)];
+                    height(&Vec3::new(v.x, v.y, v.z))
+                }
+                None => mesh.hull.iter().map(height).fold(f64::INFINITY, f64::min),
+            };
             c + lowest
         }
     }

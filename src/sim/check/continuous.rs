@@ -374,6 +374,11 @@ impl ExactChecker {
                     // in contact from this sample on: no clearance to certify
                     v.cert.l_min = 0.0;
                 }
+                if free_only && v.log.any_contact() {
+                    // a contact settles it: the motion is not free
+                    v.collision = true;
+                    return v;
+                }
                 // The distance changes by at most the motion bound over the interval, and by
                 // at most the displacement of the poses at its ends.
                 moved[p] = d_ends.min(m);

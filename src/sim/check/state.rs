@@ -266,26 +266,28 @@ impl ExactChecker {
     /// or GJK already), for the floor, and for a flat mesh (no hull).
     fn hull_bound(&self, g: &StateGeom, a: usize, other: Other) -> f64 {
         let sa = &self.robot.shapes[a];
-        let (sb, hull_b, xb) = match other {
+        let (convex_b, has_hull_b, xb) = match other {
             Other::Obstacle(o) => {
                 let ob = &self.obstacles[o];
-                (&ob.shape, ob.hull.as_ref(), &ob.pose)
+                let convex = match &ob.hull {
+                    Some(h) => Some(h.as_ref() as &dyn parry3d_f64::shape::SupportMap),
+                    None => ob.shape.as_support_map(),
+                };
+                (convex, ob.hull.is_some(), &ob.pose)
             }
             Other::Floor => return f64::NEG_INFINITY,
             Other::Shape(b) => {
                 let s = &self.robot.shapes[b];
-                (&s.shape, s.hull.as_ref(), &g.x[b])
+                (s.convex(), s.hull.is_some(), &g.x[b])
             }
         };
-        if sa.hull.is_none() && hull_b.is_none() {
+        if sa.hull.is_none() && !has_hull_b {
             return f64::NEG_INFINITY;
         }
-        let ha = sa.hull.as_ref().unwrap_or(&sa.shape);
-        let hb = hull_b.unwrap_or(sb);
-        if ha.as_trimesh().is_some() || hb.as_trimesh().is_some() {
-            return f64::NEG_INFINITY;
+        match (sa.convex(), convex_b) {
+            (Some(ha), Some(hb)) => crate::convex_hull::support_distance(ha, &g.x[a], hb, xb),
+            _ => f64::NEG_INFINITY,
         }
-        crate::scene::shape_distance(ha, &g.x[a], hb, xb)
     }
 
     /// Upper bound on the distance of a pair (m; >= 0): the distance of capsules inside the

@@ -54,6 +54,11 @@ pub(super) struct ContactLog {
 }
 
 impl ContactLog {
+    /// Whether any contact has been observed.
+    pub(super) fn any_contact(&self) -> bool {
+        !self.latest.is_empty()
+    }
+
     fn contact(&mut self, key: (usize, Other), t: f64, c: ContactReport) {
         let l = self
             .latest
