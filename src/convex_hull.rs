@@ -53,7 +53,7 @@ impl ConvexHull {
             |(lo, hi), v| (lo.min(*v), hi.max(*v)),
         );
         let diagonal = (hi - lo).length();
-        if !(volume.abs() > 1e-12 * diagonal.powi(3)) {
+        if volume.abs() <= 1e-12 * diagonal.powi(3) || volume.is_nan() {
             return None;
         }
         let n = vertices.len();
@@ -149,7 +149,7 @@ fn cube_cell(dir: Vector) -> usize {
         2
     };
     let m = a[axis];
-    if !(m > 0.0) {
+    if m <= 0.0 || m.is_nan() {
         return 0;
     }
     let face = if dir[axis] >= 0.0 { axis } else { axis + 3 };
