@@ -707,51 +707,118 @@ thread_local! {
 
 /// Distance between two triangles (m; 0 when they meet), or a value no less than `above` when
 /// they are no nearer than that: the separation of each from the other's plane and of their
-/// bounding spheres first (lower bounds, a few dot products), then the least distance of an
-/// edge of either to the other ([`segment_triangle_distance`], 0 when an edge crosses), which
-/// is where a closest pair of two triangles lies.
+/// bounding spheres first (lower bounds, a few dot products); then 0 if an edge of either
+/// crosses the other; else a closest pair of points has a vertex of one or lies on an edge of
+/// each, so the distance is the least of the 9 edge-edge distances and the 6 vertex-triangle
+/// distances ([`point_triangle_distance`]).
 pub fn triangle_pair_distance(
     ta: &parry3d_f64::shape::Triangle,
     tb: &parry3d_f64::shape::Triangle,
     above: f64,
 ) -> f64 {
+    let (va, vb) = ([ta.a, ta.b, ta.c], [tb.a, tb.b, tb.c]);
+    let (na, nb) = (ta.scaled_normal(), tb.scaled_normal());
+    // signed heights of each triangle's vertices over the other's plane (times |n|)
+    let ha = vb.map(|v| (v - ta.a).dot(na));
+    let hb = va.map(|v| (v - tb.a).dot(nb));
     if above.is_finite() {
         // bounding spheres about the centroids
         let (ca, cb) = ((ta.a + ta.b + ta.c) / 3.0, (tb.a + tb.b + tb.c) / 3.0);
-        let ra = (ta.a - ca)
-            .length()
-            .max((ta.b - ca).length())
-            .max((ta.c - ca).length());
-        let rb = (tb.a - cb)
-            .length()
-            .max((tb.b - cb).length())
-            .max((tb.c - cb).length());
+        let ra = va.iter().map(|v| (*v - ca).length()).fold(0.0, f64::max);
+        let rb = vb.iter().map(|v| (*v - cb).length()).fold(0.0, f64::max);
         if (ca - cb).length() - ra - rb >= above {
             return above;
         }
         // one triangle wholly on one side of the other's plane, that far
-        let plane_gap = |t: &parry3d_f64::shape::Triangle, o: &parry3d_f64::shape::Triangle| {
-            let n = t.scaled_normal();
+        let plane_gap = |h: &[f64; 3], n: V| {
             let len = n.length();
             if len == 0.0 {
                 return 0.0;
             }
-            let s = [o.a, o.b, o.c].map(|v| (v - t.a).dot(n) / len);
-            let (lo, hi) = (s[0].min(s[1]).min(s[2]), s[0].max(s[1]).max(s[2]));
-            lo.max(-hi).max(0.0)
+            let (lo, hi) = (h[0].min(h[1]).min(h[2]), h[0].max(h[1]).max(h[2]));
+            lo.max(-hi).max(0.0) / len
         };
-        if plane_gap(ta, tb) >= above || plane_gap(tb, ta) >= above {
+        if plane_gap(&ha, na) >= above || plane_gap(&hb, nb) >= above {
             return above;
         }
     }
-    let mut d = above;
-    for e in [[ta.a, ta.b], [ta.b, ta.c], [ta.c, ta.a]] {
-        d = d.min(segment_triangle_distance(&e, tb));
+    // an edge of one through the other (its plane crossed at a point inside it)
+    let crosses = |e: [usize; 2], v: &[V; 3], h: &[f64; 3], t: &[V; 3], n: V| {
+        let (s0, s1) = (h[e[0]], h[e[1]]);
+        if !(s0 * s1 <= 0.0 && s0 != s1) {
+            return false;
+        }
+        let x = v[e[0]] + (v[e[1]] - v[e[0]]) * (s0 / (s0 - s1));
+        (0..3).all(|i| (t[(i + 1) % 3] - t[i]).cross(x - t[i]).dot(n) >= 0.0)
+    };
+    const EDGES: [[usize; 2]; 3] = [[0, 1], [1, 2], [2, 0]];
+    if EDGES
+        .iter()
+        .any(|&e| crosses(e, &vb, &ha, &va, na) || crosses(e, &va, &hb, &vb, nb))
+    {
+        return 0.0;
     }
-    for e in [[tb.a, tb.b], [tb.b, tb.c], [tb.c, tb.a]] {
-        d = d.min(segment_triangle_distance(&e, ta));
+    let mut d = above;
+    for ea in EDGES {
+        for eb in EDGES {
+            d = d.min(segment_segment_distance(
+                &[va[ea[0]], va[ea[1]]],
+                &[vb[eb[0]], vb[eb[1]]],
+            ));
+        }
+    }
+    for v in va {
+        d = d.min(point_triangle_distance(v, &vb));
+    }
+    for v in vb {
+        d = d.min(point_triangle_distance(v, &va));
     }
     d
+}
+
+/// Distance from `p` to the triangle `t` (m): the closest point by the triangle's Voronoi
+/// regions (vertices, edges, face), as in Ericson's Real-Time Collision Detection, 5.1.5.
+pub fn point_triangle_distance(p: V, t: &[V; 3]) -> f64 {
+    let [a, b, c] = *t;
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return ap.length();
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return bp.length();
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        let v = d1 / (d1 - d3);
+        return (p - (a + ab * v)).length();
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return cp.length();
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        let w = d2 / (d2 - d6);
+        return (p - (a + ac * w)).length();
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return (p - (b + (c - b) * w)).length();
+    }
+    let denom = va + vb + vc;
+    if denom.abs() < f64::MIN_POSITIVE {
+        // degenerate (collinear) triangle: its edges
+        return point_segment_distance(&p, &[a, b])
+            .min(point_segment_distance(&p, &[b, c]))
+            .min(point_segment_distance(&p, &[c, a]));
+    }
+    let (v, w) = (vb / denom, vc / denom);
+    (p - (a + ab * v + ac * w)).length()
 }
 
 #[cfg(test)]
@@ -1193,6 +1260,63 @@ mod tests {
 
     /// Two fixture meshes (640 triangles each) in random relative poses, near and touching:
     /// the walk gives the least of parry's triangle-triangle distances over every pair.
+    /// The closed-form triangle pair distance agrees with parry's (GJK, within its
+    /// tolerance, never above it), 0 exactly when parry finds them intersecting, and with a
+    /// cutoff it is the same or no less than the cutoff; the point-triangle distance is
+    /// parry's projection's. Over random pairs: apart, touching, crossing, coplanar.
+    #[test]
+    fn triangle_pair_distance_is_parrys() {
+        use parry3d_f64::query::PointQuery;
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let id = parry3d_f64::math::Pose::IDENTITY;
+        let (mut crossing, mut apart) = (0, 0);
+        for case in 0..20_000 {
+            let mut v = |s: f64| random_vector(&mut rng, s);
+            let ta = Triangle::new(v(0.1), v(0.1), v(0.1));
+            let off = v(0.15);
+            let mut tb = Triangle::new(v(0.1) + off, v(0.1) + off, v(0.1) + off);
+            if case % 10 == 0 {
+                // coplanar with ta
+                let n = ta.scaled_normal().normalize();
+                for p in [&mut tb.a, &mut tb.b, &mut tb.c] {
+                    *p -= n * (*p - ta.a).dot(n);
+                }
+            }
+            let gjk = parry3d_f64::query::distance(&id, &ta, &id, &tb)
+                .unwrap()
+                .distance;
+            let ours = triangle_pair_distance(&ta, &tb, f64::INFINITY);
+            assert!(
+                ours <= gjk + 1e-9 && ours >= gjk * (1.0 - 1e-6) - 1e-9,
+                "case {case}: {ours} vs {gjk}"
+            );
+            if gjk == 0.0 {
+                crossing += 1;
+            } else {
+                apart += 1;
+            }
+            for cut in [0.001, 0.02, 0.1] {
+                let c = triangle_pair_distance(&ta, &tb, cut);
+                if ours < cut {
+                    assert!((c - ours).abs() <= 1e-12, "below the cutoff {c} vs {ours}");
+                } else {
+                    assert!(
+                        c >= cut - 1e-12 && c <= ours + 1e-12,
+                        "cut {cut}: {c} vs {ours}"
+                    );
+                }
+            }
+            let p = v(0.2);
+            let pt = point_triangle_distance(p, &[ta.a, ta.b, ta.c]);
+            let parry = ta.distance_to_local_point(p, true);
+            assert!((pt - parry).abs() <= 1e-12, "point {pt} vs {parry}");
+        }
+        assert!(
+            crossing > 100 && apart > 100,
+            "{crossing} crossing, {apart} apart"
+        );
+    }
+
     #[test]
     fn mesh_mesh_distance_is_the_smallest_triangle_pair_distance() {
         let s = crate::scenario::Scenario::load(std::path::Path::new(concat!(
