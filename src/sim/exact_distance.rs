@@ -610,7 +610,8 @@ pub fn inside_closed_mesh(
 /// Exact distance between two triangle meshes placed at `x_a` and `x_b` (m; 0 when a triangle
 /// of one meets one of the other): a simultaneous walk of both BVHs (parry's `leaf_pairs`)
 /// that skips a pair of nodes by the gap between `a`'s box and the box holding `b`'s box
-/// turned into `a`'s frame, when that is not below the best distance so far, and the
+/// turned into `a`'s frame, or the same in `b`'s frame, when that is not below the best
+/// distance so far, and the
 /// closed-form distance of two triangles at the leaves ([`triangle_pair_distance`], after
 /// cheap bounds that skip most leaf pairs). The walk starts from an upper bound, so that it
 /// prunes from its start: the distance, at the new poses, of the pair of triangles that was
@@ -662,23 +663,30 @@ pub fn mesh_mesh_distance(
     }
     let best = std::cell::Cell::new(below.min(upper));
     // `b`'s rotation into `a`'s frame, for the boxes of its nodes there
+    // `b`'s rotation into `a`'s frame and back, for the boxes of each node in the other's
     let rabs = x_ab.rotation.matrix().abs();
+    let rabs_t = rabs.transpose();
+    // the gap between box `lo1..hi1` and the box holding box `lo2..hi2` of the other frame
+    // carried by `to_1` (rotation magnitudes `r`), squared: a lower bound on their distance
+    let gap =
+        |lo1: V, hi1: V, lo2: V, hi2: V, to_1: &dyn Fn(V) -> V, r: &nalgebra::Matrix3<f64>| {
+            let c2 = to_1((lo2 + hi2) * 0.5);
+            let h = (hi2 - lo2) * 0.5;
+            let h2 = V::new(
+                r[(0, 0)] * h.x + r[(0, 1)] * h.y + r[(0, 2)] * h.z,
+                r[(1, 0)] * h.x + r[(1, 1)] * h.y + r[(1, 2)] * h.z,
+                r[(2, 0)] * h.x + r[(2, 1)] * h.y + r[(2, 2)] * h.z,
+            );
+            (lo1 - (c2 + h2))
+                .max((c2 - h2) - hi1)
+                .max(V::ZERO)
+                .length_squared()
+        };
     let check = |n1: &BvhNode, n2: &BvhNode| {
-        let (lo, hi) = (n2.mins(), n2.maxs());
-        let c2 = to_a((lo + hi) * 0.5);
-        let h = (hi - lo) * 0.5;
-        // the box holding n2's box turned into a's frame
-        let h2 = V::new(
-            rabs[(0, 0)] * h.x + rabs[(0, 1)] * h.y + rabs[(0, 2)] * h.z,
-            rabs[(1, 0)] * h.x + rabs[(1, 1)] * h.y + rabs[(1, 2)] * h.z,
-            rabs[(2, 0)] * h.x + rabs[(2, 1)] * h.y + rabs[(2, 2)] * h.z,
-        );
-        let gap = (n1.mins() - (c2 + h2))
-            .max((c2 - h2) - n1.maxs())
-            .max(V::ZERO)
-            .length_squared();
-        let b2 = best.get();
-        gap < b2 * b2
+        let b2 = best.get() * best.get();
+        // in `a`'s frame, then (when that does not settle it) in `b`'s
+        gap(n1.mins(), n1.maxs(), n2.mins(), n2.maxs(), &to_a, &rabs) < b2
+            && gap(n2.mins(), n2.maxs(), n1.mins(), n1.maxs(), &to_b, &rabs_t) < b2
     };
     for (ia, ib) in a.bvh().leaf_pairs(b.bvh(), check) {
         let d = triangle_pair_distance(&a.triangle(ia), &placed_b(ib), best.get());

@@ -61,6 +61,10 @@ pub(super) struct ObstacleGeom {
     pub(super) is_mesh: bool,
     /// A mesh's convex hull (at `pose`), for lower bounds on its distances.
     pub(super) hull: Option<Arc<crate::convex_hull::ConvexHull>>,
+    /// A box's surface as 12 triangles (at `pose`) and its half extents: a mesh link's
+    /// distance to the box is the two surfaces' ([`crate::sim::exact_distance::mesh_mesh_distance`],
+    /// far cheaper than parry's GJK per link triangle), or 0 with the link inside.
+    pub(super) box_surface: Option<(parry3d_f64::shape::TriMesh, Vec3)>,
     /// Axis-aligned bounds (for the inside test of meshes).
     pub(super) aabb: (Vec3, Vec3),
 }
@@ -84,6 +88,30 @@ pub(super) struct Pair {
     pub(super) other: Other,
     pub(super) from_a: usize,
     pub(super) from_b: usize,
+}
+
+/// The surface of the box of half extents `h` about the origin, as 12 triangles facing out.
+fn box_surface(h: &Vec3) -> Result<parry3d_f64::shape::TriMesh, String> {
+    let v: Vec<parry3d_f64::math::Vector> = (0..8)
+        .map(|i| {
+            let s = |bit: usize, x: f64| if i & bit != 0 { x } else { -x };
+            parry3d_f64::math::Vector::new(s(1, h.x), s(2, h.y), s(4, h.z))
+        })
+        .collect();
+    // per face (-x, +x, -y, +y, -z, +z) its corners counter-clockwise seen from outside
+    const FACES: [[u32; 4]; 6] = [
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+    ];
+    let tris = FACES
+        .iter()
+        .flat_map(|f| [[f[0], f[1], f[2]], [f[0], f[2], f[3]]])
+        .collect();
+    parry3d_f64::shape::TriMesh::new(v, tris).map_err(|e| format!("box surface: {e:?}"))
 }
 
 impl ExactChecker {
@@ -162,6 +190,12 @@ impl ExactChecker {
                 is_mesh: matches!(o.shape, ObstacleShape::Mesh { .. }),
                 hull: match &o.shape {
                     ObstacleShape::Mesh { collider, .. } => collider.hull().cloned(),
+                    _ => None,
+                },
+                box_surface: match &o.shape {
+                    ObstacleShape::Cuboid { half_extents, .. } => {
+                        Some((box_surface(half_extents)?, *half_extents))
+                    }
                     _ => None,
                 },
             });

@@ -439,8 +439,24 @@ impl ExactChecker {
         below: f64,
     ) -> f64 {
         let sa = &self.robot.shapes[a];
-        let d = match (sa.shape.as_trimesh(), sb.as_trimesh()) {
-            (Some(ta), Some(tb)) => mesh_mesh_distance(ta, &g.x[a], tb, xb, below),
+        let box_surface = match other {
+            Other::Obstacle(o) => self.obstacles[o].box_surface.as_ref(),
+            _ => None,
+        };
+        let d = match (sa.shape.as_trimesh(), sb.as_trimesh(), box_surface) {
+            (Some(ta), Some(tb), _) => mesh_mesh_distance(ta, &g.x[a], tb, xb, below),
+            (Some(ta), None, Some((surface, half))) => {
+                let d = mesh_mesh_distance(ta, &g.x[a], surface, xb, below);
+                // clear of the box's surface: inside it (as a vertex of the link is), or out
+                let inside = m.data.vertices.first().is_some_and(|v| {
+                    let p = xb.inverse() * (g.x[a] * nalgebra::Point3::from(*v));
+                    (0..3).all(|i| p[i].abs() <= half[i])
+                });
+                if d > 0.0 && inside {
+                    return 0.0;
+                }
+                d
+            }
             _ => crate::scene::shape_distance(&sa.shape, &g.x[a], sb, xb),
         };
         let Other::Obstacle(o) = other else {
@@ -638,9 +654,10 @@ mod tests {
         assert!(tight > 100, "the upper bounds are often tight ({tight})");
     }
 
-    /// For a mesh robot (`assets/rocr6-mesh.urdf`) against a box and a ball: the hull and
-    /// cover bounds never exceed the exact distance, `free_distance` is a lower bound and
-    /// exact wherever it says contact, and `exact_below` is exact below its cutoff.
+    /// For a mesh robot (`assets/rocr6-mesh.urdf`) against a box and a ball: the exact
+    /// distance is parry's, the hull and cover bounds never exceed it, `free_distance` is a
+    /// lower bound and exact wherever it says contact, and `exact_below` is exact below its
+    /// cutoff.
     #[test]
     fn mesh_bounds_never_exceed_the_exact_distance() {
         let urdf = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/rocr6-mesh.urdf");
@@ -673,12 +690,30 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(23);
         let mut kin = KinematicsData::new(&rm.robot);
         let mut g = StateGeom::new(rm.shapes.len());
-        let (mut trusted, mut near) = (0, 0);
+        let (mut trusted, mut near, mut boxed) = (0, 0, 0);
         for _ in 0..60 {
             let q = random_q(&mut rng, &rm.robot);
             ck.geom(&q, &mut kin, &mut g);
             for p in &ck.pairs {
                 let d = ck.exact(&g, p.a, p.other);
+                if let Other::Obstacle(o) = p.other {
+                    // the mesh links' distances to the box (its surface's, or 0 inside) and
+                    // to the ball are parry's (GJK per triangle, to its tolerance)
+                    let ob = &ck.obstacles[o];
+                    let parry = crate::scene::shape_distance(
+                        &rm.shapes[p.a].shape,
+                        &g.x[p.a],
+                        &ob.shape,
+                        &ob.pose,
+                    );
+                    assert!(
+                        (d - parry).abs() <= 1e-6 * parry.max(1e-3),
+                        "{} to {}: {d} vs parry's {parry}",
+                        rm.shapes[p.a].name,
+                        ob.name
+                    );
+                    boxed += usize::from(ob.box_surface.is_some() && d < 0.05);
+                }
                 for below in [0.005, 0.03, 0.2] {
                     let mb = ck.mesh_bound(&g, p.a, p.other, below);
                     assert!(
@@ -705,8 +740,8 @@ mod tests {
             }
         }
         assert!(
-            trusted > 100 && near > 100,
-            "trusted {trusted}, near {near}"
+            trusted > 100 && near > 100 && boxed > 20,
+            "trusted {trusted}, near {near}, near the box {boxed}"
         );
     }
 
