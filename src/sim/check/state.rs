@@ -338,8 +338,14 @@ impl ExactChecker {
         };
         let mesh_pair = matches!(sa.kind.0, ShapeKind::Mesh(_)) || sb.as_trimesh().is_some();
         if mesh_pair && below.is_finite() && !may_be_inside {
-            // the hulls first: far enough apart, the triangles need no walk
-            let bound = self.mesh_bound(g, a, other, below);
+            // the hulls first: far enough apart, the triangles need no walk; for a contact
+            // test (a cutoff below FREE_BOUND_FLOOR) the hulls only, the walk pruning all but
+            // the touching parts at once
+            let bound = if below <= FREE_BOUND_FLOOR {
+                self.hull_bound(g, a, other)
+            } else {
+                self.mesh_bound(g, a, other, below)
+            };
             if bound >= below {
                 return bound;
             }
