@@ -140,7 +140,18 @@ pub fn run(a: SuiteArgs) -> Result<Exit> {
             print!("{}", table(s));
             println!();
         }
-        println!("== all {} problems", settings.problems.len());
+        match settings.shard {
+            Some((k, n)) => println!(
+                "== shard {k}/{n}: {} of {} problems",
+                apf_arm::study::runner::shard_indices(
+                    settings.problems.len() as u64,
+                    settings.shard
+                )
+                .len(),
+                settings.problems.len()
+            ),
+            None => println!("== all {} problems", settings.problems.len()),
+        }
         print!("{}", table(&overall));
         if let Some(dir) = &out {
             println!(

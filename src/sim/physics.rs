@@ -1,7 +1,7 @@
 //! The physics world (rapier3d-f64): the arm as a reduced-coordinate multibody with a fixed
-//! base, PD joint motors, the true obstacles and a floor (sensors: they exert no force, so the
-//! arm moves as its motors drive it and the exact checker finds every contact). Gravity along
-//! world -z.
+//! base, PD joint motors, the true obstacles and a floor (sensors in no interaction group:
+//! they exert no force and cost no narrow phase, so the arm moves as its motors drive it and
+//! the exact checker finds every contact). Gravity along world -z.
 //!
 //! Built from the [`RobotModel`] (the URDF): one dynamic body per link with its URDF inertia,
 //! its collision shapes as colliders (density 0: the mass comes from the URDF), revolute
@@ -220,18 +220,24 @@ impl PhysicsWorld {
         // rapier's contacts (which act before the shapes meet) deflect an arm about to touch
         // them while keeping it a fraction of a millimetre clear, so that the exact check of
         // the executed states saw no contact; as sensors they let the arm move as its motors
-        // drive it, and the exact checker finds the contact.
+        // drive it, and the exact checker finds the contact. In no interaction group: nothing
+        // reads a sensor's intersections, and computing them each step (rapier's narrow
+        // phase against the UR5 gripper's 40,000-triangle meshes) took 95 % of a physics
+        // trial.
         for o in obstacles {
             let (shape, x) = o.shape.to_parry()?;
             world.insert_collider(
                 ColliderBuilder::new(shape)
                     .position(to_pose(&x))
-                    .sensor(true),
+                    .sensor(true)
+                    .collision_groups(InteractionGroups::none()),
                 None,
             );
         }
         world.insert_collider(
-            ColliderBuilder::halfspace(nalgebra::Unit::new_unchecked(Vector::Z)).sensor(true),
+            ColliderBuilder::halfspace(nalgebra::Unit::new_unchecked(Vector::Z))
+                .sensor(true)
+                .collision_groups(InteractionGroups::none()),
             None,
         );
         let mut pw = PhysicsWorld {
