@@ -46,7 +46,8 @@
 //! `debug_assert!`ed; in release an invalid input gives no spheres). Zero dimensions are fine
 //! (a flat box, a disk, a segment, a point). The work and the number of spheres grow with the
 //! size over the tolerance (as the edge length over `t`, and the face area over `t` times the
-//! thickness); the output is deterministic.
+//! thickness); the output is deterministic, and boxes and cylinders are covered once per
+//! process for each size and tolerance.
 
 pub mod mesh;
 
@@ -149,9 +150,46 @@ pub fn cover(solid: &Solid, tolerance: f64) -> Vec<Sphere> {
             let ball = |i| sphere(Vec3::new(0.0, 0.0, coord(i, n, 2.0 * h) - h), r + t);
             (0..=n).map(ball).collect()
         }
-        Solid::Box { .. } => Part::new(e.into(), [true; 3], t, false).cover(),
-        Solid::Cylinder { .. } => Part::new(e.into(), [true, true, false], t, true).cover(),
+        Solid::Box { .. } => memoized(0, e, t, || Part::new(e.into(), [true; 3], t, false).cover()),
+        Solid::Cylinder { .. } => memoized(1, e, t, || {
+            Part::new(e.into(), [true, true, false], t, true).cover()
+        }),
     }
+}
+
+/// The covering of a box (`kind` 0) or cylinder (1) of dimensions `e` at tolerance `t`,
+/// computed by `build` once per process and shared after: the construction is deterministic,
+/// and a suite's scenes repeat a few sizes (MotionBenchMaker's 700 problems hold 10,900
+/// shapes of 24 sizes; a board took about 40 ms to cover).
+fn memoized(kind: u8, e: Vec3, t: f64, build: impl FnOnce() -> Vec<Sphere>) -> Vec<Sphere> {
+    type Key = (u8, [u64; 3], u64);
+    static MEMO: std::sync::OnceLock<
+        std::sync::Mutex<std::collections::HashMap<Key, std::sync::Arc<Vec<Sphere>>>>,
+    > = std::sync::OnceLock::new();
+    let key = (
+        kind,
+        [e.x.to_bits(), e.y.to_bits(), e.z.to_bits()],
+        t.to_bits(),
+    );
+    let memo = MEMO.get_or_init(Default::default);
+    let known = memo
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .get(&key)
+        .cloned();
+    let spheres = match known {
+        Some(s) => s,
+        None => {
+            // (built outside the lock: another thread may build the same, which is the same)
+            let s = std::sync::Arc::new(build());
+            memo.lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner)
+                .entry(key)
+                .or_insert(s)
+                .clone()
+        }
+    };
+    spheres.as_ref().clone()
 }
 
 /// The largest distance from a point of the union of `spheres` to the solid (0 if no sphere
