@@ -12,6 +12,18 @@ use crate::robot::model::ShapeKind;
 
 type V = parry3d_f64::math::Vector;
 
+/// A box's faces (x-, x+, y-, y+, z-, z+), each its 4 corners in order around it; corner `k`
+/// is at `(+-x, +-y, +-z)` with the sign of x from bit 1 of `k`, of y from bit 2, of z from
+/// bit 4 (set: plus).
+pub const BOX_FACES: [[usize; 4]; 6] = [
+    [0, 2, 6, 4],
+    [1, 3, 7, 5],
+    [0, 1, 5, 4],
+    [2, 3, 7, 6],
+    [0, 1, 3, 2],
+    [4, 5, 7, 6],
+];
+
 /// Distance from point `p` to the segment `s`.
 pub fn point_segment_distance(p: &V, s: &[V; 2]) -> f64 {
     let d = s[1] - s[0];
@@ -375,17 +387,8 @@ pub fn cylinder_box_distance(c: &AxisCylinder, half: V) -> f64 {
     let corners: [V; 8] =
         std::array::from_fn(|k| half * V::new(sign(k, 1), sign(k, 2), sign(k, 4)));
     let at = c.at_points(&corners);
-    // each face's corners around it: x-, x+, y-, y+, z-, z+ (bit 1: x, 2: y, 4: z)
-    const FACES: [[usize; 4]; 6] = [
-        [0, 2, 6, 4],
-        [1, 3, 7, 5],
-        [0, 1, 5, 4],
-        [2, 3, 7, 6],
-        [0, 1, 3, 2],
-        [4, 5, 7, 6],
-    ];
     let mut best = f64::INFINITY;
-    for f in FACES {
+    for f in BOX_FACES {
         for t in [[f[0], f[1], f[2]], [f[0], f[2], f[3]]] {
             let (v, at) = (t.map(|k| corners[k]), t.map(|k| at[k]));
             if AxisCylinder::vertex_bound(&v, &at).0 >= best {

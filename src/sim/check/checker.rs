@@ -90,25 +90,18 @@ pub(super) struct Pair {
     pub(super) from_b: usize,
 }
 
-/// The surface of the box of half extents `h` about the origin, as 12 triangles facing out.
+/// The surface of the box of half extents `h` about the origin, as 12 triangles.
 fn box_surface(h: &Vec3) -> Result<parry3d_f64::shape::TriMesh, String> {
+    use crate::sim::exact_distance::BOX_FACES;
     let v: Vec<parry3d_f64::math::Vector> = (0..8)
         .map(|i| {
             let s = |bit: usize, x: f64| if i & bit != 0 { x } else { -x };
             parry3d_f64::math::Vector::new(s(1, h.x), s(2, h.y), s(4, h.z))
         })
         .collect();
-    // per face (-x, +x, -y, +y, -z, +z) its corners counter-clockwise seen from outside
-    const FACES: [[u32; 4]; 6] = [
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-    ];
-    let tris = FACES
+    let tris = BOX_FACES
         .iter()
+        .map(|f| f.map(|k| k as u32))
         .flat_map(|f| [[f[0], f[1], f[2]], [f[0], f[2], f[3]]])
         .collect();
     parry3d_f64::shape::TriMesh::new(v, tris).map_err(|e| format!("box surface: {e:?}"))
