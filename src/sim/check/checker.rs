@@ -107,6 +107,17 @@ fn box_surface(h: &Vec3) -> Result<parry3d_f64::shape::TriMesh, String> {
     parry3d_f64::shape::TriMesh::new(v, tris).map_err(|e| format!("box surface: {e:?}"))
 }
 
+impl ObstacleGeom {
+    /// The obstacle as a convex support map holding it, for GJK lower bounds: a mesh's hull, a
+    /// primitive itself; none for a flat mesh (as [`super::LinkShape::convex`]).
+    pub(super) fn convex(&self) -> Option<&dyn parry3d_f64::shape::SupportMap> {
+        match &self.hull {
+            Some(h) => Some(h.as_ref()),
+            None => self.shape.as_support_map(),
+        }
+    }
+}
+
 impl ExactChecker {
     /// A checker for `obstacles` around the robot of `robot`.
     pub fn new(

@@ -269,11 +269,7 @@ impl ExactChecker {
         let (convex_b, has_hull_b, xb) = match other {
             Other::Obstacle(o) => {
                 let ob = &self.obstacles[o];
-                let convex = match &ob.hull {
-                    Some(h) => Some(h.as_ref() as &dyn parry3d_f64::shape::SupportMap),
-                    None => ob.shape.as_support_map(),
-                };
-                (convex, ob.hull.is_some(), &ob.pose)
+                (ob.convex(), ob.hull.is_some(), &ob.pose)
             }
             Other::Floor => return f64::NEG_INFINITY,
             Other::Shape(b) => {
