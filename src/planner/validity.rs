@@ -167,11 +167,15 @@ impl<'a> ValidityChecker<'a> {
     }
 
     /// `true` when every state on the straight motion `a -> b` after `a` (to `b` included)
-    /// is valid; `a` itself is assumed valid. Stops at the first invalid state.
+    /// is valid; `a` itself is assumed valid. Stops at the first invalid state. The states
+    /// are checked coarse to fine ([`coarse_to_fine`]: `b` first, then the midpoint, the
+    /// quarter points, ...), as OMPL's discrete motion validator does: a motion into an
+    /// obstacle is refused after a few checks, not after every state up to it; the answer
+    /// does not depend on the order.
     pub fn motion_valid(&mut self, a: &Joints, b: &Joints) -> bool {
         let n = self.motion_steps(a, b);
         let d = b - a;
-        if !(1..=n).all(|s| self.is_valid(&(a + d * (s as f64 / n as f64)))) {
+        if !coarse_to_fine(n).all(|s| self.is_valid(&(a + d * (s as f64 / n as f64)))) {
             return false;
         }
         match &self.exact {
@@ -180,6 +184,38 @@ impl<'a> ValidityChecker<'a> {
                 world.motion_is_free(a, b)
             }
             None => true,
+        }
+    }
+}
+
+/// The indices `1..=n` coarse to fine: `n` first, then every `i` in `1..n` in order of the
+/// largest power of two dividing it, largest first (for `n = 8`: 8, 4, 2, 6, 1, 3, 5, 7).
+/// Each index once.
+pub fn coarse_to_fine(n: usize) -> impl Iterator<Item = usize> {
+    let top = if n > 1 { 1usize << (n - 1).ilog2() } else { 0 };
+    let strides = std::iter::successors((top > 0).then_some(top), |&s| (s > 1).then_some(s / 2));
+    std::iter::once(n)
+        .filter(|&n| n >= 1)
+        .chain(strides.flat_map(move |s| (s..n).step_by(2 * s)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::coarse_to_fine;
+
+    #[test]
+    fn coarse_to_fine_visits_each_state_once_end_first() {
+        assert_eq!(
+            coarse_to_fine(8).collect::<Vec<_>>(),
+            [8, 4, 2, 6, 1, 3, 5, 7]
+        );
+        assert_eq!(coarse_to_fine(1).collect::<Vec<_>>(), [1]);
+        assert_eq!(coarse_to_fine(0).count(), 0);
+        for n in 1..300 {
+            let mut v: Vec<usize> = coarse_to_fine(n).collect();
+            assert_eq!(v[0], n);
+            v.sort_unstable();
+            assert_eq!(v, (1..=n).collect::<Vec<_>>(), "n = {n}");
         }
     }
 }
