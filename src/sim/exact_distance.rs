@@ -665,32 +665,8 @@ pub fn mesh_mesh_distance(
         }
     }
     let best = std::cell::Cell::new(below.min(upper));
-    // `b`'s rotation into `a`'s frame, for the boxes of its nodes there
-    // `b`'s rotation into `a`'s frame and back, for the boxes of each node in the other's
-    let rabs = x_ab.rotation.matrix().abs();
-    let rabs_t = rabs.transpose();
-    // the gap between box `lo1..hi1` and the box holding box `lo2..hi2` of the other frame
-    // carried by `to_1` (rotation magnitudes `r`), squared: a lower bound on their distance
-    let gap =
-        |lo1: V, hi1: V, lo2: V, hi2: V, to_1: &dyn Fn(V) -> V, r: &nalgebra::Matrix3<f64>| {
-            let c2 = to_1((lo2 + hi2) * 0.5);
-            let h = (hi2 - lo2) * 0.5;
-            let h2 = V::new(
-                r[(0, 0)] * h.x + r[(0, 1)] * h.y + r[(0, 2)] * h.z,
-                r[(1, 0)] * h.x + r[(1, 1)] * h.y + r[(1, 2)] * h.z,
-                r[(2, 0)] * h.x + r[(2, 1)] * h.y + r[(2, 2)] * h.z,
-            );
-            (lo1 - (c2 + h2))
-                .max((c2 - h2) - hi1)
-                .max(V::ZERO)
-                .length_squared()
-        };
-    let check = |n1: &BvhNode, n2: &BvhNode| {
-        let b2 = best.get() * best.get();
-        // in `a`'s frame, then (when that does not settle it) in `b`'s
-        gap(n1.mins(), n1.maxs(), n2.mins(), n2.maxs(), &to_a, &rabs) < b2
-            && gap(n2.mins(), n2.maxs(), n1.mins(), n1.maxs(), &to_b, &rabs_t) < b2
-    };
+    let gaps = NodeGap::new(&x_ab);
+    let check = |n1: &BvhNode, n2: &BvhNode| gaps.both_below(n1, n2, best.get());
     for (ia, ib) in a.bvh().leaf_pairs(b.bvh(), check) {
         let d = triangle_pair_distance(&a.triangle(ia), &placed_b(ib), best.get());
         if d < best.get() {
@@ -705,6 +681,126 @@ pub fn mesh_mesh_distance(
         NEAREST_TRIANGLES.with_borrow_mut(|m| m.insert(key, w));
     }
     best.get()
+}
+
+/// The gap between a node of mesh `a` and a node of mesh `b` (their BVH boxes, each in its
+/// mesh's frame) as seen in either frame: the gap between one box and the box holding the
+/// other's box turned into its frame. Each is a lower bound on the nodes' distance.
+struct NodeGap {
+    x_ab: Iso3,
+    x_ba: Iso3,
+    /// Magnitudes of `b`'s rotation into `a`'s frame and back.
+    rabs: nalgebra::Matrix3<f64>,
+    rabs_t: nalgebra::Matrix3<f64>,
+}
+
+impl NodeGap {
+    /// For `b` placed at `x_ab` in `a`'s frame.
+    fn new(x_ab: &Iso3) -> NodeGap {
+        let rabs = x_ab.rotation.matrix().abs();
+        NodeGap {
+            x_ab: *x_ab,
+            x_ba: x_ab.inverse(),
+            rabs,
+            rabs_t: rabs.transpose(),
+        }
+    }
+
+    /// The gap between box `lo1..hi1` and the box holding box `lo2..hi2` of the other frame
+    /// carried by `x_12` (rotation magnitudes `r`), squared.
+    fn squared(lo1: V, hi1: V, lo2: V, hi2: V, x_12: &Iso3, r: &nalgebra::Matrix3<f64>) -> f64 {
+        let c = (lo2 + hi2) * 0.5;
+        let c2 = to_glam(&(x_12 * nalgebra::Point3::new(c.x, c.y, c.z)).coords);
+        let h = (hi2 - lo2) * 0.5;
+        let h2 = V::new(
+            r[(0, 0)] * h.x + r[(0, 1)] * h.y + r[(0, 2)] * h.z,
+            r[(1, 0)] * h.x + r[(1, 1)] * h.y + r[(1, 2)] * h.z,
+            r[(2, 0)] * h.x + r[(2, 1)] * h.y + r[(2, 2)] * h.z,
+        );
+        (lo1 - (c2 + h2))
+            .max((c2 - h2) - hi1)
+            .max(V::ZERO)
+            .length_squared()
+    }
+
+    /// Whether both gaps of node `n1` of `a` and node `n2` of `b` are below `t` (in `a`'s
+    /// frame first; `b`'s only when that does not settle it).
+    fn both_below(
+        &self,
+        n1: &parry3d_f64::partitioning::BvhNode,
+        n2: &parry3d_f64::partitioning::BvhNode,
+        t: f64,
+    ) -> bool {
+        let t2 = t * t;
+        Self::squared(
+            n1.mins(),
+            n1.maxs(),
+            n2.mins(),
+            n2.maxs(),
+            &self.x_ab,
+            &self.rabs,
+        ) < t2
+            && Self::squared(
+                n2.mins(),
+                n2.maxs(),
+                n1.mins(),
+                n1.maxs(),
+                &self.x_ba,
+                &self.rabs_t,
+            ) < t2
+    }
+}
+
+/// Whether two triangle meshes, at `x_a` and `x_b` at the start of a piece of motion, stay
+/// apart over the whole piece, certified by conservative advancement on their BVHs (as C2A
+/// does): every pair of nodes (one of each mesh) lies farther apart than `moves` bounds
+/// their relative displacement over the piece, or else each pair of triangles under it does
+/// (their closed-form distance, [`triangle_pair_distance`]). `moves(ca, ra, cb, rb)` is that
+/// bound for the balls of world centres `ca`, `cb` and radii `ra`, `rb` holding a part of
+/// each mesh: near parts that move little (the end of an upper arm beside the base it turns
+/// on) are certified without the bound of the mesh's fastest point. `false` at the first pair
+/// of triangles not certified (the caller splits the piece); surfaces only, as
+/// [`mesh_mesh_distance`].
+pub fn meshes_stay_apart(
+    a: &parry3d_f64::shape::TriMesh,
+    x_a: &Iso3,
+    b: &parry3d_f64::shape::TriMesh,
+    x_b: &Iso3,
+    moves: &dyn Fn(&Vec3, f64, &Vec3, f64) -> f64,
+) -> bool {
+    use parry3d_f64::partitioning::BvhNode;
+    use parry3d_f64::shape::Triangle;
+    let x_ab = x_a.inverse() * x_b;
+    let gaps = NodeGap::new(&x_ab);
+    let world = |x: &Iso3, v: V| (x * nalgebra::Point3::new(v.x, v.y, v.z)).coords;
+    let ball = |x: &Iso3, lo: V, hi: V| (world(x, (lo + hi) * 0.5), (hi - lo).length() * 0.5);
+    let check = |n1: &BvhNode, n2: &BvhNode| {
+        let (ca, ra) = ball(x_a, n1.mins(), n1.maxs());
+        let (cb, rb) = ball(x_b, n2.mins(), n2.maxs());
+        gaps.both_below(n1, n2, moves(&ca, ra, &cb, rb))
+    };
+    let tri_ball = |x: &Iso3, t: &Triangle| {
+        let c = (t.a + t.b + t.c) / 3.0;
+        let r = (t.a - c)
+            .length()
+            .max((t.b - c).length())
+            .max((t.c - c).length());
+        (world(x, c), r)
+    };
+    let to_a = |v: V| to_glam(&(x_ab * nalgebra::Point3::new(v.x, v.y, v.z)).coords);
+    for (ia, ib) in a.bvh().leaf_pairs(b.bvh(), check) {
+        let (ta, tb) = (a.triangle(ia), b.triangle(ib));
+        let (ca, ra) = tri_ball(x_a, &ta);
+        let (cb, rb) = tri_ball(x_b, &tb);
+        let m = moves(&ca, ra, &cb, rb);
+        // strictly farther than the motion: ask above a hair more than `m`
+        let above = m * (1.0 + 1e-9) + 1e-12;
+        let placed = Triangle::new(to_a(tb.a), to_a(tb.b), to_a(tb.c));
+        if triangle_pair_distance(&ta, &placed, above) < above {
+            return false;
+        }
+    }
+    true
 }
 
 thread_local! {
@@ -1385,6 +1481,77 @@ mod tests {
         assert!(
             near > 2 && touching >= 2,
             "near {near}, touching {touching}"
+        );
+    }
+
+    /// The conservative-advancement walk: with a constant bound `m` it certifies exactly the
+    /// poses where the meshes are farther apart than `m`; with a bound that grows with the
+    /// parts' distance from a line (a rotation about it), what it certifies holds at poses
+    /// sampled along that rotation.
+    #[test]
+    fn meshes_stay_apart_only_when_they_do() {
+        let s = crate::scenario::Scenario::load(std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/scenarios/fixture.toml"
+        )))
+        .unwrap();
+        let (mshape, _) = s.obstacles[0].shape.to_parry().unwrap();
+        let tri = mshape.as_trimesh().unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        let (mut yes, mut no, mut turned) = (0, 0, 0);
+        for _ in 0..60 {
+            let xa = Iso3::identity();
+            let axis = nalgebra::Unit::new_normalize(Vec3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            ));
+            let off = Vec3::new(
+                rng.random_range(-0.3..0.3),
+                rng.random_range(-0.3..0.3),
+                rng.random_range(-0.1..0.4),
+            );
+            let xb = Iso3::from_parts(
+                off.into(),
+                nalgebra::Rotation3::from_axis_angle(&axis, rng.random_range(0.0..3.0)),
+            );
+            let d = mesh_mesh_distance(tri, &xa, tri, &xb, f64::INFINITY);
+            for m in [0.3 * d, 0.9 * d, 1.1 * d, 3.0 * d, 0.02] {
+                if (m - d).abs() < 1e-9 {
+                    continue;
+                }
+                let apart = meshes_stay_apart(tri, &xa, tri, &xb, &|_, _, _, _| m);
+                assert_eq!(apart, d > m, "distance {d}, bound {m}");
+                if apart { yes += 1 } else { no += 1 }
+            }
+            // `b` turned by up to `angle` about a line through `o` along `u`: a point at
+            // distance r from the line moves at most angle * r
+            let u = nalgebra::Unit::new_normalize(Vec3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            ));
+            let o = Vec3::new(
+                rng.random_range(-0.2..0.2),
+                rng.random_range(-0.2..0.2),
+                0.0,
+            );
+            let angle = rng.random_range(0.01..0.5);
+            let moves =
+                |_: &Vec3, _: f64, cb: &Vec3, rb: f64| angle * (u.cross(&(cb - o)).norm() + rb);
+            if meshes_stay_apart(tri, &xa, tri, &xb, &moves) {
+                turned += 1;
+                for k in 0..=20 {
+                    let turn = nalgebra::Rotation3::from_axis_angle(&u, angle * k as f64 / 20.0);
+                    let x_turn = Iso3::from_parts(nalgebra::Translation3::from(o - turn * o), turn);
+                    let dk = mesh_mesh_distance(tri, &xa, tri, &(x_turn * xb), f64::INFINITY);
+                    assert!(dk > 0.0, "certified apart, yet touching at step {k}");
+                }
+            }
+        }
+        assert!(
+            yes > 20 && no > 20 && turned > 5,
+            "{yes} apart, {no} not, {turned} turned"
         );
     }
 }

@@ -252,6 +252,7 @@ impl ExactChecker {
             }
             for (p, pair) in pairs.iter().enumerate() {
                 let (a, other) = (pair.a, pair.other);
+                let walk = free_only && self.walks(pair);
                 let (m, d_ends) = match other {
                     Other::Shape(b) => (
                         tail[a][pair.from_a] + tail[b][pair.from_b],
@@ -303,6 +304,10 @@ impl ExactChecker {
                     }
                     in_contact[p] = false;
                     v.log_clear_at_sample(a, other, t);
+                } else if walk && next.is_some() {
+                    // certified below by conservative advancement on the meshes, which
+                    // needs no distance here
+                    bound[p] = lb;
                 } else {
                     let d = if free_only {
                         self.free_distance(&ga, a, other, m + tol)
@@ -341,7 +346,19 @@ impl ExactChecker {
                     v.cert.ub = v.cert.ub.min(upper[0]).min(v.min_clearance_m);
                 }
                 // Certify the interval [k, k+1] unless the bound does.
-                if bound[p] > m {
+                if walk && bound[p] <= m {
+                    self.advance(
+                        &mut v,
+                        motion,
+                        &mut kin,
+                        &mut gm,
+                        (t, &q),
+                        (tn, &qn),
+                        pair,
+                        &rho,
+                        0,
+                    );
+                } else if bound[p] > m {
                     if let Other::Obstacle(_) = other {
                         v.cert.piece(
                             Piece {
@@ -539,6 +556,164 @@ impl ExactChecker {
                 (depth + 1, free_only),
             );
         }
+    }
+}
+
+impl ExactChecker {
+    /// Whether the freedom check certifies `pair` by conservative advancement on its meshes
+    /// ([`Self::advance`]): a self pair of two mesh links. (Their distance is surfaces only,
+    /// as the walk's.)
+    fn walks(&self, pair: &Pair) -> bool {
+        let Other::Shape(b) = pair.other else {
+            return false;
+        };
+        let mesh = |s: usize| self.robot.shapes[s].shape.as_trimesh().is_some();
+        mesh(pair.a) && mesh(b)
+    }
+
+    /// Certify the piece from `a` to `b` of a self pair of two mesh links free of contact:
+    /// by conservative advancement on the two meshes' BVHs at the piece's start
+    /// ([`meshes_stay_apart`], with [`Self::part_motion`] for each pair of parts), else by
+    /// its two halves in turn, down to pieces whose motion bound is below the tolerance: a
+    /// piece that short not certified is a contact (some pair of triangles at its start lies
+    /// within the tolerance). No distance is computed but at such a piece: the freedom check
+    /// needs none. The walk replaces the distance at the start and the bound of the fastest
+    /// point by the bound of each part (the distance of its ball from each joint's axis),
+    /// which for the UR5's base and upper arm, a few millimetres apart where the arm turns
+    /// on the base, is several times smaller than the upper arm's reach.
+    ///
+    /// [`meshes_stay_apart`]: crate::sim::exact_distance::meshes_stay_apart
+    #[allow(clippy::too_many_arguments)]
+    fn advance<M: Motion + ?Sized>(
+        &self,
+        v: &mut Verdict,
+        motion: &M,
+        kin: &mut KinematicsData,
+        gm: &mut StateGeom,
+        a: (f64, &Joints),
+        b: (f64, &Joints),
+        pair: &Pair,
+        rho: &PairRho,
+        depth: usize,
+    ) {
+        let ((ta, qa), (tb, qb)) = (a, b);
+        let Other::Shape(sb) = pair.other else {
+            return;
+        };
+        let exc = motion.excursion(ta, qa, tb, qb);
+        let m = Self::motion(rho, &exc);
+        self.pair_geom(qa, kin, gm, pair);
+        let (Some(ma), Some(mb)) = (
+            self.robot.shapes[pair.a].shape.as_trimesh(),
+            self.robot.shapes[sb].shape.as_trimesh(),
+        ) else {
+            return;
+        };
+        let moves = |ca: &crate::math::Vec3, ra: f64, cb: &crate::math::Vec3, rb: f64| {
+            self.part_motion(kin, pair, &exc, (ca, ra), (cb, rb)).min(m)
+        };
+        if crate::sim::exact_distance::meshes_stay_apart(ma, &gm.x[pair.a], mb, &gm.x[sb], &moves) {
+            return;
+        }
+        let tol = self.opts.tolerance;
+        if m < tol || depth >= MAX_BISECTION_DEPTH {
+            let d = self.exact(gm, pair.a, pair.other);
+            v.exact_queries += 1;
+            if d <= tol {
+                self.record(
+                    v,
+                    gm,
+                    ta,
+                    pair.a,
+                    pair.other,
+                    d.min(0.0),
+                    Observed::Interior,
+                );
+            } else {
+                v.uncertified_pieces += 1;
+                if v.first_uncertified.is_none_or(|f| ta < f[0]) {
+                    v.first_uncertified = Some([ta, tb]);
+                }
+            }
+            return;
+        }
+        let tm = 0.5 * (ta + tb);
+        let qm = motion.at(tm);
+        v.subdivisions += 1;
+        self.advance(
+            v,
+            motion,
+            kin,
+            gm,
+            (ta, qa),
+            (tm, &qm),
+            pair,
+            rho,
+            depth + 1,
+        );
+        if !v.log.any_contact() {
+            self.advance(
+                v,
+                motion,
+                kin,
+                gm,
+                (tm, &qm),
+                (tb, qb),
+                pair,
+                rho,
+                depth + 1,
+            );
+        }
+    }
+
+    /// Bound on the relative displacement over a piece with joint excursions `exc` (from the
+    /// state of `kin`, its start) of a part of each shape of a self pair, given by a ball
+    /// (world centre, radius) holding it. The joints from the pair's `from` on move the shape
+    /// with more joints (`hi`) relative to the other (`lo`), in `lo`'s frame: a point at
+    /// distance `r_j` from joint `j`'s axis moves at most `exc_j (r_j + tail_j)` by it
+    /// (`tail_j`: what the joints after `j` can carry it off the axis, by the shape's reach;
+    /// see [`Self::interval_rho`]). The first of those joints turns `hi` about an axis rigid
+    /// with `lo`: seen from `hi`'s side it turns `lo` the other way instead, so that joint
+    /// counts the nearer of the two parts to its axis (the distance of two sets is the same
+    /// in either frame).
+    fn part_motion(
+        &self,
+        kin: &KinematicsData,
+        pair: &Pair,
+        exc: &Joints,
+        a: (&crate::math::Vec3, f64),
+        b: (&crate::math::Vec3, f64),
+    ) -> f64 {
+        let Other::Shape(sb) = pair.other else {
+            return f64::INFINITY;
+        };
+        let (na, nb) = (
+            self.robot.shapes[pair.a].joints,
+            self.robot.shapes[sb].joints,
+        );
+        // `hi` moves relative to `lo` by joints `from..n_hi`
+        let ((hi, from, part_hi), part_lo) = if na <= nb {
+            ((sb, pair.from_b, b), a)
+        } else {
+            ((pair.a, pair.from_a, a), b)
+        };
+        let sh = &self.robot.shapes[hi];
+        let exc = self.shape_excursion(hi, exc);
+        let dist = |j: usize, (c, r): (&crate::math::Vec3, f64)| {
+            kin.joint_axis[j].cross(&(c - kin.joint_origin[j])).norm() + r
+        };
+        let mut total = 0.0;
+        let mut tail = 0.0;
+        for j in (from..sh.joints).rev() {
+            let own = exc[j] * (dist(j, part_hi) + tail);
+            total += if j == from && from == na.min(nb) {
+                own.min(exc[j] * dist(j, part_lo))
+            } else {
+                own
+            };
+            tail += exc[j] * sh.reach[j];
+        }
+        total
     }
 }
 

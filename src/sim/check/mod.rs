@@ -235,4 +235,48 @@ mod tests {
         let (free, hit) = freedom_agrees(&s, 5, 60, 0.4);
         assert!(free > 10 && hit > 10, "free {free}, in contact {hit}");
     }
+
+    /// The freedom check of a mesh robot's own links (conservative advancement on the two
+    /// meshes, `ExactChecker::advance`) agrees with the full check, on random motions over
+    /// the whole joint range of the mesh ROCR6 without obstacles, many of them folding the
+    /// arm onto itself between two free ends.
+    #[test]
+    fn self_pairs_of_mesh_links_are_free_as_the_full_check_finds() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let path = dir.join("scenarios/beam.toml");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let urdf = dir.join("assets/rocr6-mesh.urdf");
+        let text = format!("robot = {:?}\n{text}", urdf.display().to_string());
+        let s = crate::scenario::Scenario::from_str(&text, &path).unwrap();
+        let opts = CheckOptions {
+            floor: false,
+            ..CheckOptions::default()
+        };
+        let ck = ExactChecker::new(s.collision.clone(), &[], opts).unwrap();
+        let joints = &s.collision.robot.joints;
+        let mut rng = ChaCha8Rng::seed_from_u64(17);
+        let (mut free, mut hit) = (0, 0);
+        for k in 0..600 {
+            let a = Joints::from_fn(|i, _| {
+                rng.random_range(joints[i].lower.max(-3.0)..joints[i].upper.min(3.0))
+            });
+            // the elbow swept far (the forearm across the upper arm), the rest a little
+            let b = a + Joints::from_fn(|i, _| {
+                let r = if i == 2 { 3.0 } else { 0.5 };
+                rng.random_range(-r..r)
+            });
+            // ends free: a contact is found between them
+            if ck.check(&[(0.0, a)]).collision || ck.check(&[(0.0, b)]).collision {
+                continue;
+            }
+            let full = ck.check(&[(0.0, a), (1.0, b)]);
+            assert_eq!(ck.motion_is_free(&a, &b), !full.collision, "motion {k}");
+            if full.collision {
+                hit += 1;
+            } else {
+                free += 1;
+            }
+        }
+        assert!(free > 50 && hit > 20, "free {free}, in contact {hit}");
+    }
 }
