@@ -56,7 +56,10 @@ pub struct RrtConnectParams {
     /// Required distance between the arm's own links (self pairs) of a valid state in the
     /// true geometry, m (default 0: contact-free; see [`Checker::default_self_margin`]).
     pub self_margin: f64,
-    /// Motion-check resolution, rad of the largest joint move.
+    /// Motion-check resolution, rad of the largest joint move: the states this far apart
+    /// along a motion keep the margin (exact and contact-free only, they are a filter before
+    /// the continuous check, at least 0.1 apart: see
+    /// [`ValidityChecker::state_resolution`]).
     pub resolution: f64,
     /// Random shortcut attempts after a path is found (0: none).
     pub shortcut_attempts: usize,
