@@ -471,6 +471,10 @@ impl ExactChecker {
         rho: &PairRho,
         (depth, free_only): (usize, bool),
     ) {
+        if free_only && v.log.any_contact() {
+            // a contact settles a freedom check
+            return;
+        }
         let (ta, qa, da) = a;
         let (tb, qb) = b;
         let m = Self::motion(rho, &motion.excursion(ta, qa, tb, qb));
