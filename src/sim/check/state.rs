@@ -445,9 +445,28 @@ impl ExactChecker {
             Other::Obstacle(o) => self.obstacles[o].box_surface.as_ref(),
             _ => None,
         };
-        let d = match (sa.shape.as_trimesh(), sb.as_trimesh(), box_surface) {
-            (Some(ta), Some(tb), _) => mesh_mesh_distance(ta, &g.x[a], tb, xb, below),
-            (Some(ta), None, Some((surface, half))) => {
+        // the other side as a solid with a closed-form triangle distance (a cylinder by its
+        // axis and radius, a ball or capsule by its segment): the link's triangles walked
+        // against it ([`mesh_distance`]), not parry's GJK per triangle
+        let solid = match other {
+            Other::Obstacle(o) if sb.as_cylinder().is_some() => {
+                Some((Solid::Cylinder, self.obstacles[o].capsule))
+            }
+            Other::Obstacle(o) if sb.as_ball().is_some() => {
+                Some((Solid::Rounded, self.obstacles[o].capsule))
+            }
+            Other::Shape(b) => match Solid::of(&self.robot.shapes[b].kind.0) {
+                Solid::Other => None,
+                solid => Some((solid, (g.seg[b], self.robot.shapes[b].capsule.1))),
+            },
+            _ => None,
+        };
+        let d = match (sa.shape.as_trimesh(), sb.as_trimesh(), box_surface, solid) {
+            (Some(ta), Some(tb), _, _) => mesh_mesh_distance(ta, &g.x[a], tb, xb, below),
+            (Some(ta), None, None, Some((kind, (seg, r)))) => {
+                mesh_distance(ta, &g.x[a], sb.as_ref(), kind, xb, &seg, r, below)
+            }
+            (Some(ta), None, Some((surface, half)), _) => {
                 let d = mesh_mesh_distance(ta, &g.x[a], surface, xb, below);
                 // clear of the box's surface: inside it (as a vertex of the link is), or out
                 let inside = m.data.vertices.first().is_some_and(|v| {
@@ -687,12 +706,23 @@ mod tests {
                 cover: vec![],
                 exact: false,
             },
+            Obstacle {
+                name: "can".into(),
+                shape: ObstacleShape::Cylinder {
+                    pose: Iso3::new(Vec3::new(0.1, -0.3, 0.4), Vec3::new(0.4, 0.0, 0.3)),
+                    radius: 0.08,
+                    length: 0.4,
+                },
+                envelope: vec![],
+                cover: vec![],
+                exact: false,
+            },
         ];
         let ck = ExactChecker::new(rm.clone(), &obstacles, CheckOptions::default()).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(23);
         let mut kin = KinematicsData::new(&rm.robot);
         let mut g = StateGeom::new(rm.shapes.len());
-        let (mut trusted, mut near, mut boxed) = (0, 0, 0);
+        let (mut trusted, mut near, mut boxed, mut canned) = (0, 0, 0, 0);
         for _ in 0..60 {
             let q = random_q(&mut rng, &rm.robot);
             ck.geom(&q, &mut kin, &mut g);
@@ -708,12 +738,23 @@ mod tests {
                         &ob.shape,
                         &ob.pose,
                     );
-                    assert!(
-                        (d - parry).abs() <= 1e-6 * parry.max(1e-3),
-                        "{} to {}: {d} vs parry's {parry}",
-                        rm.shapes[p.a].name,
-                        ob.name
-                    );
+                    if ob.shape.as_cylinder().is_some() {
+                        // (the closed form for the cylinder: parry's GJK can stop up to
+                        // 2e-3 above the distance against its flat end)
+                        assert!(
+                            d <= parry + 1e-9 && parry - d <= 2.5e-3 && (d > 0.0) == (parry > 0.0),
+                            "{} to the can: {d} vs parry's {parry}",
+                            rm.shapes[p.a].name
+                        );
+                        canned += usize::from(d < 0.05);
+                    } else {
+                        assert!(
+                            (d - parry).abs() <= 1e-6 * parry.max(1e-3),
+                            "{} to {}: {d} vs parry's {parry}",
+                            rm.shapes[p.a].name,
+                            ob.name
+                        );
+                    }
                     boxed += usize::from(ob.box_surface.is_some() && d < 0.05);
                 }
                 for below in [0.005, 0.03, 0.2] {
@@ -742,8 +783,8 @@ mod tests {
             }
         }
         assert!(
-            trusted > 100 && near > 100 && boxed > 20,
-            "trusted {trusted}, near {near}, near the box {boxed}"
+            trusted > 100 && near > 100 && boxed > 20 && canned > 10,
+            "trusted {trusted}, near {near}, near the box {boxed}, near the can {canned}"
         );
     }
 
