@@ -45,7 +45,8 @@ pub struct RrtConnectParams {
     pub range: f64,
     /// Probability of sampling the other tree's root.
     pub goal_bias: f64,
-    /// Cap on extend iterations.
+    /// Cap on extend iterations (default 100,000, VAMP's `RRTCSettings`; OMPL has none): a
+    /// guard, not the usual end of a hard plan, which the plan's time budget is.
     pub max_iterations: usize,
     /// What validity is checked against: `"exact"` (default: the true geometry, certified
     /// between states) or `"model"` (the planning model's spheres).
@@ -72,7 +73,7 @@ impl Default for RrtConnectParams {
         RrtConnectParams {
             range: 0.3,
             goal_bias: 0.05,
-            max_iterations: 10_000,
+            max_iterations: 100_000,
             checker: Checker::Exact,
             margin: None,
             self_margin: 0.0,
