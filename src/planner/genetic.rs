@@ -38,7 +38,8 @@
 //!
 //! Status: `Reached` when the best individual's sampled path is valid: every consecutive pair
 //! of samples passes the motion check of [`ValidityChecker`] (clearance >= `margin`, every
-//! `check_resolution` rad) in the true geometry (`checker = "exact"`, the default) or in the
+//! `check_resolution` rad; as for RRT-Connect, a start or goal nearer than the margin but
+//! clear lowers it to its clearance: [`ValidityChecker::fit_margin_to_endpoints`]) in the true geometry (`checker = "exact"`, the default) or in the
 //! planning model (`checker = "model"`). Otherwise
 //! `IterationLimit` when the run ended at `generations`, `LocalMinimum` when it ended early by
 //! stagnation. Counting: `iterations` = generations run, `field_evaluations` = validity
@@ -485,6 +486,11 @@ impl Planner for Genetic {
             .unwrap_or(p.checker.default_margin_for(problem.kinematic));
         let valid = match ValidityChecker::of_kind(p.checker, m, margin, p.check_resolution) {
             Some(mut last) => {
+                // as RRT-Connect: endpoints nearer than the margin but clear lower it (two
+                // checks, only where there is a margin to lower)
+                if last.margin > 0.0 {
+                    last.fit_margin_to_endpoints(&start, &goal);
+                }
                 // the model's own start check is check_endpoints'; the true geometry's is here
                 let ok = (p.checker == Checker::Model || last.is_valid(&start))
                     && path.windows(2).all(|w| last.motion_valid(&w[0], &w[1]));

@@ -291,18 +291,8 @@ impl Planner for RrtConnect {
             Checker::Exact => "in the true geometry",
             Checker::Model => "in the planning model",
         };
-        // The margin is never more than the endpoints' own clearance: a start or goal closer
-        // than it but not touching (a grasp beside a shelf) lowers it to theirs for the whole
-        // plan, as no path can keep more there. A contact, or a joint limit, leaves an
-        // endpoint invalid.
-        let clear =
-            |q: &Joints, c: &mut ValidityChecker| m.within_limits(q).then(|| c.clearance(q));
-        let (cs, cg) = (clear(&start, &mut checker), clear(&goal, &mut checker));
-        if let (Some(a), Some(b)) = (cs, cg)
-            && a.min(b) > 0.0
-        {
-            checker.margin = checker.margin.min(a.min(b));
-        }
+        // a start or goal closer than the margin but not touching lowers it for the plan
+        let (cs, cg) = checker.fit_margin_to_endpoints(&start, &goal);
         let invalid = |c: Option<f64>, status, what| {
             let mut stats = stats;
             stats.field_evaluations = checker.checks;

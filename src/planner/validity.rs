@@ -153,6 +153,27 @@ impl<'a> ValidityChecker<'a> {
         kin.x_wl[self.model.robot.tool_link].translation.vector
     }
 
+    /// The margin is never more than the endpoints' own clearance: a start or goal closer
+    /// than it but not touching (a grasp beside a shelf) lowers it to theirs for the whole
+    /// plan, as no path can keep more there. A contact, or a joint limit, leaves an endpoint
+    /// invalid. Returns the clearances of `start` and `goal` (`None` outside the joint
+    /// limits); two checks.
+    pub fn fit_margin_to_endpoints(
+        &mut self,
+        start: &Joints,
+        goal: &Joints,
+    ) -> (Option<f64>, Option<f64>) {
+        let m = self.model;
+        let cs = m.within_limits(start).then(|| self.clearance(start));
+        let cg = m.within_limits(goal).then(|| self.clearance(goal));
+        if let (Some(a), Some(b)) = (cs, cg)
+            && a.min(b) > 0.0
+        {
+            self.margin = self.margin.min(a.min(b));
+        }
+        (cs, cg)
+    }
+
     /// `true` when `q` is within the joint limits and clear by `margin`; one check for a
     /// state within the limits, none otherwise.
     #[inline]
@@ -222,7 +243,31 @@ pub fn coarse_to_fine(n: usize) -> impl Iterator<Item = usize> {
 
 #[cfg(test)]
 mod tests {
-    use super::coarse_to_fine;
+    use super::{ValidityChecker, coarse_to_fine};
+    use crate::math::Joints;
+
+    /// Endpoints nearer than the margin but clear lower it to theirs; endpoints farther than
+    /// it, or one outside the joint limits, leave it.
+    #[test]
+    fn endpoints_nearer_than_the_margin_lower_it() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let s = crate::scenario::Scenario::load(&dir.join("scenarios/sphere.toml")).unwrap();
+        let m = crate::planning_model::PlanningModel::from_scenario(&s);
+        let mut c = ValidityChecker::new(&m, 1.0, 0.02);
+        let (cs, cg) = c.fit_margin_to_endpoints(&s.start.q, &s.goal.q);
+        let (cs, cg) = (cs.unwrap(), cg.unwrap());
+        assert!(cs > 0.0 && cg > 0.0 && cs.min(cg) < 1.0, "{cs} {cg}");
+        assert_eq!(c.margin, cs.min(cg));
+        // far clear of a small margin: unchanged
+        let mut c = ValidityChecker::new(&m, 1e-4, 0.02);
+        c.fit_margin_to_endpoints(&s.start.q, &s.goal.q);
+        assert_eq!(c.margin, 1e-4);
+        // outside the joint limits: unchanged, and no clearance
+        let mut c = ValidityChecker::new(&m, 1.0, 0.02);
+        let out = Joints::from_element(100.0);
+        assert_eq!(c.fit_margin_to_endpoints(&s.start.q, &out).1, None);
+        assert_eq!(c.margin, 1.0);
+    }
 
     #[test]
     fn coarse_to_fine_visits_each_state_once_end_first() {
