@@ -42,7 +42,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::time::Instant;
 
-/// The parameters of Algorithm 1's loop ([`descend`]) that the improved APF and the
+/// The parameters of Algorithm 1's loop (`descend`) that the improved APF and the
 /// numerical-gradient baseline share: the potential, the clamps, the step-size rule, the
 /// stopping rules. Keys of `[planner.improved-apf]` and `[planner.numerical-apf]`; SI units.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]

@@ -28,6 +28,19 @@
 //! which then only turns the other link about it). Both leave every distance unchanged, so
 //! the bound stays a bound.
 //!
+//! **Freedom check** ([`ExactChecker::motion_is_free`], a planner's motion validity): the
+//! same certification, computing distances only as far as it needs them, and stopping at the
+//! first contact. A self pair of two mesh links is certified by conservative advancement on
+//! both meshes' BVHs instead (`ExactChecker::advance`,
+//! [`crate::sim::exact_distance::meshes_stay_apart`]): a piece is free when every pair of
+//! parts (nodes, then triangles) lies farther apart than its own motion bound, the sum above
+//! taken with the part's distance from each axis rather than the shape's; the first joint
+//! between the two links counts the nearer of the two parts (in the frame after that joint
+//! it turns the other link the other way). A piece not certified is halved, without a
+//! distance at the midpoint. It serves links that sit a few millimetres apart where one
+//! turns on the other (the UR5's base and upper arm): on 20 MotionBenchMaker cage problems
+//! RRT-Connect planned in 82.8 s instead of 174.9 s, growing the same trees.
+//!
 //! **Culling.** Every shape and obstacle has a bounding sphere and a bounding capsule; a pair
 //! whose bound (or the last exact distance minus the motion since) exceeds the motion bound
 //! needs no exact query there. The minimum clearances are exact over the samples: bounds
