@@ -1424,33 +1424,44 @@ mod tests {
         );
     }
 
-    #[test]
-    fn mesh_mesh_distance_is_the_smallest_triangle_pair_distance() {
+    /// The fixture scenario's obstacle mesh (parry shape).
+    fn fixture_mesh() -> parry3d_f64::shape::SharedShape {
         let s = crate::scenario::Scenario::load(std::path::Path::new(concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/scenarios/fixture.toml"
         )))
         .unwrap();
-        let (mshape, _) = s.obstacles[0].shape.to_parry().unwrap();
+        s.obstacles[0].shape.to_parry().unwrap().0
+    }
+
+    /// A random pose: a turn of up to 3 rad about a random axis, an offset within `xy` in x
+    /// and y and within `z` in z.
+    fn random_pose(rng: &mut ChaCha8Rng, xy: f64, z: (f64, f64)) -> Iso3 {
+        let axis = nalgebra::Unit::new_normalize(Vec3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        ));
+        let off = Vec3::new(
+            rng.random_range(-xy..xy),
+            rng.random_range(-xy..xy),
+            rng.random_range(z.0..z.1),
+        );
+        Iso3::from_parts(
+            off.into(),
+            nalgebra::Rotation3::from_axis_angle(&axis, rng.random_range(0.0..3.0)),
+        )
+    }
+
+    #[test]
+    fn mesh_mesh_distance_is_the_smallest_triangle_pair_distance() {
+        let mshape = fixture_mesh();
         let tri = mshape.as_trimesh().unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let (mut near, mut touching) = (0, 0);
         for _ in 0..12 {
             let xa = Iso3::identity();
-            let axis = nalgebra::Unit::new_normalize(Vec3::new(
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-            ));
-            let off = Vec3::new(
-                rng.random_range(-0.25..0.25),
-                rng.random_range(-0.25..0.25),
-                rng.random_range(-0.1..0.3),
-            );
-            let xb = Iso3::from_parts(
-                off.into(),
-                nalgebra::Rotation3::from_axis_angle(&axis, rng.random_range(0.0..3.0)),
-            );
+            let xb = random_pose(&mut rng, 0.25, (-0.1, 0.3));
             let d = mesh_mesh_distance(tri, &xa, tri, &xb, f64::INFINITY);
             let pb = to_pose(&xb);
             let mut brute = f64::INFINITY;
@@ -1490,31 +1501,13 @@ mod tests {
     /// sampled along that rotation.
     #[test]
     fn meshes_stay_apart_only_when_they_do() {
-        let s = crate::scenario::Scenario::load(std::path::Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/scenarios/fixture.toml"
-        )))
-        .unwrap();
-        let (mshape, _) = s.obstacles[0].shape.to_parry().unwrap();
+        let mshape = fixture_mesh();
         let tri = mshape.as_trimesh().unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(8);
         let (mut yes, mut no, mut turned) = (0, 0, 0);
         for _ in 0..60 {
             let xa = Iso3::identity();
-            let axis = nalgebra::Unit::new_normalize(Vec3::new(
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-            ));
-            let off = Vec3::new(
-                rng.random_range(-0.3..0.3),
-                rng.random_range(-0.3..0.3),
-                rng.random_range(-0.1..0.4),
-            );
-            let xb = Iso3::from_parts(
-                off.into(),
-                nalgebra::Rotation3::from_axis_angle(&axis, rng.random_range(0.0..3.0)),
-            );
+            let xb = random_pose(&mut rng, 0.3, (-0.1, 0.4));
             let d = mesh_mesh_distance(tri, &xa, tri, &xb, f64::INFINITY);
             for m in [0.3 * d, 0.9 * d, 1.1 * d, 3.0 * d, 0.02] {
                 if (m - d).abs() < 1e-9 {

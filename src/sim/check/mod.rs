@@ -235,16 +235,21 @@ mod tests {
         assert!(free > 10 && hit > 10, "free {free}, in contact {hit}");
     }
 
-    /// The same for the mesh ROCR6 (`assets/rocr6-mesh.urdf`: hull, cover and triangle
-    /// bounds) around the beam.
-    #[test]
-    fn motion_is_free_of_a_mesh_robot_agrees_with_the_full_check() {
+    /// `scenarios/beam.toml` with the mesh ROCR6 (`assets/rocr6-mesh.urdf`).
+    fn mesh_rocr6_at_the_beam() -> crate::scenario::Scenario {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
         let path = dir.join("scenarios/beam.toml");
         let text = std::fs::read_to_string(&path).unwrap();
         let urdf = dir.join("assets/rocr6-mesh.urdf");
         let text = format!("robot = {:?}\n{text}", urdf.display().to_string());
-        let s = crate::scenario::Scenario::from_str(&text, &path).unwrap();
+        crate::scenario::Scenario::from_str(&text, &path).unwrap()
+    }
+
+    /// The same for the mesh ROCR6 (`assets/rocr6-mesh.urdf`: hull, cover and triangle
+    /// bounds) around the beam.
+    #[test]
+    fn motion_is_free_of_a_mesh_robot_agrees_with_the_full_check() {
+        let s = mesh_rocr6_at_the_beam();
         let (free, hit) = freedom_agrees(&s, 5, 60, 0.4);
         assert!(free > 10 && hit > 10, "free {free}, in contact {hit}");
     }
@@ -255,12 +260,7 @@ mod tests {
     /// arm onto itself between two free ends.
     #[test]
     fn self_pairs_of_mesh_links_are_free_as_the_full_check_finds() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-        let path = dir.join("scenarios/beam.toml");
-        let text = std::fs::read_to_string(&path).unwrap();
-        let urdf = dir.join("assets/rocr6-mesh.urdf");
-        let text = format!("robot = {:?}\n{text}", urdf.display().to_string());
-        let s = crate::scenario::Scenario::from_str(&text, &path).unwrap();
+        let s = mesh_rocr6_at_the_beam();
         let opts = CheckOptions {
             floor: false,
             ..CheckOptions::default()
