@@ -568,11 +568,23 @@ impl ExactChecker {
     /// ([`Self::advance`]): a self pair of two mesh links. (Their distance is surfaces only,
     /// as the walk's.)
     fn walks(&self, pair: &Pair) -> bool {
+        self.mesh_pair(pair).is_some()
+    }
+
+    /// The other shape of a self pair of two mesh links, and both meshes.
+    #[allow(clippy::type_complexity)]
+    fn mesh_pair(
+        &self,
+        pair: &Pair,
+    ) -> Option<(
+        usize,
+        (&parry3d_f64::shape::TriMesh, &parry3d_f64::shape::TriMesh),
+    )> {
         let Other::Shape(b) = pair.other else {
-            return false;
+            return None;
         };
-        let mesh = |s: usize| self.robot.shapes[s].shape.as_trimesh().is_some();
-        mesh(pair.a) && mesh(b)
+        let mesh = |s: usize| self.robot.shapes[s].shape.as_trimesh();
+        Some((b, mesh(pair.a).zip(mesh(b))?))
     }
 
     /// Certify the piece from `a` to `b` of a self pair of two mesh links free of contact:
@@ -601,18 +613,14 @@ impl ExactChecker {
         depth: usize,
     ) {
         let ((ta, qa), (tb, qb)) = (a, b);
-        let Other::Shape(sb) = pair.other else {
+        let Some((sb, (ma, mb))) = self.mesh_pair(pair) else {
+            // not a pair of meshes ([`Self::walks`] lets none through): never certified here
+            v.uncertified_pieces += 1;
             return;
         };
         let exc = motion.excursion(ta, qa, tb, qb);
         let m = Self::motion(rho, &exc);
         self.pair_geom(qa, kin, gm, pair);
-        let (Some(ma), Some(mb)) = (
-            self.robot.shapes[pair.a].shape.as_trimesh(),
-            self.robot.shapes[sb].shape.as_trimesh(),
-        ) else {
-            return;
-        };
         let moves = |ca: &crate::math::Vec3, ra: f64, cb: &crate::math::Vec3, rb: f64| {
             self.part_motion(kin, pair, &exc, (ca, ra), (cb, rb)).min(m)
         };
