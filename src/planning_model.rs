@@ -153,6 +153,22 @@ pub struct ObstacleEnvelope {
     /// The true shape, when the planners repel from it (`envelope = "exact"`): then
     /// `spheres` is empty and `enclosing` encloses the shape's covering.
     pub exact: Option<crate::scene::ObstacleShape>,
+    /// The primitive (cuboid or cylinder) that `tree`'s covering covers: the nearest pair of
+    /// an arm tree to the covering is then found by the shape's closed-form distance
+    /// ([`SphereTree::closest_pair_to_covering`]).
+    pub covered: Option<Covered>,
+}
+
+/// A primitive covered by an obstacle's spheres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Covered {
+    /// The solid in its own frame.
+    pub solid: crate::covering::Solid,
+    /// That frame in the world.
+    pub pose: crate::math::Iso3,
+    /// How far the covering reaches out of the solid at most (m,
+    /// [`crate::sphere_tree::covering_excess`]), a hair over for rounding.
+    pub excess: f64,
 }
 
 /// What the planners see.
@@ -417,6 +433,20 @@ impl PlanningModel {
                 tree: (kind == ModelKind::Spheres && !o.exact)
                     .then(|| SphereTree::new(&spheres, start..end)),
                 exact: o.exact.then(|| o.shape.clone()),
+                covered: o
+                    .shape
+                    .primitive()
+                    .filter(|_| kind == ModelKind::Spheres && !o.exact && end - start > 1)
+                    .map(|(solid, pose)| {
+                        let sd = |p: &Vec3| crate::scene::shape_signed_distance(&o.shape, p);
+                        // a hair over, for the rounding of the distances that will be bounded
+                        let e = crate::sphere_tree::covering_excess(&spheres[start..end], sd);
+                        Covered {
+                            solid,
+                            pose,
+                            excess: e + 1e-12,
+                        }
+                    }),
             });
         }
         let mut m = PlanningModel::new(s.robot.clone(), &s.arm, spheres, obstacles);

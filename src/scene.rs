@@ -218,23 +218,10 @@ pub fn cover_excess(shape: &ObstacleShape, spheres: &[Sphere]) -> f64 {
                 &local(&pose),
             )
         }
-        ObstacleShape::Cuboid { pose, half_extents } => excess(
-            &crate::covering::Solid::Box {
-                half_extents: *half_extents,
-            },
-            &local(pose),
-        ),
-        ObstacleShape::Cylinder {
-            pose,
-            radius,
-            length,
-        } => excess(
-            &crate::covering::Solid::Cylinder {
-                radius: *radius,
-                half_length: 0.5 * length,
-            },
-            &local(pose),
-        ),
+        ObstacleShape::Cuboid { .. } | ObstacleShape::Cylinder { .. } => {
+            let (solid, pose) = shape.primitive().expect("a cuboid or cylinder");
+            excess(&solid, &local(&pose))
+        }
         ObstacleShape::Mesh { .. } => {
             crate::covering::mesh::excess_by_sampling(spheres, &|p| shape_signed_distance(shape, p))
         }
@@ -257,26 +244,43 @@ pub fn shape_distance_and_normal(shape: &ObstacleShape, p: &Vec3) -> (f64, Vec3)
     (d, if n > 1e-12 { g / n } else { Vec3::z() })
 }
 
+impl ObstacleShape {
+    /// A cuboid or cylinder as a solid in its own frame, with that frame in the world.
+    pub fn primitive(&self) -> Option<(crate::covering::Solid, Iso3)> {
+        use crate::covering::Solid;
+        match self {
+            ObstacleShape::Cuboid { pose, half_extents } => Some((
+                Solid::Box {
+                    half_extents: *half_extents,
+                },
+                *pose,
+            )),
+            ObstacleShape::Cylinder {
+                pose,
+                radius,
+                length,
+            } => Some((
+                Solid::Cylinder {
+                    radius: *radius,
+                    half_length: 0.5 * length,
+                },
+                *pose,
+            )),
+            ObstacleShape::Ball { .. } | ObstacleShape::Mesh { .. } => None,
+        }
+    }
+}
+
 /// Signed distance from a point to an obstacle (m, negative inside): closed forms for the
 /// primitives, parry's solid projection onto a mesh (oriented: inside counts).
 pub fn shape_signed_distance(shape: &ObstacleShape, p: &Vec3) -> f64 {
-    use crate::covering::Solid;
     let local = |pose: &Iso3| pose.inverse_transform_point(&(*p).into()).coords;
     match shape {
         ObstacleShape::Ball { center, radius } => (p - center).norm() - radius,
-        ObstacleShape::Cuboid { pose, half_extents } => Solid::Box {
-            half_extents: *half_extents,
+        ObstacleShape::Cuboid { .. } | ObstacleShape::Cylinder { .. } => {
+            let (solid, pose) = shape.primitive().expect("a cuboid or cylinder");
+            solid.signed_distance(&local(&pose))
         }
-        .signed_distance(&local(pose)),
-        ObstacleShape::Cylinder {
-            pose,
-            radius,
-            length,
-        } => Solid::Cylinder {
-            radius: *radius,
-            half_length: 0.5 * length,
-        }
-        .signed_distance(&local(pose)),
         ObstacleShape::Mesh {
             collider,
             placement,
@@ -307,23 +311,10 @@ pub fn covering(shape: &ObstacleShape, tolerance: f64) -> Vec<Sphere> {
             center: *center,
             radius: *radius,
         }],
-        ObstacleShape::Cuboid { pose, half_extents } => placed(
-            Solid::Box {
-                half_extents: *half_extents,
-            },
-            pose,
-        ),
-        ObstacleShape::Cylinder {
-            pose,
-            radius,
-            length,
-        } => placed(
-            Solid::Cylinder {
-                radius: *radius,
-                half_length: 0.5 * length,
-            },
-            pose,
-        ),
+        ObstacleShape::Cuboid { .. } | ObstacleShape::Cylinder { .. } => {
+            let (solid, pose) = shape.primitive().expect("a cuboid or cylinder");
+            placed(solid, &pose)
+        }
         ObstacleShape::Mesh { mesh, .. } => {
             let (lo, hi) = mesh.aabb();
             // interior candidates: about 20 across the largest extent, never finer than t

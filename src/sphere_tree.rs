@@ -7,6 +7,13 @@
 //! lower bound of every distance below it. The query descends nearest child first and prunes
 //! a node whose bound is no better than the best found (or than a threshold the caller
 //! gives), so it returns exactly what a linear scan would, up to ties. Units: metres.
+//!
+//! The nearest-sphere and nearest-centre queries run on an eight-way view of the same tree
+//! (three binary levels merged into one node), whose eight child bounds are computed four at
+//! a time, and scan subtrees of at most eight spheres four at a time (`wide`); the
+//! closest-pair queries descend the binary tree. A query may start from a hint (the answer
+//! of a nearby query), which tightens its bounds from the start without changing the
+//! answer.
 
 use crate::envelope::Sphere;
 use crate::math::Vec3;
@@ -19,21 +26,96 @@ struct Node {
     radius: f64,
     /// `Ok(sphere)` for a leaf, `Err((left, right))` for an inner node.
     kind: Result<usize, (usize, usize)>,
+    /// The subtree's spheres: `leaves[first..first + count]`.
+    first: usize,
+    count: usize,
 }
+
+/// The spheres in the order of the tree's leaves (depth first), as a structure of arrays for
+/// scans four at a time: centres, radii and indices (as `f64`, exact below 2^53), with three
+/// entries of padding after the last (never read as a sphere: masked).
+#[derive(Debug, Clone, PartialEq, Default)]
+struct Leaves {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    r: Vec<f64>,
+    index: Vec<f64>,
+}
+
+/// A node of the eight-way tree: its children's bounding spheres (a structure of arrays;
+/// unused lanes have radius minus infinity, so their bound is infinite) and what each child
+/// is.
+#[derive(Debug, Clone, PartialEq)]
+struct WideNode {
+    x: [f64; 8],
+    y: [f64; 8],
+    z: [f64; 8],
+    r: [f64; 8],
+    kids: [Kid; 8],
+}
+
+/// A child of a [`WideNode`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Kid {
+    /// At most [`SCAN`] spheres, `leaves[first..first + count]`, scanned.
+    Bucket { first: usize, count: usize },
+    /// Another wide node.
+    Inner(usize),
+    /// An unused lane.
+    None,
+}
+
+/// A subtree of at most this many spheres is scanned (four at a time) instead of descended:
+/// the loose bounding spheres of a small group prune less than the scan costs.
+const SCAN: usize = 8;
+
+/// The depth-first stacks' size: a tree of `n` spheres split at the median is
+/// `ceil(log2 n)` deep, and a stack that pops one node and pushes its two children holds at
+/// most one more entry than that (checked when a tree is built).
+const STACK: usize = 32;
 
 /// The tree over `spheres[range]`.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SphereTree {
     nodes: Vec<Node>,
+    leaves: Leaves,
+    /// The same tree with eight children a node (three binary levels merged), for the
+    /// nearest-sphere query: a node's children are bounded four at a time.
+    wide: Vec<WideNode>,
+    /// `leaf[i - base]`: where sphere `i` sits in `leaves` (`usize::MAX`: not in the tree).
+    base: usize,
+    leaf: Vec<usize>,
 }
 
 impl SphereTree {
     /// The tree over the spheres `indices` of `spheres`.
     pub fn new(spheres: &[Sphere], indices: impl IntoIterator<Item = usize>) -> SphereTree {
         let mut idx: Vec<usize> = indices.into_iter().collect();
-        let mut t = SphereTree { nodes: Vec::new() };
+        // the depth the stacks allow (see STACK)
+        assert!(
+            idx.len() <= 1 << (STACK - 2),
+            "a sphere tree holds at most 2^30 spheres"
+        );
+        let mut t = SphereTree::default();
         if !idx.is_empty() {
             t.build(spheres, &mut idx);
+        }
+        if t.nodes.first().is_some_and(|n| n.count > SCAN) {
+            t.build_wide(0);
+        }
+        if let (Some(&lo), Some(&hi)) = (idx.iter().min(), idx.iter().max()) {
+            t.base = lo;
+            t.leaf = vec![usize::MAX; hi - lo + 1];
+            for (k, &i) in t.leaves.index.iter().enumerate() {
+                t.leaf[i as usize - lo] = k;
+            }
+        }
+        let l = &mut t.leaves;
+        for _ in 0..3 {
+            for v in [&mut l.x, &mut l.y, &mut l.z, &mut l.r, &mut l.index] {
+                v.push(0.0);
+            }
         }
         t
     }
@@ -41,13 +123,22 @@ impl SphereTree {
     /// Build the subtree of `idx`; returns its node index.
     fn build(&mut self, spheres: &[Sphere], idx: &mut [usize]) -> usize {
         let n = self.nodes.len();
+        let (first, count) = (self.leaves.x.len(), idx.len());
         if let [one] = idx {
             let s = spheres[*one];
             self.nodes.push(Node {
                 center: s.center,
                 radius: s.radius,
                 kind: Ok(*one),
+                first,
+                count,
             });
+            let l = &mut self.leaves;
+            l.x.push(s.center.x);
+            l.y.push(s.center.y);
+            l.z.push(s.center.z);
+            l.r.push(s.radius);
+            l.index.push(*one as f64);
             return n;
         }
         let centre = idx.iter().map(|&i| spheres[i].center).sum::<Vec3>() / idx.len() as f64;
@@ -59,6 +150,8 @@ impl SphereTree {
             center: centre,
             radius,
             kind: Err((0, 0)),
+            first,
+            count,
         });
         let (mut lo, mut hi) = (spheres[idx[0]].center, spheres[idx[0]].center);
         for &i in idx.iter() {
@@ -82,43 +175,217 @@ impl SphereTree {
     /// The sphere `j` minimizing `|p - c_j| - r_j - r2` with that distance, if it is below
     /// `above` (pass infinity for the plain nearest sphere); `None` when none is.
     pub fn nearest(&self, p: &Vec3, r2: f64, above: f64) -> Option<(usize, f64)> {
-        let mut best: Option<(usize, f64)> = None;
-        let mut limit = above;
-        let mut stack: [usize; 64] = [0; 64];
-        let mut top = 0;
+        self.nearest_from(p, r2, above, None)
+    }
+
+    /// The centre and radius of sphere `i`, if the tree holds it.
+    #[inline]
+    pub fn sphere(&self, i: usize) -> Option<(Vec3, f64)> {
+        let k = *self.leaf.get(i.checked_sub(self.base)?)?;
+        let l = &self.leaves;
+        (k != usize::MAX).then(|| (Vec3::new(l.x[k], l.y[k], l.z[k]), l.r[k]))
+    }
+
+    /// [`nearest`](Self::nearest), trying sphere `hint` first: a good guess (the answer of a
+    /// nearby query) makes the bound tight from the start. The same answer, up to ties.
+    pub fn nearest_from(
+        &self,
+        p: &Vec3,
+        r2: f64,
+        above: f64,
+        hint: Option<usize>,
+    ) -> Option<(usize, f64)> {
         if self.nodes.is_empty() {
             return None;
         }
-        stack[0] = 0;
-        top += 1;
-        while top > 0 {
-            top -= 1;
-            let node = &self.nodes[stack[top]];
-            let bound = (p - node.center).norm() - node.radius - r2;
-            if bound >= limit {
-                continue;
+        let mut best: Option<(usize, f64)> = None;
+        let mut limit = above;
+        if let Some((j, (c, r))) = hint.and_then(|j| Some((j, self.sphere(j)?))) {
+            let d = (p - c).norm() - r - r2;
+            if d < limit {
+                best = Some((j, d));
+                limit = d;
             }
-            match node.kind {
-                Ok(j) => {
-                    // a leaf's bound is its distance
-                    if best.is_none_or(|(bj, bd)| bound < bd || (bound == bd && j < bj)) {
-                        best = Some((j, bound));
-                        limit = bound;
+        }
+        self.search::<true>(p, r2, &mut best, &mut limit);
+        best
+    }
+
+    /// The descent of [`nearest_from`](Self::nearest_from) (`RADII`) or
+    /// [`nearest_centre`](Self::nearest_centre) from `best` at `limit`: one scan for a small
+    /// tree, else the eight-way tree.
+    fn search<const RADII: bool>(
+        &self,
+        p: &Vec3,
+        r2: f64,
+        best: &mut Option<(usize, f64)>,
+        limit: &mut f64,
+    ) {
+        if self.wide.is_empty() {
+            let root = &self.nodes[0];
+            if let Some((j, d)) = self.scan::<RADII>(root.first, root.count, p, r2)
+                && d < *limit
+            {
+                *best = Some((j, d));
+                *limit = d;
+            }
+        } else {
+            self.visit_wide::<RADII>(0, p, r2, best, limit);
+        }
+    }
+}
+
+impl SphereTree {
+    /// The eight-way node over binary node `k` (more than [`SCAN`] spheres): its children
+    /// are `k`'s descendants three levels down (or fewer, where a subtree is small enough to
+    /// scan); returns its index in `wide`.
+    fn build_wide(&mut self, k: usize) -> usize {
+        let mut frontier = vec![k];
+        for _ in 0..3 {
+            frontier = frontier
+                .into_iter()
+                .flat_map(|k| match self.nodes[k].kind {
+                    Err((l, r)) if self.nodes[k].count > SCAN => vec![l, r],
+                    _ => vec![k],
+                })
+                .collect();
+        }
+        let w = self.wide.len();
+        self.wide.push(WideNode {
+            x: [0.0; 8],
+            y: [0.0; 8],
+            z: [0.0; 8],
+            r: [f64::NEG_INFINITY; 8],
+            kids: [Kid::None; 8],
+        });
+        for (lane, &c) in frontier.iter().enumerate() {
+            let n = &self.nodes[c];
+            let (centre, radius, first, count) = (n.center, n.radius, n.first, n.count);
+            let kid = if count <= SCAN {
+                Kid::Bucket { first, count }
+            } else {
+                Kid::Inner(self.build_wide(c))
+            };
+            let node = &mut self.wide[w];
+            node.x[lane] = centre.x;
+            node.y[lane] = centre.y;
+            node.z[lane] = centre.z;
+            node.r[lane] = radius;
+            node.kids[lane] = kid;
+        }
+        w
+    }
+
+    /// Visit wide node `w` for [`nearest_from`](Self::nearest_from) (or, without `RADII`,
+    /// [`nearest_centre`](Self::nearest_centre), `r2 = 0`): its children bounded four at a
+    /// time (`|p - c| - r - r2` of a child's sphere bounds every distance below it, to the
+    /// spheres or to their centres), visited nearest first while their bound beats the best.
+    fn visit_wide<const RADII: bool>(
+        &self,
+        w: usize,
+        p: &Vec3,
+        r2: f64,
+        best: &mut Option<(usize, f64)>,
+        limit: &mut f64,
+    ) {
+        use wide::f64x4;
+        let n = &self.wide[w];
+        let mut bounds = [0.0f64; 8];
+        for h in 0..2 {
+            let load =
+                |v: &[f64; 8]| f64x4::new([v[4 * h], v[4 * h + 1], v[4 * h + 2], v[4 * h + 3]]);
+            let (dx, dy, dz) = (
+                f64x4::splat(p.x) - load(&n.x),
+                f64x4::splat(p.y) - load(&n.y),
+                f64x4::splat(p.z) - load(&n.z),
+            );
+            let b = (dx * dx + dy * dy + dz * dz).sqrt() - load(&n.r) - f64x4::splat(r2);
+            bounds[4 * h..4 * h + 4].copy_from_slice(&b.to_array());
+        }
+        // the children under the limit, nearest first (insertion sort of at most eight)
+        let mut order = [0usize; 8];
+        let mut m = 0;
+        for lane in 0..8 {
+            if bounds[lane] < *limit {
+                let mut at = m;
+                while at > 0 && bounds[order[at - 1]] > bounds[lane] {
+                    order[at] = order[at - 1];
+                    at -= 1;
+                }
+                order[at] = lane;
+                m += 1;
+            }
+        }
+        for &lane in &order[..m] {
+            if bounds[lane] >= *limit {
+                break;
+            }
+            match n.kids[lane] {
+                Kid::Bucket { first, count } => {
+                    if let Some((j, d)) = self.scan::<RADII>(first, count, p, r2)
+                        && d < *limit
+                    {
+                        *best = Some((j, d));
+                        *limit = d;
                     }
                 }
-                Err((l, r)) => {
-                    let d = |k: usize| {
-                        let n = &self.nodes[k];
-                        (p - n.center).norm() - n.radius
-                    };
-                    // nearer child on top of the stack
-                    let (near, far) = if d(l) <= d(r) { (l, r) } else { (r, l) };
-                    if top + 2 <= stack.len() {
-                        stack[top] = far;
-                        stack[top + 1] = near;
-                        top += 2;
-                    }
-                }
+                Kid::Inner(c) => self.visit_wide::<RADII>(c, p, r2, best, limit),
+                Kid::None => {}
+            }
+        }
+    }
+
+    /// The sphere minimizing `|p - c_j| - r_j - r2` (`|p - c_j|` without `RADII`) among
+    /// `leaves[first..first + count]`, with that distance (the lowest index on ties; `None`
+    /// when no distance is below infinity). Four at a time, each distance computed as the
+    /// scalar code does (the same operations in the same order, so the same bits).
+    #[inline]
+    fn scan<const RADII: bool>(
+        &self,
+        first: usize,
+        count: usize,
+        p: &Vec3,
+        r2: f64,
+    ) -> Option<(usize, f64)> {
+        use wide::f64x4;
+        let l = &self.leaves;
+        let (px, py, pz, r2) = (
+            f64x4::splat(p.x),
+            f64x4::splat(p.y),
+            f64x4::splat(p.z),
+            f64x4::splat(r2),
+        );
+        let end = f64x4::splat((first + count) as f64);
+        let lanes = f64x4::new([0.0, 1.0, 2.0, 3.0]);
+        let (mut bd, mut bi) = (f64x4::splat(f64::INFINITY), f64x4::splat(f64::INFINITY));
+        let mut at = first;
+        while at < first + count {
+            // one bounds check a load (the padding keeps `at + 4` in range)
+            let load = |v: &[f64]| {
+                let four: [f64; 4] = v[at..at + 4].try_into().expect("four lanes");
+                f64x4::new(four)
+            };
+            let (dx, dy, dz) = (px - load(&l.x), py - load(&l.y), pz - load(&l.z));
+            let centre = (dx * dx + dy * dy + dz * dz).sqrt();
+            let d = if RADII {
+                centre - load(&l.r) - r2
+            } else {
+                centre
+            };
+            let i = load(&l.index);
+            let valid = (lanes + f64x4::splat(at as f64)).simd_lt(end);
+            let better = (d.simd_lt(bd) | (d.simd_eq(bd) & i.simd_lt(bi))) & valid;
+            bd = better.select(d, bd);
+            bi = better.select(i, bi);
+            at += 4;
+        }
+        let (bd, bi) = (bd.to_array(), bi.to_array());
+        let mut best: Option<(usize, f64)> = None;
+        for k in 0..4 {
+            if bd[k] < f64::INFINITY
+                && best.is_none_or(|(j, d)| bd[k] < d || (bd[k] == d && (bi[k] as usize) < j))
+            {
+                best = Some((bi[k] as usize, bd[k]));
             }
         }
         best
@@ -242,6 +509,178 @@ impl SphereTree {
 }
 
 impl SphereTree {
+    /// The closest pair `(i, j, d)` that [`closest_pair`](Self::closest_pair) finds, between
+    /// this tree's spheres placed by `x` and `other`'s spheres, when `other` covers a shape of
+    /// signed distance `sd` (exact, so 1-Lipschitz) and none of its spheres reaches farther
+    /// than `excess` out of that shape (`sd(c_j) + r_j <= excess`, see [`covering_excess`]).
+    ///
+    /// Then `g(p) = sd(p) - excess` bounds from below the distance from a point `p` to every
+    /// sphere of `other` wherever `g(p) > 0` (such a `p` lies outside the shape grown by
+    /// `excess`, which holds every sphere), and `g(c) - r` of a node bounds every sphere below
+    /// it. This tree is descended on that bound, nearest first, a node pruned when its bound
+    /// is positive and no better than the best pair yet (or `above`); each sphere it reaches
+    /// is looked up in `other` ([`nearest`](Self::nearest)). One closed-form distance per node
+    /// where the dual descent splits both trees.
+    ///
+    /// The pair `hint` (say the answer at a nearby configuration) is tried first, and each
+    /// lookup starts from the best pair's sphere of `other` ([`nearest_from`](Self::nearest_from)):
+    /// the same answer, up to ties, found with tighter bounds.
+    pub fn closest_pair_to_covering(
+        &self,
+        x: &crate::math::Iso3,
+        other: &SphereTree,
+        covered: &crate::planning_model::Covered,
+        above: f64,
+        hint: Option<(usize, usize)>,
+    ) -> Option<(usize, usize, f64)> {
+        if self.nodes.is_empty() || other.nodes.is_empty() {
+            return None;
+        }
+        let mut best = None;
+        let mut limit = above;
+        if let Some((i, j)) = hint
+            && let (Some((ci, ri)), Some((cj, rj))) = (self.sphere(i), other.sphere(j))
+        {
+            let c = (x * nalgebra::Point3::from(ci)).coords;
+            let d = (c - cj).norm() - rj - ri;
+            if d < limit {
+                best = Some((i, j, d));
+                limit = d;
+            }
+        }
+        // this tree's frame in the solid's: one transform per node for its bound
+        let to_solid = covered.pose.inverse() * x;
+        let excess = covered.excess;
+        // the solid's distance chosen once, outside the descent
+        use crate::covering::Solid;
+        match covered.solid {
+            Solid::Box { half_extents: e } => self.descend_to_covering(
+                x,
+                other,
+                &to_solid,
+                excess,
+                |c| Solid::box_distance_squared(&e, c),
+                best,
+                limit,
+            ),
+            Solid::Cylinder {
+                radius,
+                half_length,
+            } => self.descend_to_covering(
+                x,
+                other,
+                &to_solid,
+                excess,
+                |c| Solid::cylinder_distance_squared(radius, half_length, c),
+                best,
+                limit,
+            ),
+            solid => self.descend_to_covering(
+                x,
+                other,
+                &to_solid,
+                excess,
+                |c| solid.signed_distance_squared(c),
+                best,
+                limit,
+            ),
+        }
+    }
+
+    /// The descent of [`closest_pair_to_covering`](Self::closest_pair_to_covering), from the
+    /// pair `best` (at `limit`), with the solid's `sd2` (`(s2, inside)` of
+    /// [`Solid::signed_distance_squared`](crate::covering::Solid::signed_distance_squared)).
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn descend_to_covering<F: Fn(&Vec3) -> (f64, f64)>(
+        &self,
+        x: &crate::math::Iso3,
+        other: &SphereTree,
+        to_solid: &crate::math::Iso3,
+        excess: f64,
+        sd2: F,
+        mut best: Option<(usize, usize, f64)>,
+        mut limit: f64,
+    ) -> Option<(usize, usize, f64)> {
+        // (node, its centre's squared distance outside the solid, its depth inside): the
+        // bound `sqrt(s2) + inside - excess - r` is tested without its square root
+        let mut stack = [(0usize, 0.0f64, 0.0f64); STACK];
+        let node = |k: usize| {
+            let n = &self.nodes[k];
+            let c = (to_solid * nalgebra::Point3::from(n.center)).coords;
+            let (s2, inside) = sd2(&c);
+            (k, s2, inside)
+        };
+        // the bound `b` is positive and at least `limit`: outside, `b = sqrt(s2) - e` with
+        // `e = excess + r >= 0`
+        let pruned = |(k, s2, _): (usize, f64, f64), limit: f64| {
+            let e = excess + self.nodes[k].radius;
+            if limit > 0.0 {
+                s2 >= (limit + e) * (limit + e)
+            } else {
+                s2 > e * e
+            }
+        };
+        stack[0] = node(0);
+        let mut top = 1;
+        while top > 0 {
+            top -= 1;
+            let entry = stack[top];
+            if pruned(entry, limit) {
+                continue;
+            }
+            let k = entry.0;
+            match self.nodes[k].kind {
+                Ok(i) => {
+                    // the sphere in the world, where `other`'s spheres are
+                    let c = (x * nalgebra::Point3::from(self.nodes[k].center)).coords;
+                    let from = best.map(|b: (usize, usize, f64)| b.1);
+                    if let Some((j, d)) = other.nearest_from(&c, self.nodes[k].radius, limit, from)
+                    {
+                        best = Some((i, j, d));
+                        limit = d;
+                    }
+                }
+                Err((l, r)) => {
+                    let (a, b) = (node(l), node(r));
+                    // nearer first (by distance outside, then depth inside; the order only
+                    // decides how soon the bound tightens)
+                    let (near, far) = if (a.1, a.2) <= (b.1, b.2) {
+                        (a, b)
+                    } else {
+                        (b, a)
+                    };
+                    for p in [far, near] {
+                        if !pruned(p, limit) && top < stack.len() {
+                            stack[top] = p;
+                            top += 1;
+                        }
+                    }
+                }
+            }
+        }
+        best
+    }
+
+    /// The sphere `i` of this tree, placed by `x`, whose centre is nearest to `c`, with that
+    /// distance `|c_i - c|`, if below `above` (the radii play no part: `|c_n - c| - r_n` of a
+    /// node bounds every centre below it). Measured in the tree's frame (`c` is moved there
+    /// once): the world distance up to rounding.
+    pub fn nearest_centre(
+        &self,
+        x: &crate::math::Iso3,
+        c: &Vec3,
+        above: f64,
+    ) -> Option<(usize, f64)> {
+        if self.nodes.is_empty() {
+            return None;
+        }
+        let c = x.inverse_transform_point(&(*c).into()).coords;
+        let (mut best, mut limit) = (None, above);
+        self.search::<false>(&c, 0.0, &mut best, &mut limit);
+        best
+    }
+
     /// The one sphere of a tree that holds one (its index, centre and radius).
     pub fn single(&self) -> Option<(usize, Vec3, f64)> {
         match self.nodes.as_slice() {
@@ -250,6 +689,7 @@ impl SphereTree {
                     center,
                     radius,
                     kind: Ok(i),
+                    ..
                 },
             ] => Some((*i, *center, *radius)),
             _ => None,
@@ -259,10 +699,10 @@ impl SphereTree {
     /// The sphere `i` of this tree, placed by `x`, minimizing `f(c_i) - r_i` (with its value)
     /// if below `above`, for an `f` that is 1-Lipschitz (a distance function, signed or
     /// not): `f(c) - r` of a node bounds the value of every sphere below it.
-    pub fn min_distance(
+    pub fn min_distance<F: Fn(&Vec3) -> f64 + ?Sized>(
         &self,
         x: &crate::math::Iso3,
-        f: &dyn Fn(&Vec3) -> f64,
+        f: &F,
         above: f64,
     ) -> Option<(usize, f64)> {
         if self.nodes.is_empty() {
@@ -270,7 +710,7 @@ impl SphereTree {
         }
         let mut best = None;
         let mut limit = above;
-        let mut stack = [(0usize, 0.0f64); 64];
+        let mut stack = [(0usize, 0.0f64); STACK];
         let value = |k: usize| {
             let n = &self.nodes[k];
             f(&(x * nalgebra::Point3::from(n.center)).coords) - n.radius
@@ -308,10 +748,37 @@ impl SphereTree {
     }
 }
 
+/// How far the spheres reach out of the shape of signed distance `sd` at most,
+/// `max (sd(c) + r)` (m; 0 for none), the `excess` of
+/// [`SphereTree::closest_pair_to_covering`].
+pub fn covering_excess(spheres: &[Sphere], sd: impl Fn(&Vec3) -> f64) -> f64 {
+    spheres
+        .iter()
+        .map(|s| sd(&s.center) + s.radius)
+        .fold(0.0, f64::max)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
+
+    /// A pose translated within the box `[lo, hi]` (m), turned about an axis of random first
+    /// component.
+    fn random_pose(
+        rng: &mut rand_chacha::ChaCha8Rng,
+        lo: [f64; 3],
+        hi: [f64; 3],
+    ) -> crate::math::Iso3 {
+        crate::math::Iso3::new(
+            Vec3::new(
+                rng.random_range(lo[0]..hi[0]),
+                rng.random_range(lo[1]..hi[1]),
+                rng.random_range(lo[2]..hi[2]),
+            ),
+            Vec3::new(rng.random_range(-3.0..3.0), 0.4, -1.2),
+        )
+    }
 
     #[test]
     fn the_tree_finds_what_a_scan_finds() {
@@ -341,14 +808,7 @@ mod tests {
                 .collect();
             let other_tree = SphereTree::new(&others, 0..others.len());
             for _ in 0..50 {
-                let x = crate::math::Iso3::new(
-                    Vec3::new(
-                        rng.random_range(-0.8..0.8),
-                        rng.random_range(-0.8..0.8),
-                        rng.random_range(-0.5..1.0),
-                    ),
-                    Vec3::new(rng.random_range(-3.0..3.0), 0.4, -1.2),
-                );
+                let x = random_pose(&mut rng, [-0.8, -0.8, -0.5], [0.8, 0.8, 1.0]);
                 let scan = others
                     .iter()
                     .enumerate()
@@ -385,6 +845,15 @@ mod tests {
                     .map(|(j, s)| (j, (p - s.center).norm() - s.radius - r2))
                     .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
                     .unwrap();
+                let centre = spheres
+                    .iter()
+                    .enumerate()
+                    .map(|(j, s)| (j, (p - s.center).norm()))
+                    .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
+                    .unwrap();
+                let id = crate::math::Iso3::identity();
+                assert_eq!(tree.nearest_centre(&id, &p, f64::INFINITY), Some(centre));
+                assert!(tree.nearest_centre(&id, &p, centre.1).is_none());
                 let got = tree.nearest(&p, r2, f64::INFINITY).unwrap();
                 assert_eq!(got.0, scan.0, "n {n}");
                 assert!((got.1 - scan.1).abs() < 1e-15);
@@ -396,5 +865,92 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn the_descent_by_the_covered_shape_finds_the_dual_descents_pair() {
+        // Coverings of random boxes and cylinders (their own frames, placed), against random
+        // arm-like sphere sets moved about them: the same pair and distance as the dual
+        // descent, and nothing below a threshold under the best.
+        use crate::covering::{Solid, cover};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(14);
+        let mut near = 0;
+        for case in 0..40 {
+            let dims = Vec3::new(
+                rng.random_range(0.01..0.5),
+                rng.random_range(0.01..0.5),
+                rng.random_range(0.01..0.5),
+            );
+            let solid = if case % 2 == 0 {
+                Solid::Box { half_extents: dims }
+            } else {
+                Solid::Cylinder {
+                    radius: dims.x,
+                    half_length: dims.y,
+                }
+            };
+            let pose = crate::math::Iso3::new(
+                Vec3::new(0.3, -0.2, 0.4),
+                Vec3::new(rng.random_range(-1.0..1.0), 0.3, -0.7),
+            );
+            let covering: Vec<Sphere> = cover(&solid, rng.random_range(0.005..0.03))
+                .into_iter()
+                .map(|s| Sphere {
+                    center: (pose * nalgebra::Point3::from(s.center)).coords,
+                    radius: s.radius,
+                })
+                .collect();
+            let sd = |p: &Vec3| {
+                solid.signed_distance(&pose.inverse_transform_point(&(*p).into()).coords)
+            };
+            let covered = crate::planning_model::Covered {
+                solid,
+                pose,
+                excess: covering_excess(&covering, sd) + 1e-12,
+            };
+            let obstacle = SphereTree::new(&covering, 0..covering.len());
+            let arm: Vec<Sphere> = (0..rng.random_range(2..60))
+                .map(|k| Sphere {
+                    center: Vec3::new(0.0, 0.0, 0.01 * k as f64),
+                    radius: rng.random_range(0.01..0.06),
+                })
+                .collect();
+            let arm_tree = SphereTree::new(&arm, 0..arm.len());
+            for _ in 0..100 {
+                let x = random_pose(&mut rng, [-0.6, -0.9, -0.3], [1.2, 0.6, 1.0]);
+                let mut placed = PlacedNodes::default();
+                let dual = arm_tree.closest_pair(&x, &obstacle, f64::INFINITY, &mut placed);
+                let (i, j, d) = dual.unwrap();
+                let by_shape =
+                    arm_tree.closest_pair_to_covering(&x, &obstacle, &covered, f64::INFINITY, None);
+                assert_eq!(by_shape.map(|p| (p.0, p.1)), Some((i, j)), "case {case}");
+                assert!((by_shape.unwrap().2 - d).abs() < 1e-15);
+                // started from a hint (a random pair, or the answer): the same answer
+                let guess = (
+                    rng.random_range(0..arm.len()),
+                    rng.random_range(0..covering.len()),
+                );
+                for hint in [guess, (i, j)] {
+                    let hinted = arm_tree.closest_pair_to_covering(
+                        &x,
+                        &obstacle,
+                        &covered,
+                        f64::INFINITY,
+                        Some(hint),
+                    );
+                    assert_eq!(hinted, by_shape, "case {case}, hint {hint:?}");
+                }
+                assert!(
+                    arm_tree
+                        .closest_pair_to_covering(&x, &obstacle, &covered, d, None)
+                        .is_none()
+                );
+                // within 0.1 m, as the field asks
+                let within = arm_tree.closest_pair_to_covering(&x, &obstacle, &covered, 0.1, None);
+                assert_eq!(within.is_some(), d < 0.1);
+                near += usize::from(d < 0.1);
+            }
+        }
+        assert!(near > 500, "{near} of 4000 pairs within 0.1 m");
     }
 }

@@ -210,3 +210,99 @@ fn diagnostics_are_collected_only_when_asked() {
             .all(|r| r.lambda > 0.0 && r.u_att >= 0.0 && r.u_rep >= 0.0)
     );
 }
+
+#[test]
+fn the_step_evaluation_matches_the_full_one_within_d0_and_plans_the_same() {
+    // The step's evaluation skips what lies beyond d0 on bounds alone: on random
+    // configurations of every model the shipped scenarios plan in, it gives the same
+    // potentials, forces and terms as the full one, the same nearest pair when that pair is
+    // within d0 and none otherwise; random plans with and without diagnostics (which use the
+    // full one) take the same path.
+    use apf_arm::planner::field::{FieldScratch, evaluate, evaluate_for_step};
+    let mut rng = ChaCha8Rng::seed_from_u64(18);
+    let mut within = 0;
+    let mut beyond = 0;
+    let mut virtual_nonzero = 0;
+    for name in [
+        "sphere.toml",
+        "beam.toml",
+        "conveyor-beam.toml",
+        "conveyor-post.toml",
+        "conveyor-mesh.toml",
+        "fixture.toml",
+    ] {
+        let s = scenario(name);
+        let model = PlanningModel::from_scenario(&s);
+        let params = scenario_params(&s);
+        let fp = params.field();
+        let mut scratch = FieldScratch::new(&model);
+        // the same model searched point by point (no arm trees): the trees' queries must
+        // find the pairs a scan finds
+        let mut scan = model.clone();
+        for g in &mut scan.groups {
+            g.tree = None;
+        }
+        let mut scan_scratch = FieldScratch::new(&scan);
+        let draw = |rng: &mut ChaCha8Rng| {
+            Joints::from_fn(|i, _| rng.random_range(model.lower[i]..model.upper[i]))
+        };
+        for _ in 0..300 {
+            let (q, goal) = (draw(&mut rng), draw(&mut rng));
+            let full = evaluate(&model, &fp, &q, &goal, &mut scratch, true, 0.1);
+            let step = evaluate_for_step(&model, &fp, &q, &goal, &mut scratch, 0.1);
+            assert_eq!(
+                (full.u_rep, full.f_rep, full.active_terms),
+                (step.u_rep, step.f_rep, step.active_terms),
+                "{name} at {q:?}"
+            );
+            let by_scan = evaluate_for_step(&scan, &fp, &q, &goal, &mut scan_scratch, 0.1);
+            // (up to ties: two spheres at one height pick either as the lowest, a rounding
+            // apart where they nearly coincide)
+            assert_eq!(step.active_terms, by_scan.active_terms, "{name} at {q:?}");
+            assert!(
+                (step.u_rep - by_scan.u_rep).abs() <= 1e-12 * step.u_rep
+                    && (step.f_rep - by_scan.f_rep).norm() <= 1e-12,
+                "{name} at {q:?}: trees {step:?}, scan {by_scan:?}"
+            );
+            let virtual_force = |m: &PlanningModel, sc: &mut FieldScratch| {
+                apf_arm::planner::field::virtual_force(m, sc, 3e-5, 0.3, 1e-3, 0.1)
+            };
+            let (a, b) = (
+                virtual_force(&model, &mut scratch),
+                virtual_force(&scan, &mut scan_scratch),
+            );
+            assert!(
+                (a - b).norm() <= 1e-12,
+                "{name} at {q:?}: the virtual obstacle {a:?} {b:?}"
+            );
+            virtual_nonzero += usize::from(a.norm() > 0.0);
+            let expected = full.nearest.filter(|n| n.distance <= fp.d0);
+            assert_eq!(
+                expected.map(|n| n.distance),
+                step.nearest.map(|n| n.distance),
+                "{name} at {q:?}"
+            );
+            if expected.is_some() {
+                within += 1;
+            } else {
+                beyond += 1;
+            }
+        }
+        let planner = ImprovedApf { params };
+        for _ in 0..20 {
+            let problem = Problem::new(&model, draw(&mut rng), draw(&mut rng));
+            let quiet = planner.plan(&problem);
+            let loud = planner.plan(&Problem {
+                diagnostics: true,
+                ..problem
+            });
+            assert_eq!(quiet.path, loud.path, "{name}");
+            assert_eq!(quiet.status, loud.status, "{name}");
+        }
+    }
+    assert!(
+        within > 100 && beyond > 100,
+        "{within} within d0, {beyond} beyond"
+    );
+    assert!(virtual_nonzero > 100, "{virtual_nonzero} virtual forces");
+}

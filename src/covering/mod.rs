@@ -105,6 +105,41 @@ impl Solid {
         }
     }
 
+    /// The signed distance as `(s2, inside)`, `sd(p) = sqrt(s2) + inside`: `s2` the squared
+    /// distance outside (0 inside), `inside` the (negative) depth inside (0 outside); for a
+    /// ball or capsule `s2 = max(sd, 0)^2`, `inside = min(sd, 0)`. What a bound test needs
+    /// without the square root.
+    pub fn signed_distance_squared(&self, p: &Vec3) -> (f64, f64) {
+        match *self {
+            Solid::Box { half_extents } => Self::box_distance_squared(&half_extents, p),
+            Solid::Cylinder {
+                radius,
+                half_length,
+            } => Self::cylinder_distance_squared(radius, half_length, p),
+            Solid::Ball { .. } | Solid::Capsule { .. } => {
+                let d = self.signed_distance(p);
+                (d.max(0.0).powi(2), d.min(0.0))
+            }
+        }
+    }
+
+    /// [`signed_distance_squared`](Self::signed_distance_squared) of the box of half extents
+    /// `e`.
+    #[inline]
+    pub fn box_distance_squared(e: &Vec3, p: &Vec3) -> (f64, f64) {
+        let q = p.abs() - e;
+        (q.sup(&Vec3::zeros()).norm_squared(), q.max().min(0.0))
+    }
+
+    /// [`signed_distance_squared`](Self::signed_distance_squared) of the cylinder of radius
+    /// `r` about z from `-h` to `h`.
+    #[inline]
+    pub fn cylinder_distance_squared(r: f64, h: f64, p: &Vec3) -> (f64, f64) {
+        let (dr, dz) = (p.x.hypot(p.y) - r, p.z.abs() - h);
+        let (or, oz) = (dr.max(0.0), dz.max(0.0));
+        (or * or + oz * oz, dr.max(dz).min(0.0))
+    }
+
     /// The dimensions: the half extents of a box, else `(radius, half_length, 0)`.
     fn dims(&self) -> Vec3 {
         match *self {

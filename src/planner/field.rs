@@ -119,12 +119,16 @@ pub struct FieldScratch {
     /// World positions of the arm points at the last evaluated configuration (of the groups
     /// an obstacle or the floor was near, after [`evaluate`]; of all after [`clearance`]).
     pub points_w: Vec<Vec3>,
-    /// Cartesian repulsive force on each point (before `J^T`), last evaluation.
+    /// Cartesian repulsive force on each point (before `J^T`), last [`evaluate`] (not kept by
+    /// [`evaluate_for_step`]).
     pub point_force: Vec<Vec3>,
     /// The point trees' nodes placed in the world during a query.
     placed: crate::sphere_tree::PlacedNodes,
     /// Which groups' points [`clearance_within`] has placed.
     group_placed: Vec<bool>,
+    /// The last closest pair of each (group, obstacle), `g * obstacles + o`: where the next
+    /// search starts (the answer is the same, found with tighter bounds).
+    pair_hints: Vec<Option<(usize, usize)>>,
     jac: Jacobian3,
 }
 
@@ -137,6 +141,7 @@ impl FieldScratch {
             point_force: vec![Vec3::zeros(); model.points.len()],
             placed: Default::default(),
             group_placed: Vec::new(),
+            pair_hints: vec![None; model.groups.len() * model.obstacles.len()],
             jac: Jacobian3::zeros(),
         }
     }
@@ -261,6 +266,42 @@ fn place(model: &PlanningModel, g: &crate::planning_model::PointGroup, scratch: 
     }
 }
 
+/// The closest pair `(i, j, d)` of arm group `g`'s tree (placed by `x`) and obstacle `o`'s
+/// covering tree, if closer than `above`: through the covered primitive's distance where the
+/// model has it, else by the dual descent. The same pair either way. The search starts from
+/// the pair the last one for `(g, o)` found, and leaves its own there.
+#[inline]
+fn arm_to_covering(
+    model: &PlanningModel,
+    g: usize,
+    o: usize,
+    x: &crate::math::Iso3,
+    above: f64,
+    scratch: &mut FieldScratch,
+) -> Option<(usize, usize, f64)> {
+    let ob = &model.obstacles[o];
+    let gt = model.groups[g].tree.as_ref()?;
+    let ot = ob.tree.as_ref()?;
+    let hint = hint_slot(&mut scratch.pair_hints, g * model.obstacles.len() + o);
+    let pair = match &ob.covered {
+        Some(cov) => gt.closest_pair_to_covering(x, ot, cov, above, *hint),
+        None => gt.closest_pair(x, ot, above, &mut scratch.placed),
+    };
+    if let Some((i, j, _)) = pair {
+        *hint = Some((i, j));
+    }
+    pair
+}
+
+/// The hint of pair slot `slot` (grown when a scratch meets a larger model).
+#[inline]
+fn hint_slot(hints: &mut Vec<Option<(usize, usize)>>, slot: usize) -> &mut Option<(usize, usize)> {
+    if hints.len() <= slot {
+        hints.resize(slot + 1, None);
+    }
+    &mut hints[slot]
+}
+
 /// A lower bound on the distance from an arm sphere at `p` (radius `r2`) to obstacle `o`'s
 /// envelope: the distance to the sphere enclosing it.
 #[inline]
@@ -271,7 +312,8 @@ fn obstacle_bound(model: &PlanningModel, o: usize, p: &Vec3, r2: f64) -> f64 {
 
 /// Evaluate the field at `q`: potentials, the attractive force, and (when `forces`) the
 /// repulsive force through the analytic gradient (Eq. 14), each point's Cartesian force
-/// clamped to `f_rep_max` in joint space. Counts as one field evaluation.
+/// clamped to `f_rep_max` in joint space. Counts as one field evaluation. The nearest pair
+/// ([`FieldEval::nearest`]) is found at any distance (see [`evaluate_for_step`]).
 pub fn evaluate(
     model: &PlanningModel,
     params: &FieldParams,
@@ -281,6 +323,38 @@ pub fn evaluate(
     forces: bool,
     f_rep_max: f64,
 ) -> FieldEval {
+    evaluate_with(model, params, q, goal, scratch, forces, f_rep_max, true)
+}
+
+/// [`evaluate`] for a descent's step: the same potentials and forces, but the nearest pair
+/// only when it lies within `d0` (`None` otherwise), which is all the step rule (Eq. 12,
+/// the distance capped at `d0`) reads. Groups and obstacles farther apart than `d0` are then
+/// skipped on their bounds alone, without finding how far apart they are.
+pub fn evaluate_for_step(
+    model: &PlanningModel,
+    params: &FieldParams,
+    q: &Joints,
+    goal: &Joints,
+    scratch: &mut FieldScratch,
+    f_rep_max: f64,
+) -> FieldEval {
+    evaluate_with(model, params, q, goal, scratch, true, f_rep_max, false)
+}
+
+/// [`evaluate`] with `report` (the nearest pair at any distance, and each point's force in
+/// [`FieldScratch::point_force`], for the diagnostics), or [`evaluate_for_step`] without.
+#[allow(clippy::too_many_arguments)]
+fn evaluate_with(
+    model: &PlanningModel,
+    params: &FieldParams,
+    q: &Joints,
+    goal: &Joints,
+    scratch: &mut FieldScratch,
+    forces: bool,
+    f_rep_max: f64,
+    report: bool,
+) -> FieldEval {
+    let nearest_anywhere = report;
     let diff = q - goal;
     let u_att = 0.5 * params.mu * diff.norm_squared();
     let f_att = -params.mu * diff;
@@ -290,8 +364,17 @@ pub fn evaluate(
     let mut nearest: Option<Nearest> = None;
     let mut active_terms = 0;
     let inv_d0 = 1.0 / params.d0;
-    scratch.point_force.fill(Vec3::zeros());
-    for g in &model.groups {
+    if report {
+        scratch.point_force.fill(Vec3::zeros());
+    }
+    // pairs that matter: within d0 (the terms), or (anywhere) nearer than the nearest yet
+    let within = params.d0.next_up();
+    let above_for = |nearest: Option<Nearest>| match nearest {
+        Some(n) if nearest_anywhere => n.distance.max(within),
+        None if nearest_anywhere => f64::INFINITY,
+        _ => within,
+    };
+    for (gi, g) in model.groups.iter().enumerate() {
         let x = scratch.kin.x_wl[g.link];
         let c = (x * nalgebra::Point3::from(g.bound_center)).coords;
         let mut group_f = Joints::zeros();
@@ -305,12 +388,14 @@ pub fn evaluate(
             }
             // an obstacle out of reach (beyond d0) that cannot be the nearest either
             let bound = obstacle_bound(model, o, &c, g.bound_radius);
-            if bound > params.d0 && nearest.is_some_and(|n| bound >= n.distance) {
+            if bound > params.d0
+                && (!nearest_anywhere || nearest.is_some_and(|n| bound >= n.distance))
+            {
                 continue;
             }
             if let Some(shape) = exact {
                 // the true shape: the group's point nearest to it, pushed along the normal
-                let above = nearest.map_or(f64::INFINITY, |n| n.distance.max(params.d0.next_up()));
+                let above = above_for(nearest);
                 let sd = |p: &Vec3| crate::scene::shape_signed_distance(shape, p);
                 let found = match &g.tree {
                     Some(t) => t.min_distance(&x, &sd, above),
@@ -342,7 +427,9 @@ pub fn evaluate(
                     let (t, mag) = repulsive_term(params.k, d, params.d_min, inv_d0);
                     u_rep += 0.5 * params.k * t * t;
                     if forces {
-                        scratch.point_force[i] += mag * n;
+                        if report {
+                            scratch.point_force[i] += mag * n;
+                        }
                         point_jacobian(&model.robot, &scratch.kin, g.link, &p, &mut scratch.jac);
                         group_f += scratch.jac.transpose() * (mag * n);
                         acted = true;
@@ -355,14 +442,13 @@ pub fn evaluate(
             // the best so far (its bound to the obstacle's enclosing sphere)
             let mut act: Option<(usize, Term)> = None;
             if let (Some(gt), Some(ot)) = (&g.tree, &model.obstacles[o].tree) {
-                // pairs that matter: within d0 (the terms), or nearer than the nearest yet
-                let above = nearest.map_or(f64::INFINITY, |n| n.distance.max(params.d0.next_up()));
+                let above = above_for(nearest);
                 let pair = match ot.single() {
                     // one sphere (a ball): the group's point nearest to it, by its tree
                     Some((j, cj, rj)) => gt
                         .min_distance(&x, &|p: &Vec3| (p - cj).norm() - rj, above)
                         .map(|(i, d)| (i, j, d)),
-                    None => gt.closest_pair(&x, ot, above, &mut scratch.placed),
+                    None => arm_to_covering(model, gi, o, &x, above, scratch),
                 };
                 if let Some((i, j, d)) = pair {
                     scratch.points_w[i] = (x * nalgebra::Point3::from(model.points[i].p_l)).coords;
@@ -376,7 +462,14 @@ pub fn evaluate(
                 }
                 for i in g.points.clone() {
                     let (p, r2) = (scratch.points_w[i], model.points[i].radius);
-                    let above = act.map_or(f64::INFINITY, |a| a.1.1);
+                    let above = act.map_or(
+                        if nearest_anywhere {
+                            f64::INFINITY
+                        } else {
+                            within
+                        },
+                        |a| a.1.1,
+                    );
                     if obstacle_bound(model, o, &p, r2) >= above {
                         continue;
                     }
@@ -416,7 +509,9 @@ pub fn evaluate(
                 u_rep += 0.5 * params.k * t * t;
                 if forces {
                     let dir = away_from(&p, &model.spheres[j].center, dist_c);
-                    scratch.point_force[i] += mag * dir;
+                    if report {
+                        scratch.point_force[i] += mag * dir;
+                    }
                     if !have_jac {
                         point_jacobian(&model.robot, &scratch.kin, g.link, &p, &mut scratch.jac);
                         have_jac = true;
@@ -453,7 +548,9 @@ pub fn evaluate(
                     let (t, mag) = repulsive_term(params.k, d, params.d_min, 1.0 / params.floor_d0);
                     u_rep += 0.5 * params.k * t * t;
                     if forces {
-                        scratch.point_force[i] += mag * Vec3::z();
+                        if report {
+                            scratch.point_force[i] += mag * Vec3::z();
+                        }
                         point_jacobian(&model.robot, &scratch.kin, g.link, &p, &mut scratch.jac);
                         group_f += scratch.jac.transpose() * (mag * Vec3::z());
                         acted = true;
@@ -466,8 +563,10 @@ pub fn evaluate(
             if n > f_rep_max && n > 0.0 {
                 let s = f_rep_max / n;
                 group_f *= s;
-                for i in g.points.clone() {
-                    scratch.point_force[i] *= s;
+                if report {
+                    for i in g.points.clone() {
+                        scratch.point_force[i] *= s;
+                    }
                 }
             }
             f_rep += group_f;
@@ -511,25 +610,45 @@ pub fn virtual_force(
     let inv_d0 = 1.0 / d0_v;
     for g in &model.groups {
         let x = &scratch.kin.x_wl[g.link];
-        for i in g.points.clone() {
-            scratch.points_w[i] = (x * nalgebra::Point3::from(model.points[i].p_l)).coords;
+        let bc = (x * nalgebra::Point3::from(g.bound_center)).coords;
+        // a group whose every point is farther than d0_v from every virtual obstacle: skipped
+        // on its bound (the points' centres lie within `bound_radius` of `bc`)
+        if model
+            .obstacles
+            .iter()
+            .all(|o| (bc - o.enclosing.center).norm() - g.bound_radius > d0_v)
+        {
+            continue;
         }
         let mut group_f = Joints::zeros();
         for o in &model.obstacles {
             let c = o.enclosing.center;
-            // the group's point nearest to the virtual obstacle
-            let Some((i, dist)) = g
-                .points
-                .clone()
-                .map(|i| (i, (scratch.points_w[i] - c).norm()))
-                .min_by(|a, b| a.1.total_cmp(&b.1))
-            else {
+            // the group's point nearest to the virtual obstacle, if within d0_v (through the
+            // group's tree when it has one)
+            let found = match &g.tree {
+                Some(t) => t.nearest_centre(x, &c, d0_v.next_up()),
+                None => g
+                    .points
+                    .clone()
+                    .map(|i| {
+                        (
+                            i,
+                            ((x * nalgebra::Point3::from(model.points[i].p_l)).coords - c).norm(),
+                        )
+                    })
+                    .min_by(|a, b| a.1.total_cmp(&b.1))
+                    .filter(|v| v.1 <= d0_v),
+            };
+            let Some((i, _)) = found else {
                 continue;
             };
+            let p = (x * nalgebra::Point3::from(model.points[i].p_l)).coords;
+            scratch.points_w[i] = p;
+            // the distance in the world (the tree measures in the link's frame)
+            let dist = (p - c).norm();
             if dist > d0_v {
                 continue;
             }
-            let p = scratch.points_w[i];
             let (_, mag) = repulsive_term(k_v, dist, d_min, inv_d0);
             let dir = away_from(&p, &c, dist);
             point_jacobian(&model.robot, &scratch.kin, g.link, &p, &mut scratch.jac);
@@ -549,7 +668,8 @@ pub fn potential(
     goal: &Joints,
     scratch: &mut FieldScratch,
 ) -> f64 {
-    evaluate(model, params, q, goal, scratch, false, f64::INFINITY).u()
+    // the potential counts terms within d0 only: no nearest pair beyond it is needed
+    evaluate_with(model, params, q, goal, scratch, false, f64::INFINITY, false).u()
 }
 
 /// Minimum signed distance between the arm points and the envelope spheres, and the floor
@@ -562,9 +682,9 @@ pub fn clearance(model: &PlanningModel, q: &Joints, scratch: &mut FieldScratch) 
         scratch.points_w[i] = (scratch.kin.x_wl[pt.link] * nalgebra::Point3::from(pt.p_l)).coords;
     }
     let mut best = f64::INFINITY;
-    for g in &model.groups {
+    for (gi, g) in model.groups.iter().enumerate() {
         let x = scratch.kin.x_wl[g.link];
-        for ob in &model.obstacles {
+        for (o, ob) in model.obstacles.iter().enumerate() {
             match (&ob.exact, &g.tree, &ob.tree) {
                 (Some(shape), Some(t), _) => {
                     let sd = |p: &Vec3| crate::scene::shape_signed_distance(shape, p);
@@ -578,8 +698,8 @@ pub fn clearance(model: &PlanningModel, q: &Joints, scratch: &mut FieldScratch) 
                         best = best.min(d - model.points[i].radius);
                     }
                 }
-                (None, Some(gt), Some(ot)) => {
-                    if let Some((_, _, d)) = gt.closest_pair(&x, ot, best, &mut scratch.placed) {
+                (None, Some(_), Some(_)) => {
+                    if let Some((_, _, d)) = arm_to_covering(model, gi, o, &x, best, scratch) {
                         best = d;
                     }
                 }
@@ -643,8 +763,8 @@ pub fn clearance_within(
                         best = d;
                     }
                 }
-                (None, Some(gt), Some(ot)) => {
-                    if let Some((_, _, d)) = gt.closest_pair(&x, ot, best, &mut scratch.placed) {
+                (None, Some(_), Some(_)) => {
+                    if let Some((_, _, d)) = arm_to_covering(model, k, o, &x, best, scratch) {
                         best = d;
                     }
                 }

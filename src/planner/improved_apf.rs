@@ -395,15 +395,28 @@ impl Planner for ImprovedApf {
             virtual_obstacle,
             problem.diagnostics,
             |q, scratch| {
-                let e = field::evaluate(
-                    problem.model,
-                    &fp,
-                    q,
-                    &problem.goal,
-                    scratch,
-                    true,
-                    f_rep_max,
-                );
+                // the diagnostics report the nearest pair at any distance; the step needs it
+                // within d0 only
+                let e = if problem.diagnostics {
+                    field::evaluate(
+                        problem.model,
+                        &fp,
+                        q,
+                        &problem.goal,
+                        scratch,
+                        true,
+                        f_rep_max,
+                    )
+                } else {
+                    field::evaluate_for_step(
+                        problem.model,
+                        &fp,
+                        q,
+                        &problem.goal,
+                        scratch,
+                        f_rep_max,
+                    )
+                };
                 CycleField {
                     f_att: e.f_att,
                     f_rep: e.f_rep,

@@ -38,6 +38,9 @@ impl KinematicsData {
 /// Forward kinematics of every link frame at `q` into `data`.
 pub fn forward_kinematics(model: &RobotModel, data: &mut KinematicsData, q: &Joints) {
     data.x_wl[0] = Iso3::identity();
+    // every joint's sine and cosine first: independent of each other, they overlap, where
+    // inside the chain of link poses each would wait for the last pose
+    let sc: [(f64, f64); DOF] = std::array::from_fn(|j| q[j].sin_cos());
     for (i, link) in model.links.iter().enumerate().skip(1) {
         let parent = link.parent.unwrap_or(0);
         let x_wp = &data.x_wl[parent];
@@ -59,7 +62,7 @@ pub fn forward_kinematics(model: &RobotModel, data: &mut KinematicsData, q: &Joi
                 data.joint_origin[j] = t_wj;
                 if joint.axis_is_z {
                     // R * RotZ(q) without building RotZ.
-                    let (s, c) = q[j].sin_cos();
+                    let (s, c) = sc[j];
                     let (c0, c1, c2) = (r_wj.column(0), r_wj.column(1), r_wj.column(2));
                     data.joint_axis[j] = c2.into_owned();
                     Mat3::from_columns(&[c0 * c + c1 * s, c1 * c - c0 * s, c2.into_owned()])
