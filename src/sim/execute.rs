@@ -20,6 +20,13 @@ use serde::{Deserialize, Serialize};
 /// Default [`ExecutionSettings::check_dt`], s.
 pub const DEFAULT_CHECK_DT: f64 = 0.05;
 
+/// A physics execution's settle ends early once the arm is still: within `STILL_RAD` of the
+/// trajectory's end on every joint (rad) ...
+pub const STILL_RAD: f64 = 1e-4;
+
+/// ... and slower than `STILL_RAD_S` on every joint (rad/s).
+pub const STILL_RAD_S: f64 = 1e-3;
+
 /// Default [`ExecutionSettings::check_stride`].
 pub const DEFAULT_CHECK_STRIDE: usize = 8;
 
@@ -54,7 +61,8 @@ pub struct ExecutionSettings {
     pub acceleration: f64,
     /// Fraction of the URDF velocity limits used (0 < f <= 1).
     pub velocity_scale: f64,
-    /// Time simulated after the trajectory ends, s (lets the arm settle).
+    /// Time simulated after the trajectory ends, s (lets the arm settle): at most, a physics
+    /// execution ends as soon as the arm is still ([`STILL_RAD`], [`STILL_RAD_S`]).
     pub settle_s: f64,
     /// Sampling period of the kinematic mode's executed states (what is logged and
     /// returned), s (default: the physics time step). The check does not use them.
@@ -152,7 +160,8 @@ pub struct State {
 pub struct Execution {
     /// How it was executed.
     pub mode: Mode,
-    /// Every state, from t = 0 (the start) to the end of the settle time.
+    /// Every state, from t = 0 (the start) to the end of the settle time (physics: or the
+    /// first state after the trajectory's end at which the arm is still).
     pub states: Vec<State>,
     /// Largest |q - q_ref| over joints and time, rad (0 in kinematic mode).
     pub max_tracking_error_rad: f64,
@@ -231,10 +240,16 @@ pub fn execute(
             let mut world = PhysicsWorld::new(robot, obstacles, &q0, settings.physics)
                 .map_err(ExecError::World)?;
             let mut worst: f64 = 0.0;
+            let q_end = traj.sample(t_traj).0;
             for i in 1..=n {
                 let t = i as f64 * dt;
                 let (qr, qdr, _) = traj.sample(t);
-                world.set_targets(&qr, &qdr);
+                // rapier's motor drives the joint velocity to `qd_target + (q_target - q) /
+                // dt` (stiffly), so a step commanded to `q_target` ends near `q_target + qd
+                // dt`: the position commanded is the reference one step back, so that the
+                // step ends on the reference at its own end (tracking error 0.0042 -> 0.0019
+                // rad on conveyor-sphere)
+                world.set_targets(&traj.sample(t - dt).0, &qdr);
                 world.step();
                 let (q, qd) = world.joints_state();
                 if !crate::math::all_finite(q.as_slice()) || !crate::math::all_finite(qd.as_slice())
@@ -243,13 +258,17 @@ pub fn execute(
                 }
                 worst = worst.max((q - qr).amax());
                 states.push(State { t, q, qd });
+                if t >= t_traj && (q - q_end).amax() < STILL_RAD && qd.amax() < STILL_RAD_S {
+                    break;
+                }
             }
+            let duration_s = states.last().map_or(0.0, |s| s.t);
             Ok(Execution {
                 mode: Mode::Physics,
                 states,
                 max_tracking_error_rad: worst,
                 trajectory_duration_s: t_traj,
-                duration_s: n as f64 * dt,
+                duration_s,
                 trajectory: traj,
             })
         }

@@ -4,11 +4,13 @@
 //! the exact checker finds every contact). Gravity along world -z.
 //!
 //! Built from the [`RobotModel`] (the URDF): one dynamic body per link with its URDF inertia,
-//! its collision shapes as colliders (density 0: the mass comes from the URDF), revolute
-//! multibody joints whose free axis (rapier's X) is turned onto the URDF joint axis, joint
-//! limits from the URDF. Links hung on fixed joints with neither geometry nor mass (`tool0`)
-//! get no body. Multibody self-contacts are off (overlapping link shapes at the joints make the
-//! solver diverge; self-collision is the exact checker's job).
+//! revolute multibody joints whose free axis (rapier's X) is turned onto the URDF joint axis,
+//! joint limits from the URDF. Links hung on fixed joints with neither geometry nor mass
+//! (`tool0`) get no body. The links carry no colliders: nothing in this world touches them
+//! (the obstacles and floor are sensors, multibody self-contacts are off because overlapping
+//! link shapes at the joints make the solver diverge), and the exact checker judges the link
+//! geometry itself; as colliders their bounding boxes were recomputed every step for nothing
+//! (7 % of a step).
 //!
 //! Motors: force-based PD on every joint, `tau = k (q_ref - q) + c (qd_ref - qd)`.
 //! Time step: [`PhysicsConfig::dt`], default 1/240 s, allowed 1e-4 to 1/60 s.
@@ -17,7 +19,7 @@ use crate::math::{DOF, Iso3, Joints, Vec3, from_pose, to_glam, to_pose};
 use crate::params::{CheckResult, ParamError};
 use crate::robot::model::LinkJoint;
 use crate::robot::{KinematicsData, RobotModel};
-use crate::scene::{Obstacle, link_shape_to_parry};
+use crate::scene::Obstacle;
 use rapier3d_f64::prelude::*;
 
 /// Settings of the physics world.
@@ -43,10 +45,10 @@ impl Default for PhysicsConfig {
     fn default() -> Self {
         PhysicsConfig {
             dt: 1.0 / 240.0,
-            stiffness: 1e5,
-            damping: 600.0,
+            stiffness: 1e6,
+            damping: 2000.0,
             gravity: true,
-            solver_iterations: 4,
+            solver_iterations: 1,
         }
     }
 }
@@ -173,16 +175,6 @@ impl PhysicsWorld {
             }
             let h = world.insert_body(builder);
             body_of[i] = Some(h);
-            for c in &link.collision {
-                let (shape, x_ls) = link_shape_to_parry(&c.kind, &c.x_ls);
-                world.insert_collider(
-                    ColliderBuilder::new(shape)
-                        .density(0.0)
-                        .position(to_pose(&x_ls))
-                        .friction(0.5),
-                    Some(h),
-                );
-            }
             let Some(parent) = link.parent else { continue };
             // The body the parent rides on, and the parent's pose in it.
             let (pb, x_bp) = body_and_offset(robot, &body_of, parent);
