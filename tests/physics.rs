@@ -96,17 +96,41 @@ fn the_sphere_task_is_tracked_closely_and_clear_in_physics() {
     let x = execute(&s.robot, &s.obstacles, &path, &set).unwrap();
     assert_eq!(x.mode, Mode::Physics);
     assert_finite_execution(&x);
+    // the defaults are tuned to stay under 0.005 rad on the shipped scenarios
     assert!(
-        x.max_tracking_error_rad < 0.01,
+        x.max_tracking_error_rad < 0.005,
         "tracking error {} rad",
         x.max_tracking_error_rad
     );
     assert!(x.max_tracking_error_rad > 0.0, "dynamics make some error");
-    // one state per physics step, from rest at the start to the end of the settle time
-    let n = ((x.trajectory_duration_s + set.settle_s) / set.physics.dt).ceil() as usize;
-    assert_eq!(x.states.len(), n + 1);
-    assert_eq!(x.states[0].q, s.start.q);
+    // one state per physics step, from rest at the start to the end of the settle time or,
+    // here, earlier: once the arm has been still for STILL_S after the trajectory's end
+    let dt = set.physics.dt;
+    let n = ((x.trajectory_duration_s + set.settle_s) / dt).ceil() as usize;
+    assert!(x.states.len() < n + 1, "the settle ends early here");
+    for (i, st) in x.states.iter().enumerate() {
+        assert!(
+            (st.t - i as f64 * dt).abs() < 1e-9,
+            "state {i} at t = {}",
+            st.t
+        );
+    }
     let last = x.states.last().unwrap();
+    assert!(last.t >= x.trajectory_duration_s + apf_arm::sim::execute::STILL_S);
+    assert!((x.duration_s - last.t).abs() < 1e-12);
+    let still = x
+        .states
+        .iter()
+        .filter(|st| st.t >= last.t - apf_arm::sim::execute::STILL_S - 1e-9)
+        .count();
+    for w in x.states[x.states.len() - still..].windows(2) {
+        let speed = (w[1].q - w[0].q).amax() / dt;
+        assert!(
+            speed < apf_arm::sim::execute::STILL_RAD_S,
+            "moving at {speed} rad/s"
+        );
+    }
+    assert_eq!(x.states[0].q, s.start.q);
     assert!((last.q - s.goal.q).amax() < 0.01, "settles at the goal");
     let v = check_execution(&checker(&s.robot, &s.obstacles), &x, &set);
     assert_sane_verdict(&v);

@@ -20,12 +20,13 @@ use serde::{Deserialize, Serialize};
 /// Default [`ExecutionSettings::check_dt`], s.
 pub const DEFAULT_CHECK_DT: f64 = 0.05;
 
-/// A physics execution's settle ends early once the arm is still: within `STILL_RAD` of the
-/// trajectory's end on every joint (rad) ...
-pub const STILL_RAD: f64 = 1e-4;
-
-/// ... and slower than `STILL_RAD_S` on every joint (rad/s).
+/// A physics execution's settle ends early once the arm is still: every joint moving slower
+/// than `STILL_RAD_S` over a step (rad/s) ...
 pub const STILL_RAD_S: f64 = 1e-3;
+
+/// ... at every step for `STILL_S` (s; a single slow step can be the turning point of an
+/// oscillation).
+pub const STILL_S: f64 = 0.02;
 
 /// Default [`ExecutionSettings::check_stride`].
 pub const DEFAULT_CHECK_STRIDE: usize = 8;
@@ -62,7 +63,7 @@ pub struct ExecutionSettings {
     /// Fraction of the URDF velocity limits used (0 < f <= 1).
     pub velocity_scale: f64,
     /// Time simulated after the trajectory ends, s (lets the arm settle): at most, a physics
-    /// execution ends as soon as the arm is still ([`STILL_RAD`], [`STILL_RAD_S`]).
+    /// execution ends as soon as the arm is still ([`STILL_RAD_S`] for [`STILL_S`]).
     pub settle_s: f64,
     /// Sampling period of the kinematic mode's executed states (what is logged and
     /// returned), s (default: the physics time step). The check does not use them.
@@ -240,15 +241,16 @@ pub fn execute(
             let mut world = PhysicsWorld::new(robot, obstacles, &q0, settings.physics)
                 .map_err(ExecError::World)?;
             let mut worst: f64 = 0.0;
-            let q_end = traj.sample(t_traj).0;
+            // since when every joint has moved slower than STILL_RAD_S, after the trajectory
+            let mut still_since = f64::INFINITY;
             for i in 1..=n {
                 let t = i as f64 * dt;
                 let (qr, qdr, _) = traj.sample(t);
                 // rapier's motor drives the joint velocity to `qd_target + (q_target - q) /
                 // dt` (stiffly), so a step commanded to `q_target` ends near `q_target + qd
                 // dt`: the position commanded is the reference one step back, so that the
-                // step ends on the reference at its own end (tracking error 0.0042 -> 0.0019
-                // rad on conveyor-sphere)
+                // step ends on the reference at its own end (at dt 1/240 s, stiffness 1e6:
+                // tracking error 0.0072 -> 0.0019 rad at worst over 40 conveyor-sphere runs)
                 world.set_targets(&traj.sample(t - dt).0, &qdr);
                 world.step();
                 let (q, qd) = world.joints_state();
@@ -257,8 +259,15 @@ pub fn execute(
                     return Err(ExecError::NonFinite(t));
                 }
                 worst = worst.max((q - qr).amax());
+                // the motion over the step (rapier's reported velocity keeps the part of a
+                // step's velocity its position correction cancels, e.g. gravity's at rest)
+                let speed = states.last().map_or(0.0, |p: &State| (q - p.q).amax() / dt);
                 states.push(State { t, q, qd });
-                if t >= t_traj && (q - q_end).amax() < STILL_RAD && qd.amax() < STILL_RAD_S {
+                if t < t_traj || speed >= STILL_RAD_S {
+                    still_since = f64::INFINITY;
+                } else if still_since.is_infinite() {
+                    still_since = t;
+                } else if t - still_since >= STILL_S {
                     break;
                 }
             }
