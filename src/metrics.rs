@@ -12,7 +12,7 @@
 //!   waypoints, which no APF checks while it steps.
 
 use crate::math::Joints;
-use crate::planner::field::{FieldScratch, clearance};
+use crate::planner::field::{FieldScratch, clearance_within};
 use crate::planning_model::PlanningModel;
 use crate::robot::kinematics::forward_kinematics;
 use serde::Serialize;
@@ -100,7 +100,11 @@ pub fn path_metrics(model: &PlanningModel, path: &[Joints]) -> PathMetrics {
         }
         prev_tool = Some(p);
         if k == 0 {
-            min_c = min_c.min(note(clearance(model, q, &mut scratch), 0, 0.0));
+            min_c = min_c.min(note(
+                clearance_within(model, q, &mut scratch, min_c, false),
+                0,
+                0.0,
+            ));
             continue;
         }
         let d = q - path[k - 1];
@@ -111,7 +115,11 @@ pub fn path_metrics(model: &PlanningModel, path: &[Joints]) -> PathMetrics {
         for s in 1..=n {
             let f = s as f64 / n as f64;
             let qs = path[k - 1] + d * f;
-            min_c = min_c.min(note(clearance(model, &qs, &mut scratch), k - 1, f));
+            // exact below the minimum so far (the only values that can lower it, and, while
+            // it is >= 0, every negative one the envelope entry looks for); the minimum
+            // itself otherwise, at a fraction of the cost
+            let c = clearance_within(model, &qs, &mut scratch, min_c, false);
+            min_c = min_c.min(note(c, k - 1, f));
         }
     }
     PathMetrics {

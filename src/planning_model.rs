@@ -179,9 +179,9 @@ pub struct PlanningModel {
     /// The robot (kinematics, limits).
     pub robot: Arc<RobotModel>,
     /// The repelled points (spheres) of the arm.
-    pub points: Vec<ArmPoint>,
+    pub points: Arc<[ArmPoint]>,
     /// The points grouped as they act ([`PointGroup`]).
-    pub groups: Vec<PointGroup>,
+    pub groups: Arc<[PointGroup]>,
     /// Every envelope sphere.
     pub spheres: Vec<Sphere>,
     /// `neighbours[j]`: the spheres of sphere `j`'s obstacle adjacent to it (the second
@@ -194,10 +194,10 @@ pub struct PlanningModel {
     pub floor: Option<f64>,
     /// Pairs of arm points (indices into `points`, `a < b`) on links that may touch each
     /// other (the exact checker's self pairs); empty in the paper model.
-    pub self_pairs: Vec<(usize, usize)>,
+    pub self_pairs: Arc<[(usize, usize)]>,
     /// `self_pairs` by the pair of groups they join: `(group a, group b, range into
     /// self_pairs)`, so that a pair of links far apart is skipped at once.
-    pub self_groups: Vec<(usize, usize, Range<usize>)>,
+    pub self_groups: Arc<[(usize, usize, Range<usize>)]>,
     /// The true world (the exact checker of the robot and these obstacles), for planners that
     /// check validity in the true geometry (`checker = "exact"`); `None` when built from
     /// parts.
@@ -339,6 +339,136 @@ fn origin_in(robot: &RobotModel, a: usize, b: usize) -> Vec3 {
     pose_in_ancestor(robot, b, a).map_or(Vec3::zeros(), |x| x.inverse().translation.vector)
 }
 
+/// The arm's half of the spheres model: its spheres, their groups and self pairs. It depends
+/// only on the robot and `[arm]`, not on the obstacles, so [`ArmSpheres::of`] builds it once
+/// per scenario and every trial's model shares it (building it took about 20 % of a
+/// kinematic trial of `conveyor-sphere`).
+#[derive(Debug)]
+pub struct ArmSpheres {
+    /// [`PlanningModel::points`].
+    pub points: Arc<[ArmPoint]>,
+    /// [`PlanningModel::groups`].
+    pub groups: Arc<[PointGroup]>,
+    /// [`PlanningModel::self_pairs`].
+    pub self_pairs: Arc<[(usize, usize)]>,
+    /// [`PlanningModel::self_groups`].
+    pub self_groups: Arc<[(usize, usize, Range<usize>)]>,
+}
+
+/// What [`ArmSpheres`] is built from: the robot's collision model (held weakly: an entry
+/// whose model is gone is stale) and the `[arm]` settings it reads.
+struct ArmKey {
+    collision: std::sync::Weak<RobotCollisionModel>,
+    tolerance: f64,
+    margin: f64,
+    extra_points: Vec<crate::scenario::ArmPointSetting>,
+}
+
+impl ArmKey {
+    fn matches(&self, s: &Scenario) -> bool {
+        self.collision
+            .upgrade()
+            .is_some_and(|c| Arc::ptr_eq(&c, &s.collision))
+            && self.tolerance == s.arm.tolerance
+            && self.margin == s.arm.margin
+            && self.extra_points == s.arm.extra_points
+    }
+}
+
+impl ArmSpheres {
+    /// The arm spheres of scenario `s`: built on the first call for its robot and `[arm]`,
+    /// shared afterwards (a process-wide memo; deterministic, so sharing changes nothing).
+    pub fn of(s: &Scenario) -> Arc<ArmSpheres> {
+        type Memo = std::sync::Mutex<Vec<(ArmKey, Arc<ArmSpheres>)>>;
+        static MEMO: std::sync::OnceLock<Memo> = std::sync::OnceLock::new();
+        let memo = MEMO.get_or_init(Default::default);
+        let known = memo
+            .lock()
+            .ok()
+            .and_then(|m| m.iter().find(|(k, _)| k.matches(s)).map(|(_, a)| a.clone()));
+        if let Some(a) = known {
+            return a;
+        }
+        let built = Arc::new(Self::build(s));
+        if let Ok(mut m) = memo.lock() {
+            m.retain(|(k, _)| k.collision.strong_count() > 0);
+            m.push((
+                ArmKey {
+                    collision: Arc::downgrade(&s.collision),
+                    tolerance: s.arm.tolerance,
+                    margin: s.arm.margin,
+                    extra_points: s.arm.extra_points.clone(),
+                },
+                built.clone(),
+            ));
+        }
+        built
+    }
+
+    fn build(s: &Scenario) -> ArmSpheres {
+        let mut points = covering_points(&s.collision, s.arm.tolerance, s.arm.margin);
+        points.extend(s.arm.extra_points.iter().map(|p| given_point(&s.robot, p)));
+        let groups = point_groups(&points, true);
+        // the points of each shape, then every point pair of each allowed shape pair
+        let pairs: std::collections::BTreeSet<(usize, usize)> = s
+            .collision
+            .self_pairs
+            .iter()
+            .map(|&(a, b)| (a.min(b), a.max(b)))
+            .collect();
+        let mut of_shape: Vec<Vec<usize>> = vec![Vec::new(); s.collision.shapes.len()];
+        for (i, p) in points.iter().enumerate() {
+            if let Some(sh) = p.shape
+                && let Some(list) = of_shape.get_mut(sh)
+            {
+                list.push(i);
+            }
+        }
+        let mut self_pairs = Vec::new();
+        for &(sa, sb) in &pairs {
+            let (Some(pa), Some(pb)) = (of_shape.get(sa), of_shape.get(sb)) else {
+                continue;
+            };
+            for &i in pa {
+                for &j in pb {
+                    if i != j && (sa != sb || i < j) {
+                        self_pairs.push((i.min(j), i.max(j)));
+                    }
+                }
+            }
+        }
+        let group_of: Vec<usize> = {
+            let mut g = vec![0; points.len()];
+            for (k, gr) in groups.iter().enumerate() {
+                for i in gr.points.clone() {
+                    g[i] = k;
+                }
+            }
+            g
+        };
+        self_pairs.sort_by_key(|&(a, b)| (group_of[a], group_of[b], a, b));
+        let mut self_groups = Vec::new();
+        let mut start = 0;
+        for k in 1..=self_pairs.len() {
+            let key = |i: usize| {
+                let (a, b) = self_pairs[i];
+                (group_of[a], group_of[b])
+            };
+            if k == self_pairs.len() || key(k) != key(start) {
+                let (ga, gb) = key(start);
+                self_groups.push((ga, gb, start..k));
+                start = k;
+            }
+        }
+        ArmSpheres {
+            points: points.into(),
+            groups: groups.into(),
+            self_pairs: self_pairs.into(),
+            self_groups: self_groups.into(),
+        }
+    }
+}
+
 /// Spheres covering every collision shape of every moving link (link frames), within
 /// `tolerance` and grown by `margin` (m).
 pub fn covering_points(
@@ -456,61 +586,12 @@ impl PlanningModel {
         if kind == ModelKind::Spheres {
             m.kind = kind;
             m.neighbours = neighbours;
-            m.points = covering_points(&s.collision, s.arm.tolerance, s.arm.margin);
-            m.points
-                .extend(s.arm.extra_points.iter().map(|p| given_point(&s.robot, p)));
-            m.groups = point_groups(&m.points, true);
             m.floor = Some(0.0);
-            // the points of each shape, then every point pair of each allowed shape pair
-            let pairs: std::collections::BTreeSet<(usize, usize)> = s
-                .collision
-                .self_pairs
-                .iter()
-                .map(|&(a, b)| (a.min(b), a.max(b)))
-                .collect();
-            let mut of_shape: Vec<Vec<usize>> = vec![Vec::new(); s.collision.shapes.len()];
-            for (i, p) in m.points.iter().enumerate() {
-                if let Some(sh) = p.shape
-                    && let Some(list) = of_shape.get_mut(sh)
-                {
-                    list.push(i);
-                }
-            }
-            for &(sa, sb) in &pairs {
-                let (Some(pa), Some(pb)) = (of_shape.get(sa), of_shape.get(sb)) else {
-                    continue;
-                };
-                for &i in pa {
-                    for &j in pb {
-                        if i != j && (sa != sb || i < j) {
-                            m.self_pairs.push((i.min(j), i.max(j)));
-                        }
-                    }
-                }
-            }
-            let group_of: Vec<usize> = {
-                let mut g = vec![0; m.points.len()];
-                for (k, gr) in m.groups.iter().enumerate() {
-                    for i in gr.points.clone() {
-                        g[i] = k;
-                    }
-                }
-                g
-            };
-            m.self_pairs
-                .sort_by_key(|&(a, b)| (group_of[a], group_of[b], a, b));
-            let mut start = 0;
-            for k in 1..=m.self_pairs.len() {
-                let key = |i: usize| {
-                    let (a, b) = m.self_pairs[i];
-                    (group_of[a], group_of[b])
-                };
-                if k == m.self_pairs.len() || key(k) != key(start) {
-                    let (ga, gb) = key(start);
-                    m.self_groups.push((ga, gb, start..k));
-                    start = k;
-                }
-            }
+            let arm = ArmSpheres::of(s);
+            m.points = arm.points.clone();
+            m.groups = arm.groups.clone();
+            m.self_pairs = arm.self_pairs.clone();
+            m.self_groups = arm.self_groups.clone();
         }
         m
     }
@@ -549,15 +630,15 @@ impl PlanningModel {
         let upper = robot.upper_limits();
         PlanningModel {
             kind: ModelKind::Paper,
-            groups: point_groups(&points, false),
+            groups: point_groups(&points, false).into(),
             robot,
-            points,
+            points: points.into(),
             spheres,
             neighbours,
             obstacles,
             floor: None,
-            self_pairs: Vec::new(),
-            self_groups: Vec::new(),
+            self_pairs: Arc::new([]),
+            self_groups: Arc::new([]),
             exact: None,
             lower,
             upper,

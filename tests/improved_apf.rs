@@ -239,9 +239,11 @@ fn the_step_evaluation_matches_the_full_one_within_d0_and_plans_the_same() {
         // the same model searched point by point (no arm trees): the trees' queries must
         // find the pairs a scan finds
         let mut scan = model.clone();
-        for g in &mut scan.groups {
+        let mut groups = scan.groups.to_vec();
+        for g in &mut groups {
             g.tree = None;
         }
+        scan.groups = groups.into();
         let mut scan_scratch = FieldScratch::new(&scan);
         let draw = |rng: &mut ChaCha8Rng| {
             Joints::from_fn(|i, _| rng.random_range(model.lower[i]..model.upper[i]))

@@ -608,7 +608,7 @@ pub fn virtual_force(
 ) -> Joints {
     let mut total = Joints::zeros();
     let inv_d0 = 1.0 / d0_v;
-    for g in &model.groups {
+    for g in model.groups.iter() {
         let x = &scratch.kin.x_wl[g.link];
         let bc = (x * nalgebra::Point3::from(g.bound_center)).coords;
         // a group whose every point is farther than d0_v from every virtual obstacle: skipped
@@ -809,7 +809,7 @@ pub fn clearance_within(
         }
     }
     if with_self {
-        for (ga, gb, range) in &model.self_groups {
+        for (ga, gb, range) in model.self_groups.iter() {
             let (a, b) = (&model.groups[*ga], &model.groups[*gb]);
             let ca = (scratch.kin.x_wl[a.link] * nalgebra::Point3::from(a.bound_center)).coords;
             let cb = (scratch.kin.x_wl[b.link] * nalgebra::Point3::from(b.bound_center)).coords;
@@ -838,7 +838,7 @@ pub fn clearance_within(
 /// of the last [`clearance`] call (m; negative when they overlap; infinity without pairs).
 pub fn self_clearance(model: &PlanningModel, scratch: &FieldScratch) -> f64 {
     let mut best = f64::INFINITY;
-    for &(a, b) in &model.self_pairs {
+    for &(a, b) in model.self_pairs.iter() {
         let d = (scratch.points_w[a] - scratch.points_w[b]).norm()
             - model.points[a].radius
             - model.points[b].radius;

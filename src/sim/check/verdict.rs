@@ -97,6 +97,12 @@ impl ContactLog {
 
     /// The contact intervals, in time order.
     pub(super) fn intervals(mut self) -> Vec<ContactReport> {
+        // only a pair seen in contact has intervals (its clear observations separate them)
+        if self.latest.is_empty() {
+            return Vec::new();
+        }
+        let latest = &self.latest;
+        self.events.retain(|e| latest.contains_key(&e.0));
         // by pair, then time (a clear and a contact observed at one time: the contact first)
         self.events.sort_by(|a, b| {
             let ka = (pair_order(a.0), a.1, a.2.is_none());
