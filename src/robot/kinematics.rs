@@ -37,11 +37,29 @@ impl KinematicsData {
 
 /// Forward kinematics of every link frame at `q` into `data`.
 pub fn forward_kinematics(model: &RobotModel, data: &mut KinematicsData, q: &Joints) {
+    forward_kinematics_upto(model, data, q, model.links.len().saturating_sub(1));
+}
+
+/// Forward kinematics of the link frames `0..=last` at `q` into `data` (the links come
+/// parents first, so these are every ancestor of `last` and its own frame, with the axes and
+/// origins of their joints); the other links' entries are left as they were. What a query
+/// about one link or one pair of links needs.
+pub fn forward_kinematics_upto(
+    model: &RobotModel,
+    data: &mut KinematicsData,
+    q: &Joints,
+    last: usize,
+) {
     data.x_wl[0] = Iso3::identity();
-    // every joint's sine and cosine first: independent of each other, they overlap, where
-    // inside the chain of link poses each would wait for the last pose
-    let sc: [(f64, f64); DOF] = std::array::from_fn(|j| q[j].sin_cos());
-    for (i, link) in model.links.iter().enumerate().skip(1) {
+    let Some(links) = model.links.get(..=last) else {
+        return forward_kinematics_upto(model, data, q, model.links.len().saturating_sub(1));
+    };
+    // the sines and cosines of the joints moving `last` first: independent of each other,
+    // they overlap, where inside the chain of link poses each would wait for the last pose
+    let n = links.last().map_or(0, |l| l.num_ancestor_joints);
+    let sc: [(f64, f64); DOF] =
+        std::array::from_fn(|j| if j < n { q[j].sin_cos() } else { (0.0, 1.0) });
+    for (i, link) in links.iter().enumerate().skip(1) {
         let parent = link.parent.unwrap_or(0);
         let x_wp = &data.x_wl[parent];
         let r_wp = x_wp.rotation.matrix();
@@ -62,7 +80,8 @@ pub fn forward_kinematics(model: &RobotModel, data: &mut KinematicsData, q: &Joi
                 data.joint_origin[j] = t_wj;
                 if joint.axis_is_z {
                     // R * RotZ(q) without building RotZ.
-                    let (s, c) = sc[j];
+                    // (a joint on another branch than `last`'s: computed here)
+                    let (s, c) = if j < n { sc[j] } else { q[j].sin_cos() };
                     let (c0, c1, c2) = (r_wj.column(0), r_wj.column(1), r_wj.column(2));
                     data.joint_axis[j] = c2.into_owned();
                     Mat3::from_columns(&[c0 * c + c1 * s, c1 * c - c0 * s, c2.into_owned()])

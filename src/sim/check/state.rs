@@ -7,7 +7,7 @@ use super::checker::{ExactChecker, Other, Pair};
 use super::collision_model::lowest_z;
 use crate::math::{DOF, Iso3, Joints, Vec3, to_glam};
 use crate::robot::KinematicsData;
-use crate::robot::kinematics::forward_kinematics;
+use crate::robot::kinematics::{forward_kinematics, forward_kinematics_upto};
 use crate::robot::model::ShapeKind;
 use crate::sim::exact_distance::{
     AxisCylinder, Solid, cylinder_box_distance, cylinder_pair_distance, inside_closed_mesh,
@@ -112,7 +112,12 @@ impl ExactChecker {
         out: &mut StateGeom,
         p: &Pair,
     ) {
-        forward_kinematics(&self.robot.robot, kin, q);
+        let shapes = &self.robot.shapes;
+        let last = match p.other {
+            Other::Shape(b) => shapes[p.a].link.max(shapes[b].link),
+            _ => shapes[p.a].link,
+        };
+        forward_kinematics_upto(&self.robot.robot, kin, q, last);
         self.shape_geom(kin, out, p.a);
         if let Other::Shape(b) = p.other {
             self.shape_geom(kin, out, b);
