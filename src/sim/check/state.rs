@@ -100,11 +100,13 @@ impl ExactChecker {
     pub(super) fn geom(&self, q: &Joints, kin: &mut KinematicsData, out: &mut StateGeom) {
         forward_kinematics(&self.robot.robot, kin, q);
         for i in 0..self.robot.shapes.len() {
-            self.shape_geom(kin, out, i);
+            self.shape_geom(kin, out, i, true);
         }
     }
 
-    /// World poses at `q` of the shapes of one pair only (what the pair's queries read).
+    /// World poses at `q` of the shapes of one pair only (what the pair's queries read: not
+    /// the axis distances `rho`, which only the samples' geometry feeds to the motion bounds,
+    /// nor the lowest point but for the floor).
     pub(super) fn pair_geom(
         &self,
         q: &Joints,
@@ -118,19 +120,20 @@ impl ExactChecker {
             _ => shapes[p.a].link,
         };
         forward_kinematics_upto(&self.robot.robot, kin, q, last);
-        self.shape_geom(kin, out, p.a);
+        self.shape_geom(kin, out, p.a, p.other == Other::Floor);
         if let Other::Shape(b) = p.other {
-            self.shape_geom(kin, out, b);
+            self.shape_geom(kin, out, b, false);
         }
     }
 
-    fn shape_geom(&self, kin: &KinematicsData, out: &mut StateGeom, i: usize) {
+    /// Shape `i`'s world geometry from `kin` into `out`; with `full`, also its lowest point
+    /// and its distances from the joint axes (else those entries are left as they were).
+    fn shape_geom(&self, kin: &KinematicsData, out: &mut StateGeom, i: usize, full: bool) {
         let s = &self.robot.shapes[i];
         let x_wl = &kin.x_wl[s.link];
         out.x[i] = x_wl * s.x_ls;
         let c = (x_wl * nalgebra::Point3::from(s.bound_center)).coords;
         out.c[i] = c;
-        out.low[i] = lowest_z(&s.kind.0, &(x_wl * s.kind.1));
         let (ends, _) = &s.capsule;
         out.seg[i] = [
             (x_wl * nalgebra::Point3::from(ends[0])).coords,
@@ -141,9 +144,12 @@ impl ExactChecker {
             (x_wl * nalgebra::Point3::from(ends[0])).coords,
             (x_wl * nalgebra::Point3::from(ends[1])).coords,
         ];
-        for j in 0..s.joints {
-            out.rho[i][j] =
-                kin.joint_axis[j].cross(&(c - kin.joint_origin[j])).norm() + s.bound_radius;
+        if full {
+            out.low[i] = lowest_z(&s.kind.0, &(x_wl * s.kind.1));
+            for j in 0..s.joints {
+                out.rho[i][j] =
+                    kin.joint_axis[j].cross(&(c - kin.joint_origin[j])).norm() + s.bound_radius;
+            }
         }
     }
 
