@@ -3,7 +3,9 @@
 use apf_arm::math::{DOF, Jacobian3, Joints, Vec3, wrap_angle};
 use apf_arm::robot::dh::{ROCR6_MDH, mdh_forward};
 use apf_arm::robot::ik::{IkFailure, IkSolver, down_rotation};
-use apf_arm::robot::kinematics::{forward_kinematics, point_jacobian, tool_jacobian};
+use apf_arm::robot::kinematics::{
+    forward_kinematics, forward_kinematics_upto, point_jacobian, tool_jacobian,
+};
 use apf_arm::robot::{KinematicsData, RobotModel};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -312,4 +314,38 @@ fn an_arm_without_the_closed_form_gets_the_numerical_ik() {
         found += r.solutions.len();
     }
     assert!(found >= 30);
+}
+
+/// Forward kinematics up to a link gives that link's frame and every earlier one exactly as
+/// the whole chain does (the exact check's pair queries rely on it), and leaves the later
+/// frames alone.
+#[test]
+fn forward_kinematics_up_to_a_link_equals_the_whole_chain_there() {
+    let m = RobotModel::rocr6().unwrap();
+    let (mut full, mut part) = (KinematicsData::new(&m), KinematicsData::new(&m));
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    for _ in 0..2_000 {
+        let q = random_q(&mut rng, &m);
+        forward_kinematics(&m, &mut full, &q);
+        for last in 0..m.links.len() {
+            let mut stale = KinematicsData::new(&m);
+            let marker = stale.x_wl[m.links.len() - 1];
+            forward_kinematics_upto(&m, &mut part, &q, last);
+            forward_kinematics_upto(&m, &mut stale, &q, last);
+            for i in 0..=last {
+                assert_eq!(part.x_wl[i], full.x_wl[i], "link {i} up to {last} at {q:?}");
+            }
+            for j in 0..m.links[last].num_ancestor_joints {
+                assert_eq!(part.joint_axis[j], full.joint_axis[j]);
+                assert_eq!(part.joint_origin[j], full.joint_origin[j]);
+            }
+            if last + 1 < m.links.len() {
+                assert_eq!(
+                    stale.x_wl[m.links.len() - 1],
+                    marker,
+                    "a later frame was written"
+                );
+            }
+        }
+    }
 }

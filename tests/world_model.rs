@@ -751,3 +751,42 @@ fn a_mesh_gripper_under_a_package_uri_checks_like_its_box() {
         "{e}"
     );
 }
+
+/// The arm spheres are built once per robot and `[arm]` and shared by every model of the
+/// scenario; another tolerance or margin gets its own, and a shared set is what a fresh build
+/// gives.
+#[test]
+fn the_arm_spheres_are_shared_per_robot_and_arm_settings() {
+    use apf_arm::planning_model::ArmSpheres;
+    let s = scenario("conveyor-sphere");
+    let a = ArmSpheres::of(&s);
+    assert!(std::sync::Arc::ptr_eq(&a, &ArmSpheres::of(&s)));
+    let m = PlanningModel::of_kind(&s, &s.obstacles, ModelKind::Spheres);
+    assert!(std::sync::Arc::ptr_eq(&m.points, &a.points));
+    let mut coarse = s.clone();
+    coarse.arm.tolerance = 0.03;
+    let b = ArmSpheres::of(&coarse);
+    assert!(!std::sync::Arc::ptr_eq(&a, &b));
+    assert!(
+        b.points.len() < a.points.len(),
+        "{} vs {}",
+        b.points.len(),
+        a.points.len()
+    );
+    let mut grown = s.clone();
+    grown.arm.margin = 0.005;
+    let g = ArmSpheres::of(&grown);
+    assert!(!std::sync::Arc::ptr_eq(&a, &g));
+    for (p, q) in a.points.iter().zip(g.points.iter()) {
+        assert!((q.radius - p.radius - 0.005).abs() < 1e-12);
+    }
+    // another robot collision model (a reloaded scenario) builds its own, equal set
+    let fresh = ArmSpheres::of(&scenario("conveyor-sphere"));
+    assert!(!std::sync::Arc::ptr_eq(&a, &fresh));
+    assert_eq!(fresh.points.len(), a.points.len());
+    for (p, q) in a.points.iter().zip(fresh.points.iter()) {
+        assert_eq!((p.link, p.p_l, p.radius), (q.link, q.p_l, q.radius));
+    }
+    assert_eq!(fresh.self_pairs, a.self_pairs);
+    assert_eq!(fresh.self_groups, a.self_groups);
+}
