@@ -782,9 +782,12 @@ impl ExactChecker {
         kin: &mut KinematicsData,
         gm: &mut StateGeom,
     ) {
-        let mut deferred = std::mem::take(&mut v.cert.deferred);
-        deferred.sort_by(|a, b| a.0.total_cmp(&b.0));
-        for (lb, piece) in deferred {
+        let deferred = std::mem::take(&mut v.cert.deferred);
+        // in order of the bound (stable: ties in the order deferred), sorting indices rather
+        // than the pieces themselves (a few hundred bytes each)
+        let mut order: Vec<u32> = (0..deferred.len() as u32).collect();
+        order.sort_by(|&a, &b| deferred[a as usize].0.total_cmp(&deferred[b as usize].0));
+        for &(lb, piece) in order.iter().map(|&i| &deferred[i as usize]) {
             let tol = self.opts.tolerance;
             let l = if lb >= v.min_clearance_m - tol {
                 lb
