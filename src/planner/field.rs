@@ -763,8 +763,16 @@ pub fn clearance_within(
                         best = d;
                     }
                 }
-                (None, Some(_), Some(_)) => {
-                    if let Some((_, _, d)) = arm_to_covering(model, k, o, &x, best, scratch) {
+                (None, Some(gt), Some(ot)) => {
+                    let found = match ot.single() {
+                        // one sphere (a ball): the group's point nearest to it, by its tree
+                        // (the same distances, `|c - c_j| - r_j - r_i`, as the pair search)
+                        Some((_, cj, rj)) => gt
+                            .min_distance(&x, &|p: &Vec3| (p - cj).norm() - rj, best)
+                            .map(|(_, d)| d),
+                        None => arm_to_covering(model, k, o, &x, best, scratch).map(|p| p.2),
+                    };
+                    if let Some(d) = found {
                         best = d;
                     }
                 }
