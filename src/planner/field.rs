@@ -267,9 +267,10 @@ fn place(model: &PlanningModel, g: &crate::planning_model::PointGroup, scratch: 
 }
 
 /// The closest pair `(i, j, d)` of arm group `g`'s tree (placed by `x`) and obstacle `o`'s
-/// covering tree, if closer than `above`: through the covered primitive's distance where the
-/// model has it, else by the dual descent. The same pair either way. The search starts from
-/// the pair the last one for `(g, o)` found, and leaves its own there.
+/// covering tree, if closer than `above`: against a single sphere (a ball) by the group
+/// tree's descent on the distance to it, else through the covered primitive's distance where
+/// the model has it, else by the dual descent. The same pair either way. The search starts
+/// from the pair the last one for `(g, o)` found, and leaves its own there.
 #[inline]
 fn arm_to_covering(
     model: &PlanningModel,
@@ -282,6 +283,13 @@ fn arm_to_covering(
     let ob = &model.obstacles[o];
     let gt = model.groups[g].tree.as_ref()?;
     let ot = ob.tree.as_ref()?;
+    if let Some((j, cj, rj)) = ot.single() {
+        // one sphere (a ball): the group's point nearest to it, by its tree (the distances
+        // `|c - c_j| - r_j - r_i` of the pair search)
+        return gt
+            .min_distance(x, &|p: &Vec3| (p - cj).norm() - rj, above)
+            .map(|(i, d)| (i, j, d));
+    }
     let hint = hint_slot(&mut scratch.pair_hints, g * model.obstacles.len() + o);
     let pair = match &ob.covered {
         Some(cov) => gt.closest_pair_to_covering(x, ot, cov, above, *hint),
@@ -441,16 +449,9 @@ fn evaluate_with(
             // trees when both have one; else point by point, skipping a point that cannot beat
             // the best so far (its bound to the obstacle's enclosing sphere)
             let mut act: Option<(usize, Term)> = None;
-            if let (Some(gt), Some(ot)) = (&g.tree, &model.obstacles[o].tree) {
+            if let (Some(_), Some(_)) = (&g.tree, &model.obstacles[o].tree) {
                 let above = above_for(nearest);
-                let pair = match ot.single() {
-                    // one sphere (a ball): the group's point nearest to it, by its tree
-                    Some((j, cj, rj)) => gt
-                        .min_distance(&x, &|p: &Vec3| (p - cj).norm() - rj, above)
-                        .map(|(i, d)| (i, j, d)),
-                    None => arm_to_covering(model, gi, o, &x, above, scratch),
-                };
-                if let Some((i, j, d)) = pair {
+                if let Some((i, j, d)) = arm_to_covering(model, gi, o, &x, above, scratch) {
                     scratch.points_w[i] = (x * nalgebra::Point3::from(model.points[i].p_l)).coords;
                     let dist_c = (scratch.points_w[i] - model.spheres[j].center).norm();
                     act = Some((i, (j, d, dist_c)));
@@ -763,16 +764,8 @@ pub fn clearance_within(
                         best = d;
                     }
                 }
-                (None, Some(gt), Some(ot)) => {
-                    let found = match ot.single() {
-                        // one sphere (a ball): the group's point nearest to it, by its tree
-                        // (the same distances, `|c - c_j| - r_j - r_i`, as the pair search)
-                        Some((_, cj, rj)) => gt
-                            .min_distance(&x, &|p: &Vec3| (p - cj).norm() - rj, best)
-                            .map(|(_, d)| d),
-                        None => arm_to_covering(model, k, o, &x, best, scratch).map(|p| p.2),
-                    };
-                    if let Some(d) = found {
+                (None, Some(_), Some(_)) => {
+                    if let Some((_, _, d)) = arm_to_covering(model, k, o, &x, best, scratch) {
                         best = d;
                     }
                 }
