@@ -27,7 +27,8 @@ use rapier3d_f64::prelude::*;
 #[serde(default, deny_unknown_fields)]
 pub struct PhysicsConfig {
     /// Time step, s (default 1/200: the longest whose tracking error stays under 0.005 rad
-    /// on the shipped scenarios with a margin, 0.0038 at worst; allowed [`DT_RANGE`]).
+    /// on the shipped scenarios with a margin, 0.0039 at worst measured; allowed
+    /// [`DT_RANGE`]).
     pub dt: f64,
     /// Motor stiffness, N m / rad.
     pub stiffness: f64,
