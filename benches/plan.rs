@@ -1,8 +1,8 @@
 //! The improved APF on the paper's sphere and beam scenarios (whole plans), in the paper's
 //! planning model and in the spheres model side by side (issue: spheres within 3x of paper),
-//! and one field evaluation of each.
+//! and one field evaluation of each (as the diagnostics and as a step evaluate it).
 
-use apf_arm::planner::field::{FieldParams, FieldScratch, evaluate};
+use apf_arm::planner::field::{FieldParams, FieldScratch, evaluate, evaluate_for_step};
 use apf_arm::planner::improved_apf::ImprovedApf;
 use apf_arm::planner::{Planner, Problem};
 use apf_arm::planning_model::{ModelKind, PlanningModel};
@@ -63,6 +63,19 @@ fn bench(c: &mut Criterion) {
                         &s.goal.q,
                         &mut scratch,
                         true,
+                        0.1,
+                    )
+                })
+            });
+            // the same as a descent's step evaluates it (the paper model's pointwise path)
+            c.bench_function(&format!("field_step_evaluation_{label}"), |b| {
+                b.iter(|| {
+                    evaluate_for_step(
+                        &model,
+                        &params,
+                        black_box(&s.start.q),
+                        &s.goal.q,
+                        &mut scratch,
                         0.1,
                     )
                 })

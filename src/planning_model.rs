@@ -645,6 +645,21 @@ impl PlanningModel {
         }
     }
 
+    /// `true` when every point group is one point (no tree), no obstacle has a tree or is
+    /// repelled from its true shape, and there is no floor: the paper model's structure, which
+    /// the field evaluates point by point.
+    pub fn is_pointwise(&self) -> bool {
+        self.floor.is_none()
+            && self
+                .obstacles
+                .iter()
+                .all(|o| o.tree.is_none() && o.exact.is_none())
+            && self
+                .groups
+                .iter()
+                .all(|g| g.tree.is_none() && g.points.len() == 1)
+    }
+
     /// `true` when `q` lies within the joint limits.
     pub fn within_limits(&self, q: &Joints) -> bool {
         (0..crate::math::DOF).all(|i| q[i] >= self.lower[i] && q[i] <= self.upper[i])

@@ -308,3 +308,74 @@ fn the_step_evaluation_matches_the_full_one_within_d0_and_plans_the_same() {
     );
     assert!(virtual_nonzero > 100, "{virtual_nonzero} virtual forces");
 }
+
+/// The paper model's point-by-point evaluation (the step's and the potential's fast path)
+/// gives what the general evaluation gives, bit for bit: potentials, forces, active terms and
+/// the nearest pair within d0, in the paper model of every shipped scenario (one sphere, a
+/// series, several obstacles), at random configurations and goals, with and without a goal
+/// fade and a clamp that bites.
+#[test]
+fn the_paper_models_pointwise_field_equals_the_general_one_bit_for_bit() {
+    use apf_arm::planner::field::{
+        FieldParams, FieldScratch, evaluate, evaluate_for_step, potential,
+    };
+    use apf_arm::planning_model::ModelKind;
+    let mut rng = ChaCha8Rng::seed_from_u64(18);
+    let mut active = 0;
+    for name in [
+        "sphere.toml",
+        "beam.toml",
+        "conveyor-beam.toml",
+        "conveyor-post.toml",
+        "conveyor-mesh.toml",
+        "conveyor-sphere.toml",
+        "fixture.toml",
+    ] {
+        let s = scenario(name);
+        let model = PlanningModel::of_kind(&s, &s.obstacles, ModelKind::Paper);
+        assert!(model.is_pointwise(), "{name}");
+        let mut scratch = FieldScratch::new(&model);
+        for (fade, f_max) in [(None, 0.1), (Some(0.5), 1e-4)] {
+            let fp = FieldParams {
+                goal_fade: fade,
+                d0: 0.2,
+                ..FieldParams::default()
+            };
+            for _ in 0..300 {
+                let draw = |rng: &mut ChaCha8Rng| {
+                    Joints::from_fn(|i, _| rng.random_range(model.lower[i]..model.upper[i]))
+                };
+                let (q, goal) = (draw(&mut rng), draw(&mut rng));
+                let full = evaluate(&model, &fp, &q, &goal, &mut scratch, true, f_max);
+                let step = evaluate_for_step(&model, &fp, &q, &goal, &mut scratch, f_max);
+                assert_eq!(
+                    (
+                        full.u_att,
+                        full.u_rep,
+                        full.f_att,
+                        full.f_rep,
+                        full.active_terms
+                    ),
+                    (
+                        step.u_att,
+                        step.u_rep,
+                        step.f_att,
+                        step.f_rep,
+                        step.active_terms
+                    ),
+                    "{name} at {q:?}"
+                );
+                let within = full.nearest.filter(|n| n.distance <= fp.d0);
+                assert_eq!(within, step.nearest, "{name} at {q:?}");
+                assert_eq!(
+                    potential(&model, &fp, &q, &goal, &mut scratch).to_bits(),
+                    full.u().to_bits(),
+                    "{name} at {q:?}"
+                );
+                active += step.active_terms;
+            }
+        }
+    }
+    // the comparison saw repulsion at work, not only free space
+    assert!(active > 500, "{active} active terms");
+}

@@ -362,6 +362,9 @@ fn evaluate_with(
     f_rep_max: f64,
     report: bool,
 ) -> FieldEval {
+    if !report && model.is_pointwise() {
+        return evaluate_pointwise(model, params, q, goal, scratch, forces, f_rep_max);
+    }
     let nearest_anywhere = report;
     let diff = q - goal;
     let u_att = 0.5 * params.mu * diff.norm_squared();
@@ -573,17 +576,116 @@ fn evaluate_with(
             f_rep += group_f;
         }
     }
-    let goal_fade = params.goal_fade_in(model.kind);
+    fade_near_goal(params, model.kind, &diff, &mut f_rep, &mut u_rep);
+    FieldEval {
+        u_att,
+        u_rep,
+        f_att,
+        f_rep,
+        nearest,
+        active_terms,
+    }
+}
+
+/// The goal fade ([`FieldParams::goal_fade`]) applied to the repulsion, `diff = q - q_goal`.
+#[inline]
+fn fade_near_goal(
+    params: &FieldParams,
+    kind: crate::planning_model::ModelKind,
+    diff: &Joints,
+    f_rep: &mut Joints,
+    u_rep: &mut f64,
+) {
+    let goal_fade = params.goal_fade_in(kind);
     if goal_fade > 0.0 {
         let rho = diff.norm();
         if rho < goal_fade {
             let g2 = goal_fade * goal_fade;
             let s = rho * rho / g2;
             // F = -grad(s U_rep) = s F_rep - U_rep grad s, grad s = 2 (q - q_goal) / g^2.
-            f_rep = f_rep * s - diff * (2.0 * u_rep / g2);
-            u_rep *= s;
+            *f_rep = *f_rep * s - diff * (2.0 * *u_rep / g2);
+            *u_rep *= s;
         }
     }
+}
+
+/// [`evaluate_with`] without the report, for a model of single points and linearly scanned
+/// series ([`PlanningModel::is_pointwise`]: the paper model): the same terms in the same
+/// order, so the same result bit for bit, without the general path's group bounds, trees and
+/// floor. Each point's position is computed once and tested against each obstacle's
+/// enclosing sphere; the Jacobian once per point that a term acts on.
+#[allow(clippy::too_many_arguments)]
+fn evaluate_pointwise(
+    model: &PlanningModel,
+    params: &FieldParams,
+    q: &Joints,
+    goal: &Joints,
+    scratch: &mut FieldScratch,
+    forces: bool,
+    f_rep_max: f64,
+) -> FieldEval {
+    let diff = q - goal;
+    let u_att = 0.5 * params.mu * diff.norm_squared();
+    let f_att = -params.mu * diff;
+    forward_kinematics(&model.robot, &mut scratch.kin, q);
+    let mut u_rep = 0.0;
+    let mut f_rep = Joints::zeros();
+    let mut nearest: Option<Nearest> = None;
+    let mut active_terms = 0;
+    let d0 = params.d0;
+    let inv_d0 = 1.0 / d0;
+    for g in model.groups.iter() {
+        let i = g.points.start;
+        let pt = &model.points[i];
+        let p = (scratch.kin.x_wl[g.link] * nalgebra::Point3::from(pt.p_l)).coords;
+        scratch.points_w[i] = p;
+        let r2 = pt.radius;
+        let mut group_f = Joints::zeros();
+        let mut have_jac = false;
+        for (o, ob) in model.obstacles.iter().enumerate() {
+            // out of reach: beyond d0 of the sphere enclosing the obstacle's envelope
+            if ob.spheres.is_empty() || obstacle_bound(model, o, &p, r2) > d0 {
+                continue;
+            }
+            let best = nearest_sphere(model, o, &p, r2);
+            if best.1.is_nan() || best.1 > d0 {
+                continue;
+            }
+            let adj = nearest_neighbour(model, best.0, &p, r2);
+            if nearest.is_none_or(|n| best.1 < n.distance) {
+                nearest = Some(Nearest {
+                    distance: best.1,
+                    point: i,
+                    sphere: Some(best.0),
+                    obstacle: o,
+                });
+            }
+            for (j, d, dist_c) in std::iter::once(best).chain(adj) {
+                if d > d0 {
+                    continue;
+                }
+                active_terms += 1;
+                let (t, mag) = repulsive_term(params.k, d, params.d_min, inv_d0);
+                u_rep += 0.5 * params.k * t * t;
+                if forces {
+                    let dir = away_from(&p, &model.spheres[j].center, dist_c);
+                    if !have_jac {
+                        point_jacobian(&model.robot, &scratch.kin, g.link, &p, &mut scratch.jac);
+                        have_jac = true;
+                    }
+                    group_f += scratch.jac.transpose() * (mag * dir);
+                }
+            }
+        }
+        if have_jac {
+            let n = group_f.norm();
+            if n > f_rep_max && n > 0.0 {
+                group_f *= f_rep_max / n;
+            }
+            f_rep += group_f;
+        }
+    }
+    fade_near_goal(params, model.kind, &diff, &mut f_rep, &mut u_rep);
     FieldEval {
         u_att,
         u_rep,

@@ -423,7 +423,7 @@ impl Planner for ImprovedApf {
                     active: e.active_terms > 0,
                     nearest: e.nearest.map(|n| n.distance),
                     evaluations: 1,
-                    eval: Some(e),
+                    eval: problem.diagnostics.then_some(e),
                 }
             },
         )
