@@ -580,7 +580,14 @@ impl PlanningModel {
             });
         }
         let mut m = PlanningModel::new(s.robot.clone(), &s.arm, spheres, obstacles);
-        m.exact = ExactChecker::new(s.collision.clone(), list, CheckOptions::default())
+        // the true world as the judge checks it: with the scenario's touching tolerance
+        let opts = CheckOptions {
+            tolerance: crate::sim::execute::ExecutionSettings::contact_tolerance_of(
+                s.execution.as_ref(),
+            ),
+            ..Default::default()
+        };
+        m.exact = ExactChecker::new(s.collision.clone(), list, opts)
             .ok()
             .map(Arc::new);
         if kind == ModelKind::Spheres {

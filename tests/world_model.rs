@@ -790,3 +790,30 @@ fn the_arm_spheres_are_shared_per_robot_and_arm_settings() {
     assert_eq!(fresh.self_pairs, a.self_pairs);
     assert_eq!(fresh.self_groups, a.self_groups);
 }
+
+/// The planners' true world (`checker = "exact"`) touches where the judge does: it takes the
+/// scenario's `[execution] contact_tolerance`, as the judge's checker does (a planner told
+/// "free" by a 10 um rule would otherwise pass a judge's 1 mm one at 0.5 mm).
+#[test]
+fn the_planners_true_world_has_the_judges_contact_tolerance() {
+    let base = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/conveyor-beam.toml"),
+    )
+    .unwrap();
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/conveyor-beam.toml");
+    assert!(!base.contains("[execution]"));
+    for (extra, want) in [
+        ("", 1e-5),
+        ("\n[execution]\ncontact_tolerance = 4e-4\n", 4e-4),
+    ] {
+        let s = Scenario::from_str(&format!("{base}{extra}"), &file).unwrap();
+        s.check_tables().unwrap();
+        let judge = apf_arm::run::Judge::new(&s, None).unwrap();
+        let judged = judge.checker(&s.obstacles).unwrap().tolerance();
+        for kind in [ModelKind::Paper, ModelKind::Spheres] {
+            let m = PlanningModel::of_kind(&s, &s.obstacles, kind);
+            let planned = m.exact.as_ref().unwrap().tolerance();
+            assert_eq!((planned, judged), (want, want), "{kind:?} {extra:?}");
+        }
+    }
+}

@@ -136,6 +136,18 @@ impl ExecutionSettings {
         parse_table(file, "execution", table)
     }
 
+    /// The touching tolerance a scenario's `[execution]` table sets (m): its
+    /// `contact_tolerance`, or the default where it sets none (or one [`Self::from_table`]
+    /// refuses). What the judge's checker uses, and so the planners' own true world
+    /// ([`crate::planning_model::PlanningModel::exact`]), read without parsing the table.
+    pub fn contact_tolerance_of(table: Option<&toml::Table>) -> f64 {
+        table
+            .and_then(|t| t.get("contact_tolerance"))
+            .and_then(toml::Value::as_float)
+            .filter(|t| *t > 0.0 && *t <= 1e-3)
+            .unwrap_or(Self::default().contact_tolerance)
+    }
+
     /// The time step of the chosen mode, s.
     pub fn dt(&self) -> f64 {
         match self.mode {
