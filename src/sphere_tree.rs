@@ -705,6 +705,20 @@ impl SphereTree {
         f: &F,
         above: f64,
     ) -> Option<(usize, f64)> {
+        self.min_of(|c| f(&(x * nalgebra::Point3::from(*c)).coords), above)
+    }
+
+    /// [`Self::min_distance`] for the height above the plane `z = z0`, `f(p) = p.z - z0`:
+    /// the same sphere and value, bit for bit, computing only the height of each centre
+    /// ([`height_of`]).
+    pub fn min_height(&self, x: &crate::math::Iso3, z0: f64, above: f64) -> Option<(usize, f64)> {
+        self.min_of(|c| height_of(x, c) - z0, above)
+    }
+
+    /// The descent of [`Self::min_distance`], `f_of(c)` the value of `f` at the world place
+    /// of a centre `c` given in the tree's frame.
+    #[inline]
+    fn min_of(&self, f_of: impl Fn(&Vec3) -> f64, above: f64) -> Option<(usize, f64)> {
         if self.nodes.is_empty() {
             return None;
         }
@@ -713,7 +727,7 @@ impl SphereTree {
         let mut stack = [(0usize, 0.0f64); STACK];
         let value = |k: usize| {
             let n = &self.nodes[k];
-            f(&(x * nalgebra::Point3::from(n.center)).coords) - n.radius
+            f_of(&n.center) - n.radius
         };
         stack[0] = (0, value(0));
         let mut top = 1;
@@ -748,6 +762,15 @@ impl SphereTree {
     }
 }
 
+/// The height of `x * p`, `(x * p).z`, computed as nalgebra computes the whole point
+/// (`(r20 p0 + r21 p1) + r22 p2`, then the translation), so the same bits, without its other
+/// two coordinates.
+#[inline]
+pub fn height_of(x: &crate::math::Iso3, p: &Vec3) -> f64 {
+    let r = x.rotation.matrix();
+    ((r[(2, 0)] * p.x + r[(2, 1)] * p.y) + r[(2, 2)] * p.z) + x.translation.vector.z
+}
+
 /// How far the spheres reach out of the shape of signed distance `sd` at most,
 /// `max (sd(c) + r)` (m; 0 for none), the `excess` of
 /// [`SphereTree::closest_pair_to_covering`].
@@ -778,6 +801,41 @@ mod tests {
             ),
             Vec3::new(rng.random_range(-3.0..3.0), 0.4, -1.2),
         )
+    }
+
+    /// The height descent is the distance descent with `p.z - z0`, bit for bit, and
+    /// `height_of` the height nalgebra's full transform gives.
+    #[test]
+    fn the_height_descent_is_the_distance_descent_to_a_plane() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(18);
+        for n in [1usize, 2, 9, 120] {
+            let spheres: Vec<Sphere> = (0..n)
+                .map(|_| Sphere {
+                    center: Vec3::new(
+                        rng.random_range(-0.3..0.3),
+                        rng.random_range(-0.3..0.3),
+                        rng.random_range(0.0..0.6),
+                    ),
+                    radius: rng.random_range(0.005..0.06),
+                })
+                .collect();
+            let tree = SphereTree::new(&spheres, 0..n);
+            for _ in 0..200 {
+                let x = random_pose(&mut rng, [-0.8, -0.8, -0.5], [0.8, 0.8, 1.0]);
+                let z0 = rng.random_range(-0.2..0.2);
+                let above = [f64::INFINITY, 0.05, rng.random_range(-0.5..0.5)][n % 3];
+                let by_distance = tree.min_distance(&x, &|p: &Vec3| p.z - z0, above);
+                let by_height = tree.min_height(&x, z0, above);
+                assert_eq!(
+                    by_distance.map(|(i, d)| (i, d.to_bits())),
+                    by_height.map(|(i, d)| (i, d.to_bits()))
+                );
+                for s in &spheres {
+                    let full = (x * nalgebra::Point3::from(s.center)).coords.z;
+                    assert_eq!(height_of(&x, &s.center).to_bits(), full.to_bits());
+                }
+            }
+        }
     }
 
     #[test]

@@ -531,7 +531,7 @@ fn evaluate_with(
             // the group's lowest point (through its tree, when it has one)
             let lowest = match &g.tree {
                 Some(t) => t
-                    .min_distance(&x, &|p: &Vec3| p.z - z0, params.floor_d0.next_up())
+                    .min_height(&x, z0, params.floor_d0.next_up())
                     .map(|(i, _)| i),
                 None => {
                     if !placed {
@@ -819,7 +819,7 @@ pub fn clearance(model: &PlanningModel, q: &Joints, scratch: &mut FieldScratch) 
         if let Some(z0) = model.floor {
             match &g.tree {
                 Some(t) => {
-                    if let Some((_, d)) = t.min_distance(&x, &|p: &Vec3| p.z - z0, best) {
+                    if let Some((_, d)) = t.min_height(&x, z0, best) {
                         best = d;
                     }
                 }
@@ -895,7 +895,7 @@ pub fn clearance_within(
         {
             match &g.tree {
                 Some(t) => {
-                    if let Some((_, d)) = t.min_distance(&x, &|p: &Vec3| p.z - z0, best) {
+                    if let Some((_, d)) = t.min_height(&x, z0, best) {
                         best = d;
                     }
                 }
