@@ -84,6 +84,15 @@ pub struct ExecutionSettings {
     pub contact_tolerance: f64,
     /// The physics world (`[execution.physics]`).
     pub physics: PhysicsConfig,
+    /// Kinematic mode: record every state at the [`Self::dt`] period (default); `false`
+    /// records the first and the last only, for a caller that reads no other (a study that
+    /// writes no MCAP log: the check follows the trajectory itself). Not a scenario key.
+    #[serde(skip, default = "yes")]
+    pub kinematic_states: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Default for ExecutionSettings {
@@ -98,6 +107,7 @@ impl Default for ExecutionSettings {
             check_stride: DEFAULT_CHECK_STRIDE,
             contact_tolerance: 1e-5,
             physics: PhysicsConfig::default(),
+            kinematic_states: true,
         }
     }
 }
@@ -174,7 +184,8 @@ pub struct Execution {
     /// How it was executed.
     pub mode: Mode,
     /// Every state, from t = 0 (the start) to the end of the settle time (physics: or the
-    /// first state after the trajectory's end at which the arm is still).
+    /// first state after the trajectory's end at which the arm is still); in kinematic mode
+    /// without [`ExecutionSettings::kinematic_states`], the first and the last.
     pub states: Vec<State>,
     /// Largest |q - q_ref| over joints and time, rad (0 in kinematic mode).
     pub max_tracking_error_rad: f64,
@@ -226,7 +237,8 @@ pub fn execute(
     let t_traj = traj.duration();
     let t_end = t_traj + settings.settle_s;
     let n = (t_end / dt).ceil() as usize;
-    let mut states = Vec::with_capacity(n + 1);
+    let all = settings.mode == Mode::Physics || settings.kinematic_states;
+    let mut states = Vec::with_capacity(if all { n + 1 } else { 2 });
     let (q0, _, _) = traj.sample(0.0);
     states.push(State {
         t: 0.0,
@@ -235,7 +247,9 @@ pub fn execute(
     });
     match settings.mode {
         Mode::Kinematic => {
-            for i in 1..=n {
+            // (without the states in between: the last only)
+            let from = if all { 1 } else { n.max(1) };
+            for i in from..=n {
                 let t = (i as f64 * dt).min(t_end);
                 let (q, qd, _) = traj.sample(t);
                 states.push(State { t, q, qd });
@@ -325,6 +339,61 @@ mod tests {
         let t: toml::Table = toml::from_str(text).unwrap();
         let e = t.get("execution").and_then(|v| v.as_table());
         ExecutionSettings::from_table(std::path::Path::new("s.toml"), e)
+    }
+
+    /// Without the kinematic states in between, an execution keeps its first and last states,
+    /// its trajectory and its durations, and the exact check's verdict on it is the same;
+    /// the switch is no scenario key.
+    #[test]
+    fn a_kinematic_execution_without_its_states_keeps_the_rest() {
+        let robot = crate::robot::RobotModel::rocr6().unwrap();
+        let a = Joints::from([0.0, -0.6, -1.4, 0.5, -1.57, 0.9]);
+        let b = Joints::from([-1.1, -0.7, -1.2, 0.4, -1.57, 0.3]);
+        let path = [a, (a + b) * 0.5 + Joints::repeat(0.05), b];
+        let full = ExecutionSettings {
+            mode: Mode::Kinematic,
+            ..Default::default()
+        };
+        let bare = ExecutionSettings {
+            kinematic_states: false,
+            ..full
+        };
+        let (x, y) = (
+            execute(&robot, &[], &path, &full).unwrap(),
+            execute(&robot, &[], &path, &bare).unwrap(),
+        );
+        assert!(x.states.len() > 100);
+        assert_eq!(y.states, vec![x.states[0], *x.states.last().unwrap()]);
+        assert_eq!(
+            (&y.trajectory, y.duration_s, y.trajectory_duration_s),
+            (&x.trajectory, x.duration_s, x.trajectory_duration_s)
+        );
+        let ck = crate::sim::check::ExactChecker::new(
+            std::sync::Arc::new(crate::sim::check::RobotCollisionModel::new(
+                std::sync::Arc::new(robot),
+            )),
+            &[],
+            Default::default(),
+        )
+        .unwrap();
+        assert_eq!(
+            check_execution(&ck, &x, &full),
+            check_execution(&ck, &y, &bare)
+        );
+        // physics records every state whatever the switch
+        let p = execute(
+            &crate::robot::RobotModel::rocr6().unwrap(),
+            &[],
+            &path,
+            &ExecutionSettings {
+                kinematic_states: false,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert!(p.states.len() > 100);
+        let err = parse("[execution]\nkinematic_states = false\n").unwrap_err();
+        assert!(err.to_string().contains("kinematic_states"), "{err}");
     }
 
     /// The `[execution]` block documented (commented out) in conveyor-sphere.toml parses and

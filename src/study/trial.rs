@@ -464,8 +464,22 @@ impl StudyContext {
             }
         }
         let start = trial.start.unwrap_or(self.scenario.start.q);
+        // a kinematic execution's states in between are read by an MCAP log only
+        let unlogged;
+        let judge = if mcap == McapMode::None {
+            unlogged = Judge {
+                settings: crate::sim::execute::ExecutionSettings {
+                    kinematic_states: false,
+                    ..self.judge.settings
+                },
+                collision: self.judge.collision.clone(),
+            };
+            &unlogged
+        } else {
+            &self.judge
+        };
         let world = JudgedWorld {
-            judge: &self.judge,
+            judge,
             checker: &checker,
             obstacles: &trial.obstacles,
         };
