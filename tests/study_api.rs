@@ -149,3 +149,40 @@ fn a_cancelled_study_runs_no_trial_and_keeps_its_journal() {
     assert_eq!(records.len(), 10);
     std::fs::remove_dir_all(&out).ok();
 }
+
+/// A kinematic trial run with no log to write records only the first and last states of
+/// its executions; the same trial kept for a log holds them all, and its records are the
+/// same apart from the plan time.
+#[test]
+fn a_kinematic_run_kept_for_a_log_holds_every_state() {
+    let settings = StudySettings::new(
+        scenario("conveyor-sphere"),
+        1,
+        5,
+        vec!["improved-apf".into(), "rrt-connect".into()],
+        true,
+        None,
+        McapMode::All,
+    )
+    .unwrap();
+    let ctx = apf_arm::study::runner::context(&settings).unwrap();
+    let logged = ctx.run_trial_keeping(0, McapMode::All);
+    let unlogged = ctx.run_trial_keeping(0, McapMode::None);
+    assert!(unlogged.runs.iter().all(Option::is_none));
+    let mut executed = 0;
+    for (run, (a, b)) in logged
+        .runs
+        .iter()
+        .zip(logged.records.iter().zip(&unlogged.records))
+    {
+        let (mut a, mut b) = (a.clone(), b.clone());
+        (a.plan_time_s, b.plan_time_s) = (None, None);
+        assert_eq!(a, b);
+        let x = run.as_ref().unwrap().executed().unwrap();
+        let states = &x.execution.states;
+        assert!(states.len() > 100, "{} states", states.len());
+        assert!(states.windows(2).all(|w| w[1].t - w[0].t < 0.01));
+        executed += 1;
+    }
+    assert_eq!(executed, 2);
+}
