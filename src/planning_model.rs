@@ -653,8 +653,8 @@ impl PlanningModel {
     }
 
     /// `true` when every point group is one point (no tree), no obstacle has a tree or is
-    /// repelled from its true shape, and there is no floor: the paper model's structure, which
-    /// the field evaluates point by point.
+    /// repelled from its true shape, and there is no floor: the paper model's structure (but
+    /// for obstacles with `envelope = "exact"`), which the field evaluates point by point.
     pub fn is_pointwise(&self) -> bool {
         self.floor.is_none()
             && self

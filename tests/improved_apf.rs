@@ -311,9 +311,9 @@ fn the_step_evaluation_matches_the_full_one_within_d0_and_plans_the_same() {
 
 /// The paper model's point-by-point evaluation (the step's and the potential's fast path)
 /// gives what the general evaluation gives, bit for bit: potentials, forces, active terms and
-/// the nearest pair within d0, in the paper model of every shipped scenario (one sphere, a
-/// series, several obstacles), at random configurations and goals, with and without a goal
-/// fade and a clamp that bites.
+/// the nearest pair within d0, in the paper model of the sphere, beam, conveyor and fixture
+/// scenarios (one sphere, a series, several obstacles), at random configurations and goals,
+/// with and without a goal fade and a clamp that bites.
 #[test]
 fn the_paper_models_pointwise_field_equals_the_general_one_bit_for_bit() {
     use apf_arm::planner::field::{

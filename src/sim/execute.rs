@@ -66,7 +66,8 @@ pub struct ExecutionSettings {
     /// execution ends as soon as the arm is still ([`STILL_RAD_S`] for [`STILL_S`]).
     pub settle_s: f64,
     /// Sampling period of the kinematic mode's executed states (what is logged and
-    /// returned), s (default: the physics time step). The check does not use them.
+    /// returned, every one of them with [`Self::kinematic_states`]), s (default: the physics
+    /// time step). The check does not use them.
     pub kinematic_dt: Option<f64>,
     /// Kinematic mode: period of the exact check's samples along the trajectory, s (default
     /// [`DEFAULT_CHECK_DT`]). Between samples the certified continuous check bisects the
