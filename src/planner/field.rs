@@ -494,36 +494,20 @@ fn evaluate_with(
                 (i, best, adj)
             });
             let Some((i, best, adj)) = act else { continue };
-            if nearest.is_none_or(|n| best.1 < n.distance) {
-                nearest = Some(Nearest {
-                    distance: best.1,
-                    point: i,
-                    sphere: Some(best.0),
-                    obstacle: o,
-                });
-            }
             let p = scratch.points_w[i];
-            let mut have_jac = false;
-            for (j, d, dist_c) in std::iter::once(best).chain(adj) {
-                if d > params.d0 {
-                    continue;
-                }
-                active_terms += 1;
-                let (t, mag) = repulsive_term(params.k, d, params.d_min, inv_d0);
-                u_rep += 0.5 * params.k * t * t;
-                if forces {
-                    let dir = away_from(&p, &model.spheres[j].center, dist_c);
-                    if report {
-                        scratch.point_force[i] += mag * dir;
-                    }
-                    if !have_jac {
-                        point_jacobian(&model.robot, &scratch.kin, g.link, &p, &mut scratch.jac);
-                        have_jac = true;
-                    }
-                    group_f += scratch.jac.transpose() * (mag * dir);
-                    acted = true;
-                }
-            }
+            let mut sums = (u_rep, active_terms, nearest);
+            acted |= sphere_terms(
+                model,
+                params,
+                inv_d0,
+                (i, o, g.link, &p),
+                (best, adj),
+                forces.then_some(&mut group_f),
+                (&scratch.kin, &mut scratch.jac, &mut false),
+                report.then(|| &mut scratch.point_force[i]),
+                &mut sums,
+            );
+            (u_rep, active_terms, nearest) = sums;
         }
         if let Some(z0) = model.floor
             && c.z - g.bound_radius - z0 <= params.floor_d0
@@ -585,6 +569,59 @@ fn evaluate_with(
         nearest,
         active_terms,
     }
+}
+
+/// The repulsion of arm point `i` (world position `p`, on `link`) by obstacle `o`'s
+/// envelope sphere `best` nearest to it and that sphere's nearest neighbour `adj`: the
+/// nearest pair of `sums` (`u_rep`, active terms, nearest) updated from `best`, and each term
+/// within `d0` counted and added to the potential; with `group_f`, its force through the
+/// Jacobian (computed once per point: the flag `have_jac` of `kinematics`) added to it, and
+/// to `point_force` (the diagnostics' Cartesian force on the point) when given. The one form
+/// of these terms, for the general and the point-by-point evaluations. Whether a force acted.
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+#[inline]
+fn sphere_terms(
+    model: &PlanningModel,
+    params: &FieldParams,
+    inv_d0: f64,
+    (i, o, link, p): (usize, usize, usize, &Vec3),
+    (best, adj): (Term, Option<Term>),
+    mut group_f: Option<&mut Joints>,
+    (kin, jac, have_jac): (&KinematicsData, &mut Jacobian3, &mut bool),
+    mut point_force: Option<&mut Vec3>,
+    sums: &mut (f64, usize, Option<Nearest>),
+) -> bool {
+    let (u_rep, active_terms, nearest) = sums;
+    if nearest.is_none_or(|n| best.1 < n.distance) {
+        *nearest = Some(Nearest {
+            distance: best.1,
+            point: i,
+            sphere: Some(best.0),
+            obstacle: o,
+        });
+    }
+    let mut acted = false;
+    for (j, d, dist_c) in std::iter::once(best).chain(adj) {
+        if d > params.d0 {
+            continue;
+        }
+        *active_terms += 1;
+        let (t, mag) = repulsive_term(params.k, d, params.d_min, inv_d0);
+        *u_rep += 0.5 * params.k * t * t;
+        if let Some(f) = group_f.as_deref_mut() {
+            let dir = away_from(p, &model.spheres[j].center, dist_c);
+            if let Some(pf) = point_force.as_deref_mut() {
+                *pf += mag * dir;
+            }
+            if !*have_jac {
+                point_jacobian(&model.robot, kin, link, p, jac);
+                *have_jac = true;
+            }
+            *f += jac.transpose() * (mag * dir);
+            acted = true;
+        }
+    }
+    acted
 }
 
 /// The goal fade ([`FieldParams::goal_fade`]) applied to the repulsion, `diff = q - q_goal`.
@@ -652,30 +689,19 @@ fn evaluate_pointwise(
                 continue;
             }
             let adj = nearest_neighbour(model, best.0, &p, r2);
-            if nearest.is_none_or(|n| best.1 < n.distance) {
-                nearest = Some(Nearest {
-                    distance: best.1,
-                    point: i,
-                    sphere: Some(best.0),
-                    obstacle: o,
-                });
-            }
-            for (j, d, dist_c) in std::iter::once(best).chain(adj) {
-                if d > d0 {
-                    continue;
-                }
-                active_terms += 1;
-                let (t, mag) = repulsive_term(params.k, d, params.d_min, inv_d0);
-                u_rep += 0.5 * params.k * t * t;
-                if forces {
-                    let dir = away_from(&p, &model.spheres[j].center, dist_c);
-                    if !have_jac {
-                        point_jacobian(&model.robot, &scratch.kin, g.link, &p, &mut scratch.jac);
-                        have_jac = true;
-                    }
-                    group_f += scratch.jac.transpose() * (mag * dir);
-                }
-            }
+            let mut sums = (u_rep, active_terms, nearest);
+            sphere_terms(
+                model,
+                params,
+                inv_d0,
+                (i, o, g.link, &p),
+                (best, adj),
+                forces.then_some(&mut group_f),
+                (&scratch.kin, &mut scratch.jac, &mut have_jac),
+                None,
+                &mut sums,
+            );
+            (u_rep, active_terms, nearest) = sums;
         }
         if have_jac {
             let n = group_f.norm();
