@@ -803,22 +803,27 @@ mod tests {
         )
     }
 
+    /// `n` spheres of radius 5 to 60 mm with centres in a box 0.6 m wide and high.
+    fn random_spheres(rng: &mut rand_chacha::ChaCha8Rng, n: usize) -> Vec<Sphere> {
+        (0..n)
+            .map(|_| Sphere {
+                center: Vec3::new(
+                    rng.random_range(-0.3..0.3),
+                    rng.random_range(-0.3..0.3),
+                    rng.random_range(0.0..0.6),
+                ),
+                radius: rng.random_range(0.005..0.06),
+            })
+            .collect()
+    }
+
     /// The height descent is the distance descent with `p.z - z0`, bit for bit, and
     /// `height_of` the height nalgebra's full transform gives.
     #[test]
     fn the_height_descent_is_the_distance_descent_to_a_plane() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(18);
         for n in [1usize, 2, 9, 120] {
-            let spheres: Vec<Sphere> = (0..n)
-                .map(|_| Sphere {
-                    center: Vec3::new(
-                        rng.random_range(-0.3..0.3),
-                        rng.random_range(-0.3..0.3),
-                        rng.random_range(0.0..0.6),
-                    ),
-                    radius: rng.random_range(0.005..0.06),
-                })
-                .collect();
+            let spheres = random_spheres(&mut rng, n);
             let tree = SphereTree::new(&spheres, 0..n);
             for _ in 0..200 {
                 let x = random_pose(&mut rng, [-0.8, -0.8, -0.5], [0.8, 0.8, 1.0]);
@@ -842,16 +847,7 @@ mod tests {
     fn the_tree_finds_what_a_scan_finds() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
         for n in [1usize, 2, 3, 7, 66, 500] {
-            let spheres: Vec<Sphere> = (0..n)
-                .map(|_| Sphere {
-                    center: Vec3::new(
-                        rng.random_range(-0.3..0.3),
-                        rng.random_range(-0.3..0.3),
-                        rng.random_range(0.0..0.6),
-                    ),
-                    radius: rng.random_range(0.005..0.06),
-                })
-                .collect();
+            let spheres = random_spheres(&mut rng, n);
             let tree = SphereTree::new(&spheres, 0..n);
             // closest pairs against a second, moved set
             let others: Vec<Sphere> = (0..n.min(40))
