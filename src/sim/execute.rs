@@ -24,6 +24,9 @@ pub const DEFAULT_CHECK_DT: f64 = 0.05;
 /// than `STILL_RAD_S` over a step (rad/s) ...
 pub const STILL_RAD_S: f64 = 1e-3;
 
+/// The largest `[execution] contact_tolerance` accepted, m (1 mm).
+pub const MAX_CONTACT_TOLERANCE: f64 = 1e-3;
+
 /// ... at every step for `STILL_S` (s; a single slow step can be the turning point of an
 /// oscillation).
 pub const STILL_S: f64 = 0.02;
@@ -81,7 +84,7 @@ pub struct ExecutionSettings {
     /// The exact check's touching tolerance, m (default 1e-5, 10 um): a distance at or
     /// below it at a piece of the motion too short to split further counts as a contact,
     /// and two contacts of one pair are one interval unless a checked time between them
-    /// found the pair clear by more than it. At most 1e-3.
+    /// found the pair clear by more than it. At most [`MAX_CONTACT_TOLERANCE`].
     pub contact_tolerance: f64,
     /// The physics world (`[execution.physics]`).
     pub physics: PhysicsConfig,
@@ -128,10 +131,13 @@ impl CheckParams for ExecutionSettings {
         }
         positive("check_dt", self.check_dt)?;
         positive("contact_tolerance", self.contact_tolerance)?;
-        if self.contact_tolerance > 1e-3 {
+        if self.contact_tolerance > MAX_CONTACT_TOLERANCE {
             return Err(ParamError::new(
                 "contact_tolerance",
-                format!("must be at most 1e-3 m, got {}", self.contact_tolerance),
+                format!(
+                    "must be at most {MAX_CONTACT_TOLERANCE:e} m, got {}",
+                    self.contact_tolerance
+                ),
             ));
         }
         if self.check_stride == 0 {
@@ -155,7 +161,7 @@ impl ExecutionSettings {
         table
             .and_then(|t| t.get("contact_tolerance"))
             .and_then(toml::Value::as_float)
-            .filter(|t| *t > 0.0 && *t <= 1e-3)
+            .filter(|t| *t > 0.0 && *t <= MAX_CONTACT_TOLERANCE)
             .unwrap_or(Self::default().contact_tolerance)
     }
 
