@@ -10,6 +10,16 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::Path;
 
+/// Shipped scenarios with one sphere, a series, several obstacles, a mesh and a fixture.
+const SCENARIOS: [&str; 6] = [
+    "sphere.toml",
+    "beam.toml",
+    "conveyor-beam.toml",
+    "conveyor-post.toml",
+    "conveyor-mesh.toml",
+    "fixture.toml",
+];
+
 fn scenario(name: &str) -> Scenario {
     Scenario::load(
         &Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -223,14 +233,7 @@ fn the_step_evaluation_matches_the_full_one_within_d0_and_plans_the_same() {
     let mut within = 0;
     let mut beyond = 0;
     let mut virtual_nonzero = 0;
-    for name in [
-        "sphere.toml",
-        "beam.toml",
-        "conveyor-beam.toml",
-        "conveyor-post.toml",
-        "conveyor-mesh.toml",
-        "fixture.toml",
-    ] {
+    for name in SCENARIOS {
         let s = scenario(name);
         let model = PlanningModel::from_scenario(&s);
         let params = scenario_params(&s);
@@ -322,15 +325,7 @@ fn the_paper_models_pointwise_field_equals_the_general_one_bit_for_bit() {
     use apf_arm::planning_model::ModelKind;
     let mut rng = ChaCha8Rng::seed_from_u64(18);
     let mut active = 0;
-    for name in [
-        "sphere.toml",
-        "beam.toml",
-        "conveyor-beam.toml",
-        "conveyor-post.toml",
-        "conveyor-mesh.toml",
-        "conveyor-sphere.toml",
-        "fixture.toml",
-    ] {
+    for name in SCENARIOS.into_iter().chain(["conveyor-sphere.toml"]) {
         let s = scenario(name);
         let model = PlanningModel::of_kind(&s, &s.obstacles, ModelKind::Paper);
         assert!(model.is_pointwise(), "{name}");

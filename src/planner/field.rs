@@ -366,10 +366,7 @@ fn evaluate_with(
         return evaluate_pointwise(model, params, q, goal, scratch, forces, f_rep_max);
     }
     let nearest_anywhere = report;
-    let diff = q - goal;
-    let u_att = 0.5 * params.mu * diff.norm_squared();
-    let f_att = -params.mu * diff;
-    forward_kinematics(&model.robot, &mut scratch.kin, q);
+    let (diff, u_att, f_att) = attraction_and_kinematics(model, params, q, goal, scratch);
     let mut u_rep = 0.0;
     let mut f_rep = Joints::zeros();
     let mut nearest: Option<Nearest> = None;
@@ -560,15 +557,14 @@ fn evaluate_with(
             f_rep += group_f;
         }
     }
-    fade_near_goal(params, model.kind, &diff, &mut f_rep, &mut u_rep);
-    FieldEval {
-        u_att,
-        u_rep,
-        f_att,
+    concluded(
+        params,
+        model,
+        &diff,
+        (u_att, f_att),
         f_rep,
-        nearest,
-        active_terms,
-    }
+        (u_rep, active_terms, nearest),
+    )
 }
 
 /// The repulsion of arm point `i` (world position `p`, on `link`) by obstacle `o`'s
@@ -624,6 +620,44 @@ fn sphere_terms(
     acted
 }
 
+/// The start of an evaluation at `q`: `q - q_goal`, the attraction (Eq. 4, 7, 8: `U_att`,
+/// `F_att`), and the kinematics of `q` in `scratch`.
+#[inline]
+fn attraction_and_kinematics(
+    model: &PlanningModel,
+    params: &FieldParams,
+    q: &Joints,
+    goal: &Joints,
+    scratch: &mut FieldScratch,
+) -> (Joints, f64, Joints) {
+    let diff = q - goal;
+    let u_att = 0.5 * params.mu * diff.norm_squared();
+    let f_att = -params.mu * diff;
+    forward_kinematics(&model.robot, &mut scratch.kin, q);
+    (diff, u_att, f_att)
+}
+
+/// The end of an evaluation: the goal fade applied to the repulsion, and the result.
+#[inline]
+fn concluded(
+    params: &FieldParams,
+    model: &PlanningModel,
+    diff: &Joints,
+    (u_att, f_att): (f64, Joints),
+    mut f_rep: Joints,
+    (mut u_rep, active_terms, nearest): (f64, usize, Option<Nearest>),
+) -> FieldEval {
+    fade_near_goal(params, model.kind, diff, &mut f_rep, &mut u_rep);
+    FieldEval {
+        u_att,
+        u_rep,
+        f_att,
+        f_rep,
+        nearest,
+        active_terms,
+    }
+}
+
 /// The goal fade ([`FieldParams::goal_fade`]) applied to the repulsion, `diff = q - q_goal`.
 #[inline]
 fn fade_near_goal(
@@ -661,10 +695,7 @@ fn evaluate_pointwise(
     forces: bool,
     f_rep_max: f64,
 ) -> FieldEval {
-    let diff = q - goal;
-    let u_att = 0.5 * params.mu * diff.norm_squared();
-    let f_att = -params.mu * diff;
-    forward_kinematics(&model.robot, &mut scratch.kin, q);
+    let (diff, u_att, f_att) = attraction_and_kinematics(model, params, q, goal, scratch);
     let mut u_rep = 0.0;
     let mut f_rep = Joints::zeros();
     let mut nearest: Option<Nearest> = None;
@@ -711,15 +742,14 @@ fn evaluate_pointwise(
             f_rep += group_f;
         }
     }
-    fade_near_goal(params, model.kind, &diff, &mut f_rep, &mut u_rep);
-    FieldEval {
-        u_att,
-        u_rep,
-        f_att,
+    concluded(
+        params,
+        model,
+        &diff,
+        (u_att, f_att),
         f_rep,
-        nearest,
-        active_terms,
-    }
+        (u_rep, active_terms, nearest),
+    )
 }
 
 /// The virtual obstacle's force (Eq. 16-17) at the configuration of the last [`evaluate`]
