@@ -66,6 +66,10 @@ enum Kid {
     None,
 }
 
+/// The absolute slack (m) of a squared-distance test that stands in for a distance test
+/// (see [`SphereTree::scan`]): far above the rounding of either.
+pub(crate) const REACH_SLACK: f64 = 1e-12;
+
 /// A subtree of at most this many spheres is scanned (four at a time) instead of descended:
 /// the loose bounding spheres of a small group prune less than the scan costs.
 const SCAN: usize = 8;
@@ -223,7 +227,7 @@ impl SphereTree {
     ) {
         if self.wide.is_empty() {
             let root = &self.nodes[0];
-            if let Some((j, d)) = self.scan::<RADII>(root.first, root.count, p, r2)
+            if let Some((j, d)) = self.scan::<RADII>(root.first, root.count, p, r2, *limit)
                 && d < *limit
             {
                 *best = Some((j, d));
@@ -322,7 +326,7 @@ impl SphereTree {
             }
             match n.kids[lane] {
                 Kid::Bucket { first, count } => {
-                    if let Some((j, d)) = self.scan::<RADII>(first, count, p, r2)
+                    if let Some((j, d)) = self.scan::<RADII>(first, count, p, r2, *limit)
                         && d < *limit
                     {
                         *best = Some((j, d));
@@ -336,9 +340,10 @@ impl SphereTree {
     }
 
     /// The sphere minimizing `|p - c_j| - r_j - r2` (`|p - c_j|` without `RADII`) among
-    /// `leaves[first..first + count]`, with that distance (the lowest index on ties; `None`
-    /// when no distance is below infinity). Four at a time, each distance computed as the
-    /// scalar code does (the same operations in the same order, so the same bits).
+    /// `leaves[first..first + count]`, with that distance (the lowest index on ties), when
+    /// that distance is below `limit`; otherwise `None` or some sphere at `limit` or beyond
+    /// (the caller compares). Four at a time, each distance computed as the scalar code does
+    /// (the same operations in the same order, so the same bits).
     #[inline]
     fn scan<const RADII: bool>(
         &self,
@@ -346,9 +351,17 @@ impl SphereTree {
         count: usize,
         p: &Vec3,
         r2: f64,
+        limit: f64,
     ) -> Option<(usize, f64)> {
         use wide::f64x4;
         let l = &self.leaves;
+        // a sphere can beat `limit` only if `|p - c| < reach = limit + r + r2` (`limit`
+        // without the radii), tested as `|p - c|^2 < reach^2` with slack for rounding (1 pm
+        // and a relative 1e-9, far above it); four spheres none of which can are skipped
+        // before their square roots. The others' distances are computed as without the test,
+        // so the same answer, bit for bit.
+        let lim = f64x4::splat(limit + REACH_SLACK);
+        let slack = f64x4::splat(1.0 + 1e-9);
         let (px, py, pz, r2) = (
             f64x4::splat(p.x),
             f64x4::splat(p.y),
@@ -366,14 +379,20 @@ impl SphereTree {
                 f64x4::new(four)
             };
             let (dx, dy, dz) = (px - load(&l.x), py - load(&l.y), pz - load(&l.z));
-            let centre = (dx * dx + dy * dy + dz * dz).sqrt();
+            let s2 = dx * dx + dy * dy + dz * dz;
+            let reach = if RADII { lim + load(&l.r) + r2 } else { lim };
+            let valid = (lanes + f64x4::splat(at as f64)).simd_lt(end);
+            if !(s2.simd_lt(reach * reach * slack) & reach.simd_gt(f64x4::ZERO) & valid).any() {
+                at += 4;
+                continue;
+            }
+            let centre = s2.sqrt();
             let d = if RADII {
                 centre - load(&l.r) - r2
             } else {
                 centre
             };
             let i = load(&l.index);
-            let valid = (lanes + f64x4::splat(at as f64)).simd_lt(end);
             let better = (d.simd_lt(bd) | (d.simd_eq(bd) & i.simd_lt(bi))) & valid;
             bd = better.select(d, bd);
             bi = better.select(i, bi);
@@ -916,6 +935,20 @@ mod tests {
                 assert_eq!(
                     tree.nearest(&p, r2, scan.1 + 1e-9).map(|b| b.0),
                     Some(scan.0)
+                );
+                // the tightest threshold above it: the skipping of spheres that cannot beat
+                // a threshold (before their square roots) keeps the best, bit for bit
+                let bits = |v: Option<(usize, f64)>| v.map(|(j, d)| (j, d.to_bits()));
+                let tight = Some((scan.0, scan.1.to_bits()));
+                assert_eq!(bits(tree.nearest(&p, r2, scan.1.next_up())), tight);
+                let hint = Some(rng.random_range(0..n));
+                assert_eq!(
+                    bits(tree.nearest_from(&p, r2, scan.1.next_up(), hint)),
+                    tight
+                );
+                assert_eq!(
+                    bits(tree.nearest_centre(&id, &p, centre.1.next_up())),
+                    Some((centre.0, centre.1.to_bits()))
                 );
             }
         }

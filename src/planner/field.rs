@@ -223,6 +223,15 @@ pub(crate) fn nearest_sphere(model: &PlanningModel, o: usize, p: &Vec3, r2: f64)
     best
 }
 
+/// Whether a centre `sqrt(s2)` away may lie nearer than `reach`: `s2 < reach^2` with slack
+/// for the rounding of either side (1 pm and a relative 1e-9), so `false` only when it
+/// surely does not (and for a NaN).
+#[inline]
+pub(crate) fn within_reach(s2: f64, reach: f64) -> bool {
+    let reach = reach + crate::sphere_tree::REACH_SLACK;
+    reach > 0.0 && s2 < reach * reach * (1.0 + 1e-9)
+}
+
 /// The nearest to `p` of sphere `j`'s neighbours ([`PlanningModel::neighbours`]: in a series
 /// the spheres before and after it, in a covering the spheres that overlap it): the second
 /// repulsive term.
@@ -236,7 +245,16 @@ pub(crate) fn nearest_neighbour(
     let mut adj: Option<Term> = None;
     for &k in &model.neighbours[j] {
         let s = &model.spheres[k];
-        let dist_c = (p - s.center).norm();
+        let s2 = (p - s.center).norm_squared();
+        // a sphere that cannot beat the nearest yet (its centre beyond `d + r + r2`, with
+        // slack for rounding) is passed over before its square root; the others' distances
+        // are computed as `norm` computes them, so the same answer bit for bit
+        if let Some(a) = adj
+            && !within_reach(s2, a.1 + s.radius + r2)
+        {
+            continue;
+        }
+        let dist_c = s2.sqrt();
         let d = dist_c - s.radius - r2;
         if adj.is_none_or(|a| d < a.1) {
             adj = Some((k, d, dist_c));
@@ -1004,4 +1022,59 @@ pub fn self_clearance(model: &PlanningModel, scratch: &FieldScratch) -> f64 {
         best = best.min(d);
     }
     best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// The nearest neighbour passes over the spheres that cannot beat the nearest yet before
+    /// their square roots; it finds what a scan of every neighbour by `norm` finds, bit for
+    /// bit (the beam's covering: up to 26 neighbours a sphere).
+    #[test]
+    fn the_nearest_neighbour_is_the_scans_bit_for_bit() {
+        let s = crate::scenario::Scenario::load(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/beam.toml"),
+        )
+        .unwrap();
+        let model =
+            PlanningModel::of_kind(&s, &s.obstacles, crate::planning_model::ModelKind::Spheres);
+        assert!(model.neighbours.iter().any(|n| n.len() > 20));
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(18);
+        let c = model.obstacles[0].enclosing.center;
+        for _ in 0..5000 {
+            let p = c + Vec3::from_fn(|_, _| rng.random_range(-0.25..0.25));
+            let r2 = rng.random_range(0.0..0.06);
+            let j = rng.random_range(0..model.spheres.len());
+            let mut scan: Option<Term> = None;
+            for &k in &model.neighbours[j] {
+                let dist_c = (p - model.spheres[k].center).norm();
+                let d = dist_c - model.spheres[k].radius - r2;
+                if scan.is_none_or(|a| d < a.1) {
+                    scan = Some((k, d, dist_c));
+                }
+            }
+            let bits = |t: Option<Term>| t.map(|(k, d, c)| (k, d.to_bits(), c.to_bits()));
+            assert_eq!(bits(nearest_neighbour(&model, j, &p, r2)), bits(scan));
+        }
+    }
+
+    /// `within_reach` is false only when the distance surely is not below the reach.
+    #[test]
+    fn within_reach_never_refuses_what_is_within() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..100_000 {
+            let v = Vec3::from_fn(|_, _| rng.random_range(-1.0..1.0));
+            let dist = v.norm();
+            // a reach at, just above or just below the distance
+            let reach =
+                [dist, dist.next_up(), dist.next_down(), dist * 0.999][rng.random_range(0..4)];
+            if dist < reach {
+                assert!(within_reach(v.norm_squared(), reach), "{v:?} {reach}");
+            }
+            assert!(!within_reach(f64::NAN, reach));
+        }
+        assert!(!within_reach(0.0, -1.0));
+    }
 }
