@@ -122,14 +122,22 @@ pub struct FieldScratch {
     /// Cartesian repulsive force on each point (before `J^T`), last [`evaluate`] (not kept by
     /// [`evaluate_for_step`]).
     pub point_force: Vec<Vec3>,
-    /// The point trees' nodes placed in the world during a query.
-    placed: crate::sphere_tree::PlacedNodes,
     /// Which groups' points [`clearance_within`] has placed.
     group_placed: Vec<bool>,
+    /// The closest-pair searches' buffers and hints (apart from `kin`, so that a search can
+    /// read a link pose in place while it writes them).
+    pairs: PairScratch,
+    jac: Jacobian3,
+}
+
+/// The buffers of [`arm_to_covering`].
+#[derive(Debug, Clone, Default)]
+struct PairScratch {
+    /// The point trees' nodes placed in the world during a query.
+    placed: crate::sphere_tree::PlacedNodes,
     /// The last closest pair of each (group, obstacle), `g * obstacles + o`: where the next
     /// search starts (the answer is the same, found with tighter bounds).
-    pair_hints: Vec<Option<(usize, usize)>>,
-    jac: Jacobian3,
+    hints: Vec<Option<(usize, usize)>>,
 }
 
 impl FieldScratch {
@@ -139,9 +147,11 @@ impl FieldScratch {
             kin: KinematicsData::new(&model.robot),
             points_w: vec![Vec3::zeros(); model.points.len()],
             point_force: vec![Vec3::zeros(); model.points.len()],
-            placed: Default::default(),
             group_placed: Vec::new(),
-            pair_hints: vec![None; model.groups.len() * model.obstacles.len()],
+            pairs: PairScratch {
+                placed: Default::default(),
+                hints: vec![None; model.groups.len() * model.obstacles.len()],
+            },
             jac: Jacobian3::zeros(),
         }
     }
@@ -275,12 +285,16 @@ pub(crate) fn nearest_pair(
     (best, nearest_neighbour(model, best.0, p, r2))
 }
 
-/// Put the points of group `g` in the world (at the kinematics in `scratch`).
+/// Put the points of group `g` in the world, its link at `x`.
 #[inline]
-fn place(model: &PlanningModel, g: &crate::planning_model::PointGroup, scratch: &mut FieldScratch) {
-    let x = &scratch.kin.x_wl[g.link];
+fn place(
+    model: &PlanningModel,
+    g: &crate::planning_model::PointGroup,
+    x: &crate::math::Iso3,
+    points_w: &mut [Vec3],
+) {
     for i in g.points.clone() {
-        scratch.points_w[i] = (x * nalgebra::Point3::from(model.points[i].p_l)).coords;
+        points_w[i] = (x * nalgebra::Point3::from(model.points[i].p_l)).coords;
     }
 }
 
@@ -296,7 +310,7 @@ fn arm_to_covering(
     o: usize,
     x: &crate::math::Iso3,
     above: f64,
-    scratch: &mut FieldScratch,
+    scratch: &mut PairScratch,
 ) -> Option<(usize, usize, f64)> {
     let ob = &model.obstacles[o];
     let gt = model.groups[g].tree.as_ref()?;
@@ -308,7 +322,7 @@ fn arm_to_covering(
             .min_distance(x, &|p: &Vec3| (p - cj).norm() - rj, above)
             .map(|(i, d)| (i, j, d));
     }
-    let hint = hint_slot(&mut scratch.pair_hints, g * model.obstacles.len() + o);
+    let hint = hint_slot(&mut scratch.hints, g * model.obstacles.len() + o);
     let pair = match &ob.covered {
         Some(cov) => gt.closest_pair_to_covering(x, ot, cov, above, *hint),
         None => gt.closest_pair(x, ot, above, &mut scratch.placed),
@@ -401,7 +415,8 @@ fn evaluate_with(
         _ => within,
     };
     for (gi, g) in model.groups.iter().enumerate() {
-        let x = scratch.kin.x_wl[g.link];
+        // the link pose read in place (a copy would wait on the kinematics' stores)
+        let x = &scratch.kin.x_wl[g.link];
         let c = (x * nalgebra::Point3::from(g.bound_center)).coords;
         let mut group_f = Joints::zeros();
         let mut acted = false;
@@ -424,7 +439,7 @@ fn evaluate_with(
                 let above = above_for(nearest);
                 let sd = |p: &Vec3| crate::scene::shape_signed_distance(shape, p);
                 let found = match &g.tree {
-                    Some(t) => t.min_distance(&x, &sd, above),
+                    Some(t) => t.min_distance(x, &sd, above),
                     None => g
                         .points
                         .clone()
@@ -469,14 +484,15 @@ fn evaluate_with(
             let mut act: Option<(usize, Term)> = None;
             if let (Some(_), Some(_)) = (&g.tree, &model.obstacles[o].tree) {
                 let above = above_for(nearest);
-                if let Some((i, j, d)) = arm_to_covering(model, gi, o, &x, above, scratch) {
+                if let Some((i, j, d)) = arm_to_covering(model, gi, o, x, above, &mut scratch.pairs)
+                {
                     scratch.points_w[i] = (x * nalgebra::Point3::from(model.points[i].p_l)).coords;
                     let dist_c = (scratch.points_w[i] - model.spheres[j].center).norm();
                     act = Some((i, (j, d, dist_c)));
                 }
             } else {
                 if !placed {
-                    place(model, g, scratch);
+                    place(model, g, &scratch.kin.x_wl[g.link], &mut scratch.points_w);
                     placed = true;
                 }
                 for i in g.points.clone() {
@@ -530,11 +546,11 @@ fn evaluate_with(
             // the group's lowest point (through its tree, when it has one)
             let lowest = match &g.tree {
                 Some(t) => t
-                    .min_height(&x, z0, params.floor_d0.next_up())
+                    .min_height(x, z0, params.floor_d0.next_up())
                     .map(|(i, _)| i),
                 None => {
                     if !placed {
-                        place(model, g, scratch);
+                        place(model, g, &scratch.kin.x_wl[g.link], &mut scratch.points_w);
                     }
                     g.points.clone().min_by(|&a, &b| {
                         let h = |i: usize| scratch.points_w[i].z - model.points[i].radius;
@@ -876,7 +892,9 @@ pub fn clearance(model: &PlanningModel, q: &Joints, scratch: &mut FieldScratch) 
                     }
                 }
                 (None, Some(_), Some(_)) => {
-                    if let Some((_, _, d)) = arm_to_covering(model, gi, o, &x, best, scratch) {
+                    if let Some((_, _, d)) =
+                        arm_to_covering(model, gi, o, &x, best, &mut scratch.pairs)
+                    {
                         best = d;
                     }
                 }
@@ -941,13 +959,15 @@ pub fn clearance_within(
                     }
                 }
                 (None, Some(_), Some(_)) => {
-                    if let Some((_, _, d)) = arm_to_covering(model, k, o, &x, best, scratch) {
+                    if let Some((_, _, d)) =
+                        arm_to_covering(model, k, o, &x, best, &mut scratch.pairs)
+                    {
                         best = d;
                     }
                 }
                 _ => {
                     if !placed[k] {
-                        place(model, g, scratch);
+                        place(model, g, &scratch.kin.x_wl[g.link], &mut scratch.points_w);
                         placed[k] = true;
                     }
                     for i in g.points.clone() {
@@ -975,7 +995,7 @@ pub fn clearance_within(
                 }
                 None => {
                     if !placed[k] {
-                        place(model, g, scratch);
+                        place(model, g, &scratch.kin.x_wl[g.link], &mut scratch.points_w);
                         placed[k] = true;
                     }
                     for i in g.points.clone() {
@@ -995,7 +1015,7 @@ pub fn clearance_within(
             }
             for (k, g) in [(*ga, a), (*gb, b)] {
                 if !placed[k] {
-                    place(model, g, scratch);
+                    place(model, g, &scratch.kin.x_wl[g.link], &mut scratch.points_w);
                     placed[k] = true;
                 }
             }
