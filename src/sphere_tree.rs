@@ -624,12 +624,18 @@ impl SphereTree {
         // (node, its centre's squared distance outside the solid, its depth inside): the
         // bound `sqrt(s2) + inside - excess - r` is tested without its square root
         let mut stack = [(0usize, 0.0f64, 0.0f64); STACK];
-        let node = |k: usize| {
-            let n = &self.nodes[k];
-            let c = (to_solid * nalgebra::Point3::from(n.center)).coords;
+        #[inline(always)]
+        fn placed<F: Fn(&Vec3) -> (f64, f64)>(
+            nodes: &[Node],
+            to_solid: &crate::math::Iso3,
+            sd2: &F,
+            k: usize,
+        ) -> (usize, f64, f64) {
+            let c = (to_solid * nalgebra::Point3::from(nodes[k].center)).coords;
             let (s2, inside) = sd2(&c);
             (k, s2, inside)
-        };
+        }
+        let node = |k: usize| placed(&self.nodes, to_solid, &sd2, k);
         // the bound `b` is positive and at least `limit`: outside, `b = sqrt(s2) - e` with
         // `e = excess + r >= 0`
         let pruned = |(k, s2, _): (usize, f64, f64), limit: f64| {
