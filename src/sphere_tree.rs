@@ -344,7 +344,7 @@ impl SphereTree {
     /// that distance is below `limit`; otherwise `None` or some sphere at `limit` or beyond
     /// (the caller compares). Four at a time, each distance computed as the scalar code does
     /// (the same operations in the same order, so the same bits).
-    #[inline]
+    #[inline(always)]
     fn scan<const RADII: bool>(
         &self,
         first: usize,
