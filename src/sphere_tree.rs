@@ -624,6 +624,8 @@ impl SphereTree {
         // (node, its centre's squared distance outside the solid, its depth inside): the
         // bound `sqrt(s2) + inside - excess - r` is tested without its square root
         let mut stack = [(0usize, 0.0f64, 0.0f64); STACK];
+        // a node placed in the solid's frame with its squared distance (a function always
+        // inlined: as a closure it was an out-of-line call per node, 8 % of a beam plan)
         #[inline(always)]
         fn placed<F: Fn(&Vec3) -> (f64, f64)>(
             nodes: &[Node],
