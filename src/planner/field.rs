@@ -1051,7 +1051,9 @@ mod tests {
 
     /// The nearest neighbour passes over the spheres that cannot beat the nearest yet before
     /// their square roots; it finds what a scan of every neighbour by `norm` finds, bit for
-    /// bit (the beam's covering: up to 26 neighbours a sphere).
+    /// bit (the beam's covering: up to 26 neighbours a sphere), at random points and at points
+    /// where two neighbours are nearly tied (on the line between their centres where their
+    /// distances meet, moved by a few ulps), where a test without slack would go wrong.
     #[test]
     fn the_nearest_neighbour_is_the_scans_bit_for_bit() {
         let s = crate::scenario::Scenario::load(
@@ -1063,37 +1065,81 @@ mod tests {
         assert!(model.neighbours.iter().any(|n| n.len() > 20));
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(18);
         let c = model.obstacles[0].enclosing.center;
-        for _ in 0..5000 {
-            let p = c + Vec3::from_fn(|_, _| rng.random_range(-0.25..0.25));
+        let (mut ties, mut checked) = (0, 0);
+        for n in 0..20_000 {
             let r2 = rng.random_range(0.0..0.06);
             let j = rng.random_range(0..model.spheres.len());
+            let near = &model.neighbours[j];
+            let p = if n % 2 == 0 || near.len() < 2 {
+                c + Vec3::from_fn(|_, _| rng.random_range(-0.25..0.25))
+            } else {
+                // where |p - c1| - r1 = |p - c2| - r2 on the segment, nudged
+                let (a, b) = (near[rng.random_range(0..near.len())], near[0]);
+                let (s1, s2) = (&model.spheres[a], &model.spheres[b]);
+                let l = (s2.center - s1.center).norm();
+                if a == b || l == 0.0 {
+                    continue;
+                }
+                let t = (l + s1.radius - s2.radius) / (2.0 * l);
+                let mut p = s1.center + t * (s2.center - s1.center);
+                for _ in 0..rng.random_range(0..4) {
+                    let k = rng.random_range(0..3);
+                    p[k] = if rng.random_bool(0.5) {
+                        p[k].next_up()
+                    } else {
+                        p[k].next_down()
+                    };
+                }
+                p
+            };
             let mut scan: Option<Term> = None;
-            for &k in &model.neighbours[j] {
+            let mut tied = false;
+            for &k in near {
                 let dist_c = (p - model.spheres[k].center).norm();
                 let d = dist_c - model.spheres[k].radius - r2;
+                tied |= scan.is_some_and(|a| (d - a.1).abs() < 1e-15);
                 if scan.is_none_or(|a| d < a.1) {
                     scan = Some((k, d, dist_c));
                 }
             }
+            ties += usize::from(tied);
+            checked += 1;
             let bits = |t: Option<Term>| t.map(|(k, d, c)| (k, d.to_bits(), c.to_bits()));
-            assert_eq!(bits(nearest_neighbour(&model, j, &p, r2)), bits(scan));
+            assert_eq!(
+                bits(nearest_neighbour(&model, j, &p, r2)),
+                bits(scan),
+                "{p:?}"
+            );
         }
+        // the constructed points did bring neighbours within rounding of each other
+        assert!(
+            ties > 1000 && checked > 15_000,
+            "{ties} near-ties in {checked}"
+        );
     }
 
-    /// `within_reach` is false only when the distance surely is not below the reach.
+    /// `within_reach` is false only when a sphere surely cannot beat the limit, tested as
+    /// `nearest_neighbour` tests it: the reach `limit + r + r2` of a sphere of radius `r`
+    /// whose distance `(|v| - r) - r2` is just below `limit` (the tightest limit it beats,
+    /// negative too); and it does refuse a sphere well beyond.
     #[test]
     fn within_reach_never_refuses_what_is_within() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        for _ in 0..100_000 {
-            let v = Vec3::from_fn(|_, _| rng.random_range(-1.0..1.0));
-            let dist = v.norm();
-            // a reach at, just above or just below the distance
-            let reach =
-                [dist, dist.next_up(), dist.next_down(), dist * 0.999][rng.random_range(0..4)];
-            if dist < reach {
-                assert!(within_reach(v.norm_squared(), reach), "{v:?} {reach}");
-            }
-            assert!(!within_reach(f64::NAN, reach));
+        for _ in 0..200_000 {
+            let scale = [1e-3, 1.0, 30.0][rng.random_range(0..3)];
+            let v = Vec3::from_fn(|_, _| rng.random_range(-scale..scale));
+            let (r, r2) = (
+                rng.random_range(0.0..0.1 * scale),
+                rng.random_range(0.0..0.1 * scale),
+            );
+            let (s2, dist) = (v.norm_squared(), v.norm());
+            let d = dist - r - r2;
+            let limit = d.next_up();
+            assert!(d < limit);
+            assert!(within_reach(s2, limit + r + r2), "{v:?} {r} {r2}");
+            // well beyond: refused, so that a test that never refuses fails here
+            assert!(!within_reach(s2, 0.99 * dist));
+            assert!(!within_reach(f64::NAN, limit + r + r2));
         }
         assert!(!within_reach(0.0, -1.0));
     }
