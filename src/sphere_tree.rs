@@ -67,8 +67,21 @@ enum Kid {
 }
 
 /// The absolute slack (m) of a squared-distance test that stands in for a distance test
-/// (see [`SphereTree::scan`]): far above the rounding of either.
+/// ([`within_reach`], and four at a time in [`SphereTree::scan`]): far above the rounding of
+/// either.
 pub(crate) const REACH_SLACK: f64 = 1e-12;
+
+/// The relative slack of the same test, on the squared reach.
+const REACH_FACTOR: f64 = 1.0 + 1e-9;
+
+/// Whether a centre `sqrt(s2)` away may lie nearer than `reach`: `s2 < reach^2` with slack
+/// for the rounding of either side ([`REACH_SLACK`], [`REACH_FACTOR`]), so `false` only when
+/// it surely does not (and for a NaN).
+#[inline]
+pub(crate) fn within_reach(s2: f64, reach: f64) -> bool {
+    let reach = reach + REACH_SLACK;
+    reach > 0.0 && s2 < reach * reach * REACH_FACTOR
+}
 
 /// A subtree of at most this many spheres is scanned (four at a time) instead of descended:
 /// the loose bounding spheres of a small group prune less than the scan costs.
@@ -361,7 +374,7 @@ impl SphereTree {
         // before their square roots. The others' distances are computed as without the test,
         // so the same answer, bit for bit.
         let lim = f64x4::splat(limit + REACH_SLACK);
-        let slack = f64x4::splat(1.0 + 1e-9);
+        let slack = f64x4::splat(REACH_FACTOR);
         let (px, py, pz, r2) = (
             f64x4::splat(p.x),
             f64x4::splat(p.y),
@@ -868,6 +881,32 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// `within_reach` is false only when a sphere surely cannot beat the limit, tested as
+    /// `nearest_neighbour` tests it: the reach `limit + r + r2` of a sphere of radius `r`
+    /// whose distance `(|v| - r) - r2` is just below `limit` (the tightest limit it beats,
+    /// negative too); and it does refuse a sphere well beyond.
+    #[test]
+    fn within_reach_never_refuses_what_is_within() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..200_000 {
+            let scale = [1e-3, 1.0, 30.0][rng.random_range(0..3)];
+            let v = Vec3::from_fn(|_, _| rng.random_range(-scale..scale));
+            let (r, r2) = (
+                rng.random_range(0.0..0.1 * scale),
+                rng.random_range(0.0..0.1 * scale),
+            );
+            let (s2, dist) = (v.norm_squared(), v.norm());
+            let d = dist - r - r2;
+            let limit = d.next_up();
+            assert!(d < limit);
+            assert!(within_reach(s2, limit + r + r2), "{v:?} {r} {r2}");
+            // well beyond: refused, so that a test that never refuses fails here
+            assert!(!within_reach(s2, 0.99 * dist));
+            assert!(!within_reach(f64::NAN, limit + r + r2));
+        }
+        assert!(!within_reach(0.0, -1.0));
     }
 
     #[test]

@@ -22,6 +22,7 @@ use crate::params::{CheckParams, CheckResult, Flat, ParamError, non_negative, po
 use crate::planning_model::PlanningModel;
 use crate::robot::KinematicsData;
 use crate::robot::kinematics::{forward_kinematics, point_jacobian};
+use crate::sphere_tree::within_reach;
 
 /// Parameters of the potential itself (the clamps and step rules live with each planner):
 /// keys of every field planner's `[planner.<name>]` table, defaults the paper's.
@@ -231,15 +232,6 @@ pub(crate) fn nearest_sphere(model: &PlanningModel, o: usize, p: &Vec3, r2: f64)
         }
     }
     best
-}
-
-/// Whether a centre `sqrt(s2)` away may lie nearer than `reach`: `s2 < reach^2` with slack
-/// for the rounding of either side (1 pm and a relative 1e-9), so `false` only when it
-/// surely does not (and for a NaN).
-#[inline]
-pub(crate) fn within_reach(s2: f64, reach: f64) -> bool {
-    let reach = reach + crate::sphere_tree::REACH_SLACK;
-    reach > 0.0 && s2 < reach * reach * (1.0 + 1e-9)
 }
 
 /// The nearest to `p` of sphere `j`'s neighbours ([`PlanningModel::neighbours`]: in a series
@@ -492,7 +484,7 @@ fn evaluate_with(
                 }
             } else {
                 if !placed {
-                    place(model, g, &scratch.kin.x_wl[g.link], &mut scratch.points_w);
+                    place(model, g, x, &mut scratch.points_w);
                     placed = true;
                 }
                 for i in g.points.clone() {
@@ -550,7 +542,7 @@ fn evaluate_with(
                     .map(|(i, _)| i),
                 None => {
                     if !placed {
-                        place(model, g, &scratch.kin.x_wl[g.link], &mut scratch.points_w);
+                        place(model, g, x, &mut scratch.points_w);
                     }
                     g.points.clone().min_by(|&a, &b| {
                         let h = |i: usize| scratch.points_w[i].z - model.points[i].radius;
@@ -967,7 +959,7 @@ pub fn clearance_within(
                 }
                 _ => {
                     if !placed[k] {
-                        place(model, g, &scratch.kin.x_wl[g.link], &mut scratch.points_w);
+                        place(model, g, &x, &mut scratch.points_w);
                         placed[k] = true;
                     }
                     for i in g.points.clone() {
@@ -995,7 +987,7 @@ pub fn clearance_within(
                 }
                 None => {
                     if !placed[k] {
-                        place(model, g, &scratch.kin.x_wl[g.link], &mut scratch.points_w);
+                        place(model, g, &x, &mut scratch.points_w);
                         placed[k] = true;
                     }
                     for i in g.points.clone() {
@@ -1116,31 +1108,5 @@ mod tests {
             ties > 1000 && checked > 15_000,
             "{ties} near-ties in {checked}"
         );
-    }
-
-    /// `within_reach` is false only when a sphere surely cannot beat the limit, tested as
-    /// `nearest_neighbour` tests it: the reach `limit + r + r2` of a sphere of radius `r`
-    /// whose distance `(|v| - r) - r2` is just below `limit` (the tightest limit it beats,
-    /// negative too); and it does refuse a sphere well beyond.
-    #[test]
-    fn within_reach_never_refuses_what_is_within() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        for _ in 0..200_000 {
-            let scale = [1e-3, 1.0, 30.0][rng.random_range(0..3)];
-            let v = Vec3::from_fn(|_, _| rng.random_range(-scale..scale));
-            let (r, r2) = (
-                rng.random_range(0.0..0.1 * scale),
-                rng.random_range(0.0..0.1 * scale),
-            );
-            let (s2, dist) = (v.norm_squared(), v.norm());
-            let d = dist - r - r2;
-            let limit = d.next_up();
-            assert!(d < limit);
-            assert!(within_reach(s2, limit + r + r2), "{v:?} {r} {r2}");
-            // well beyond: refused, so that a test that never refuses fails here
-            assert!(!within_reach(s2, 0.99 * dist));
-            assert!(!within_reach(f64::NAN, limit + r + r2));
-        }
-        assert!(!within_reach(0.0, -1.0));
     }
 }
