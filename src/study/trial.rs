@@ -372,9 +372,10 @@ impl StudyContext {
         if invalid.is_none()
             && let (Some(start), Ok(ck)) = (trial.start, &checker)
         {
-            if ck.check(&[(0.0, start)]).collision {
+            let mut scratch = ck.scratch();
+            if ck.state_in_contact(&start, &mut scratch) {
                 invalid = Some("start in collision".into());
-            } else if ck.check(&[(0.0, trial.goal)]).collision {
+            } else if ck.state_in_contact(&trial.goal, &mut scratch) {
                 invalid = Some("goal in collision".into());
             }
         }

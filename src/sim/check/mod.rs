@@ -235,6 +235,69 @@ mod tests {
         assert!(free > 10 && hit > 10, "free {free}, in contact {hit}");
     }
 
+    /// `n` random states about the start-goal line of `s` (jitter `j`, rad): the contact test
+    /// a study rejects its starts and goals by agrees with a one-sample check each time; how
+    /// many were free and how many in contact.
+    fn state_contact_agrees(
+        s: &crate::scenario::Scenario,
+        seed: u64,
+        n: usize,
+        j: f64,
+    ) -> (usize, usize) {
+        let ck =
+            ExactChecker::new(s.collision.clone(), &s.obstacles, CheckOptions::default()).unwrap();
+        let mut scratch = ck.scratch();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let (mut free, mut hit) = (0, 0);
+        let mut last: Option<(Joints, bool)> = None;
+        for k in 0..n {
+            let w = k as f64 / (n - 1) as f64;
+            let q = s.start.q * (1.0 - w)
+                + s.goal.q * w
+                + Joints::from_fn(|_, _| rng.random_range(-j..j));
+            let full = ck.check(&[(0.0, q)]).collision;
+            assert_eq!(ck.state_in_contact(&q, &mut scratch), full, "state {k}");
+            if full {
+                hit += 1;
+            } else {
+                free += 1;
+            }
+            // and at the edge of contact between this state and the last, where a pair lies
+            // within the tolerance or just touches: bisected to 1e-9 of the move
+            if let Some((p, was)) = last
+                && was != full
+            {
+                let (mut lo, mut hi) = if was { (q, p) } else { (p, q) };
+                for _ in 0..30 {
+                    let mid = (lo + hi) * 0.5;
+                    let c = ck.check(&[(0.0, mid)]).collision;
+                    assert_eq!(ck.state_in_contact(&mid, &mut scratch), c, "edge {k}");
+                    if c { hi = mid } else { lo = mid }
+                }
+            }
+            last = Some((q, full));
+        }
+        (free, hit)
+    }
+
+    /// ... for the cylinder ROCR6 around the fixture mesh (obstacle, floor and self pairs)
+    /// and the mesh ROCR6 around the beam.
+    #[test]
+    fn state_in_contact_agrees_with_a_one_sample_check() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let s = crate::scenario::Scenario::load(&dir.join("scenarios/fixture.toml")).unwrap();
+        let (free, hit) = state_contact_agrees(&s, 7, 300, 0.8);
+        assert!(
+            free > 30 && hit > 30,
+            "fixture: free {free}, in contact {hit}"
+        );
+        let (free, hit) = state_contact_agrees(&mesh_rocr6_at_the_beam(), 8, 200, 0.6);
+        assert!(
+            free > 20 && hit > 20,
+            "mesh robot: free {free}, in contact {hit}"
+        );
+    }
+
     /// `scenarios/beam.toml` with the mesh ROCR6 (`assets/rocr6-mesh.urdf`).
     fn mesh_rocr6_at_the_beam() -> crate::scenario::Scenario {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));

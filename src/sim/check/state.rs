@@ -570,6 +570,27 @@ impl ExactChecker {
         c
     }
 
+    /// Whether `q` is in contact (obstacle, floor or self): exactly the verdict of a
+    /// one-sample [`Self::check`] (a pair counts as clear when its bounding volumes, or a
+    /// mesh's hulls and covering, hold it farther than the tolerance; else by its exact
+    /// distance), without the clearances: it stops at the first contact. What a study needs to
+    /// reject a start or goal. No allocation.
+    pub fn state_in_contact(&self, q: &Joints, scratch: &mut CheckScratch) -> bool {
+        let CheckScratch { kin, g, .. } = scratch;
+        self.geom(q, kin, g);
+        let tol = self.opts.tolerance;
+        self.pairs.iter().any(|p| {
+            // (the floor's bound is its exact distance, which the check takes as such)
+            if p.other != Other::Floor {
+                let lb = self.lower_bound(g, p.a, p.other);
+                if lb > tol || lb.max(self.mesh_bound(g, p.a, p.other, tol)) > tol {
+                    return false;
+                }
+            }
+            self.exact(g, p.a, p.other) <= 0.0
+        })
+    }
+
     /// The world geometry at `q`, and the pairs in `order` nearest-looking first (by their
     /// lower bounds; the many self pairs by their spheres, their capsules measured only for
     /// those the spheres do not cull), so that best distances drop early and cull more.
