@@ -211,6 +211,24 @@ impl Shape {
             }
         }
     }
+
+    /// The position of [`Self::eval`] alone (the same value, bit for bit, without the
+    /// tangent's cosine).
+    fn position(&self, sigma: f64) -> Joints {
+        match *self {
+            Shape::Line { start, dir } => start + dir * sigma,
+            Shape::Arc {
+                start,
+                u,
+                w,
+                radius,
+            } => {
+                let phi = sigma / radius;
+                let half = (0.5 * phi).sin();
+                start + u * (radius * phi.sin()) + w * (2.0 * radius * half * half)
+            }
+        }
+    }
 }
 
 /// One piece of the path with its speed profile: accelerate from `v0` to `vp` at `accel`,
@@ -261,6 +279,11 @@ impl Piece {
         let (s, v, a) = self.profile(t - self.t0);
         let (q, tangent, curvature) = self.shape.eval(s);
         (q, tangent * v, tangent * a + curvature * (v * v))
+    }
+
+    /// The position of [`Self::sample`] alone.
+    fn position(&self, t: f64) -> Joints {
+        self.shape.position(self.profile(t - self.t0).0)
     }
 }
 
@@ -553,6 +576,21 @@ impl Trajectory {
         }
     }
 
+    /// The position of [`Self::sample`] alone, bit for bit (what a check of the motion
+    /// reads, at about half the cost).
+    pub fn position(&self, t: f64) -> Joints {
+        let t = if t.is_nan() { 0.0 } else { t };
+        if t >= self.duration {
+            return self.last;
+        }
+        let j = self.pieces.partition_point(|p| p.t0 <= t).saturating_sub(1);
+        match self.pieces.get(j) {
+            Some(piece) if t > 0.0 => piece.position(t),
+            Some(_) => self.first,
+            None => self.last,
+        }
+    }
+
     /// Samples `(t, position, velocity)` at `t = 0, dt, 2 dt, ...` up to the duration, and
     /// one at the duration itself when it is not a multiple of `dt`: the last sample is the
     /// last waypoint at rest. A trajectory of duration 0 gives one sample.
@@ -790,6 +828,9 @@ mod tests {
         assert_eq!(traj.sample(-1.0).0, path[0]);
         assert_eq!(traj.sample(duration + 1.0).0, path[path.len() - 1]);
         assert_eq!(traj.sample(f64::NAN).0, path[0]);
+        for t in [-1.0, duration + 1.0, f64::NAN] {
+            assert_eq!(traj.position(t), traj.sample(t).0);
+        }
 
         let mut times: Vec<f64> = (0..=n).map(|k| duration * k as f64 / n as f64).collect();
         for p in &traj.pieces {
@@ -803,6 +844,8 @@ mod tests {
         let mut prev: Option<(f64, Joints, Joints)> = None;
         for &t in &times {
             let (q, v, a) = traj.sample(t);
+            let bits = |q: &Joints| q.map(f64::to_bits);
+            assert_eq!(bits(&traj.position(t)), bits(&q), "position at t = {t}");
             assert!(
                 q.iter()
                     .chain(v.iter())

@@ -119,14 +119,14 @@ impl ExactChecker {
         for i in 0..n {
             let t = i as f64 * dt;
             if t < t_traj {
-                samples.push((t, traj.sample(t).0));
+                samples.push((t, traj.position(t)));
             }
         }
         if samples.is_empty() || t_traj > 0.0 {
-            samples.push((t_traj, traj.sample(t_traj).0));
+            samples.push((t_traj, traj.position(t_traj)));
         }
         if t_end > t_traj {
-            samples.push((t_end, traj.sample(t_end).0));
+            samples.push((t_end, traj.position(t_end)));
         }
         self.check_motion(&samples, &TrajectoryMotion::new(traj))
     }

@@ -81,7 +81,7 @@ impl<'a> TrajectoryMotion<'a> {
 
 impl Motion for TrajectoryMotion<'_> {
     fn at(&self, t: f64) -> Joints {
-        self.traj.sample(t).0
+        self.traj.position(t)
     }
 
     fn excursion(&self, ta: f64, qa: &Joints, tb: f64, qb: &Joints) -> Joints {
