@@ -362,6 +362,7 @@ impl ExactChecker {
                     if let Other::Obstacle(_) = other {
                         v.cert.piece(
                             Piece {
+                                sample: Some(k),
                                 ta: t,
                                 qa: q,
                                 da: bound[p],
@@ -444,7 +445,7 @@ impl ExactChecker {
             }
         }
         if !free_only {
-            self.certify_clearance(&mut v, motion, &mut kin, &mut gm);
+            self.certify_clearance(&mut v, motion, &stored, &mut kin, &mut gm);
         }
         v.contacts = std::mem::take(&mut v.log).intervals();
         v.first_contact = v.contacts.first().cloned();
@@ -482,6 +483,7 @@ impl ExactChecker {
         if da > m {
             if obstacle {
                 let piece = Piece {
+                    sample: None,
                     ta,
                     qa: *qa,
                     da,
@@ -733,6 +735,8 @@ impl ExactChecker {
 /// `ta` and its motion bounds (`rho`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct Piece {
+    /// The sample the piece starts at, if it does (its geometry is kept).
+    sample: Option<usize>,
     ta: f64,
     qa: Joints,
     da: f64,
@@ -779,6 +783,7 @@ impl ExactChecker {
         &self,
         v: &mut Verdict,
         motion: &M,
+        stored: &StoredGeom,
         kin: &mut KinematicsData,
         gm: &mut StateGeom,
     ) {
@@ -795,7 +800,9 @@ impl ExactChecker {
                 // the exact distance at the piece's start (its bound may be a bounding
                 // volume's), then bisection
                 let pair = self.pairs[piece.p];
-                self.pair_geom(&piece.qa, kin, gm, &pair);
+                if !piece.sample.is_some_and(|k| stored.load(k, gm, &pair)) {
+                    self.pair_geom(&piece.qa, kin, gm, &pair);
+                }
                 let m = Self::motion(
                     &piece.rho,
                     &motion.excursion(piece.ta, &piece.qa, piece.tb, &piece.qb),

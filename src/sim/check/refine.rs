@@ -38,7 +38,8 @@ impl Ord for Pending {
 }
 
 /// The shapes' world geometry at every sample (what the pair queries read), kept for the
-/// refinement so that it needs no forward kinematics; not kept beyond
+/// refinement and for the clearance certification of pieces that start at a sample, so that
+/// they need no forward kinematics there; not kept beyond
 /// [`StoredGeom::MAX_ENTRIES`] shape-states (the refinement then recomputes).
 pub(super) struct StoredGeom {
     n: usize,
@@ -77,7 +78,7 @@ impl StoredGeom {
     }
 
     /// Put sample `k`'s geometry of `pair`'s shapes into `g`; false if not kept.
-    fn load(&self, k: usize, g: &mut StateGeom, pair: &Pair) -> bool {
+    pub(super) fn load(&self, k: usize, g: &mut StateGeom, pair: &Pair) -> bool {
         if (k + 1) * self.n > self.x.len() {
             return false;
         }
