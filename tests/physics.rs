@@ -468,6 +468,69 @@ fn a_thin_obstacle_hit_only_between_two_coarse_samples_is_found() {
     }
 }
 
+/// The certified obstacle clearance of a kinematic check (tightened from both ends of each
+/// piece of the trajectory) is a lower bound of the true minimum, within the tolerance of
+/// the reported minimum, whatever the period: a curved trajectory (blended corners) past
+/// balls near the flange and the forearm, the true minimum taken from the exact clearance
+/// of 20,001 states.
+#[test]
+fn the_certified_clearance_of_a_trajectory_lies_below_its_true_minimum() {
+    let s = scenario("sphere");
+    let robot = &s.robot;
+    let a = s.start.q;
+    let b = a + Joints::from([0.35, -0.25, 0.3, 0.0, 0.0, 0.0]);
+    let c = a + Joints::from([0.7, 0.05, 0.1, 0.3, 0.2, 0.0]);
+    let limits = Limits {
+        max_deviation: 0.1,
+        ..Limits::new(robot.velocity_limits())
+    };
+    let traj = Trajectory::new(&[a, b, c], &limits).unwrap();
+    assert!(traj.num_pieces() > 2, "a blended corner");
+    let t_end = traj.duration();
+    let mut kin = KinematicsData::new(robot);
+    let mut compared = 0;
+    for (k, frac) in [0.3, 0.5, 0.7].into_iter().enumerate() {
+        let q = traj.sample(frac * t_end).0;
+        forward_kinematics(robot, &mut kin, &q);
+        let elbow = kin.joint_origin[3];
+        let centre = if k == 1 {
+            elbow + Vec3::new(0.0, 0.0, 0.09)
+        } else {
+            flange(robot, &q) + Vec3::new(0.0, 0.0, -0.08)
+        };
+        let obstacles = [ball("ball", centre, 0.02)];
+        let ck = checker(robot, &obstacles);
+        let mut scratch = ck.scratch();
+        let truth = (0..=20000)
+            .map(|i| {
+                let q = traj.sample(t_end * i as f64 / 20000.0).0;
+                ck.check_state(&q, &mut scratch).min_clearance_m
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!(truth > 1e-3 && truth < 0.05, "ball {k}: clearance {truth}");
+        // the default tolerance, and a coarse one, where the pieces stay long and a bound
+        // too high by a fraction of a piece's motion would show
+        for tol in [1e-5, 3e-3] {
+            let rm = Arc::new(RobotCollisionModel::new(robot.clone()));
+            let opts = CheckOptions {
+                tolerance: tol,
+                ..CheckOptions::default()
+            };
+            let ck = ExactChecker::new(rm, &obstacles, opts).unwrap();
+            for dt in [t_end, 0.3, 0.05, 0.01] {
+                let v = ck.check_trajectory(&traj, dt, t_end);
+                let (lo, hi) = (v.min_clearance_certified_m, v.min_clearance_m);
+                assert!(!v.collision);
+                assert!(lo <= truth + 1e-12, "ball {k}, dt {dt}: {lo} above {truth}");
+                // (the grid's minimum lies a little above the true one)
+                assert!(hi >= truth - 1e-7 && hi - lo <= tol + 1e-12, "[{lo}, {hi}]");
+                compared += 1;
+            }
+        }
+    }
+    assert_eq!(compared, 24);
+}
+
 /// Coarse kinematic checking finds the same contacts as checking every physics-rate sample,
 /// on the conveyor trials, and reports nearly the same clearances.
 #[test]

@@ -445,7 +445,7 @@ impl ExactChecker {
             }
         }
         if !free_only {
-            self.certify_clearance(&mut v, motion, &stored, &mut kin, &mut gm);
+            self.certify_clearance(&mut v, motion, (&stored, &known), &mut kin, &mut gm);
         }
         v.contacts = std::mem::take(&mut v.log).intervals();
         v.first_contact = v.contacts.first().cloned();
@@ -783,7 +783,7 @@ impl ExactChecker {
         &self,
         v: &mut Verdict,
         motion: &M,
-        stored: &StoredGeom,
+        (stored, known): (&StoredGeom, &[Vec<(usize, f64)>]),
         kin: &mut KinematicsData,
         gm: &mut StateGeom,
     ) {
@@ -800,6 +800,16 @@ impl ExactChecker {
                 // the exact distance at the piece's start (its bound may be a bounding
                 // volume's), then bisection
                 let pair = self.pairs[piece.p];
+                // the exact distance at the piece's end, if known (it ends at the next sample)
+                let db = piece
+                    .sample
+                    .and_then(|k| {
+                        let kp = &known[piece.p];
+                        kp.binary_search_by(|e| e.0.cmp(&(k + 1)))
+                            .ok()
+                            .map(|i| kp[i].1)
+                    })
+                    .unwrap_or(f64::NEG_INFINITY);
                 if !piece.sample.is_some_and(|k| stored.load(k, gm, &pair)) {
                     self.pair_geom(&piece.qa, kin, gm, &pair);
                 }
@@ -819,7 +829,7 @@ impl ExactChecker {
                     kin,
                     gm,
                     (piece.ta, &piece.qa, da),
-                    (piece.tb, &piece.qb),
+                    (piece.tb, &piece.qb, db),
                     &pair,
                     &piece.rho,
                     0,
@@ -876,7 +886,10 @@ impl ExactChecker {
     }
 
     /// The lower bound of a piece's distance after splitting it until each part's bound is
-    /// within the tolerance of the best clearance (or the part is shorter than it).
+    /// within the tolerance of the best clearance (or the part is shorter than it). A part's
+    /// bound is its start's distance `da` less its motion bound, or, with the distance at its
+    /// end known too (`db`, finite: every part but the last of a piece whose end's distance
+    /// is unknown), the larger [`two_sided_bound`] where the motion has a chord slack.
     #[allow(clippy::too_many_arguments)]
     fn tighten<M: Motion + ?Sized>(
         &self,
@@ -885,17 +898,25 @@ impl ExactChecker {
         kin: &mut KinematicsData,
         gm: &mut StateGeom,
         a: (f64, &Joints, f64),
-        b: (f64, &Joints),
+        b: (f64, &Joints, f64),
         pair: &Pair,
         rho: &PairRho,
         depth: usize,
     ) -> f64 {
         let (ta, qa, da) = a;
-        let (tb, qb) = b;
+        let (tb, qb, db) = b;
         let m = Self::motion(rho, &motion.excursion(ta, qa, tb, qb));
+        let mut bound = da - m;
+        // with the distance at the end known too, the bound from both ends
+        if db.is_finite()
+            && let Some(slack) = motion.chord_slack(ta, qa, tb, qb)
+        {
+            let chord = Self::motion(rho, &(qb - qa).abs());
+            bound = bound.max(two_sided_bound(da, db, chord, Self::motion(rho, &slack)));
+        }
         let tol = self.opts.tolerance;
-        if da - m >= v.min_clearance_m - tol || m < tol || depth >= MAX_BISECTION_DEPTH {
-            return (da - m).max(0.0);
+        if bound >= v.min_clearance_m - tol || m < tol || depth >= MAX_BISECTION_DEPTH {
+            return bound.max(0.0);
         }
         let tm = 0.5 * (ta + tb);
         let qm = motion.at(tm);
@@ -907,7 +928,7 @@ impl ExactChecker {
             kin,
             gm,
             (ta, qa, da),
-            (tm, &qm),
+            (tm, &qm, dm),
             pair,
             rho,
             depth + 1,
@@ -918,7 +939,7 @@ impl ExactChecker {
             kin,
             gm,
             (tm, &qm, dm),
-            (tb, qb),
+            (tb, qb, db),
             pair,
             rho,
             depth + 1,
@@ -927,7 +948,74 @@ impl ExactChecker {
     }
 }
 
+/// A lower bound on a pair's distance over a piece of motion from lower bounds on it at both
+/// ends, `da` and `db` (m), when each configuration of the piece lies, for some `f` in
+/// `[0, 1]`, within motion bound `f chord + slack` of the start and `(1 - f) chord + slack`
+/// of the end ([`Motion::chord_slack`]; `chord` and `slack` are the pair's motion bounds of
+/// `|qb - qa|` and of the slack): the distance is at least `max(da - f chord, db - (1 - f)
+/// chord) - slack` there, and this is its least value over `f`. Near a minimum, where `da`
+/// and `db` are about equal, it lies half the chord's bound below them where the bound from
+/// the start alone lies a whole one below: the certification splits a piece once less.
+fn two_sided_bound(da: f64, db: f64, chord: f64, slack: f64) -> f64 {
+    let least = if chord > 0.0 {
+        // where the two bounds cross
+        let f = (da - db + chord) / (2.0 * chord);
+        if f <= 0.0 {
+            db - chord
+        } else if f >= 1.0 {
+            da - chord
+        } else {
+            0.5 * (da + db - chord)
+        }
+    } else {
+        da.max(db)
+    };
+    least - slack
+}
+
 /// How deep the continuous check splits an interval: 2^-40 of a sample interval (well
 /// below a nanosecond for the motions checked here). A piece still not decided there is
 /// counted as uncertified.
 const MAX_BISECTION_DEPTH: usize = 40;
+
+#[cfg(test)]
+mod tests {
+    use super::two_sided_bound;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// The two-sided bound is the least over `f` of the larger of the two ends' bounds: never
+    /// above it at any `f` (sound), and reached at some `f` (tight).
+    #[test]
+    fn the_two_sided_bound_is_the_least_over_the_chord() {
+        let mut rng = ChaCha8Rng::seed_from_u64(12);
+        for k in 0..2000 {
+            let da = rng.random_range(-0.01..0.1);
+            let db = if k % 5 == 0 {
+                da
+            } else {
+                rng.random_range(-0.01..0.1)
+            };
+            let chord = if k % 7 == 0 {
+                0.0
+            } else {
+                rng.random_range(0.0..0.05)
+            };
+            let slack = rng.random_range(0.0..0.001);
+            let b = two_sided_bound(da, db, chord, slack);
+            let at = |f: f64| (da - f * chord).max(db - (1.0 - f) * chord) - slack;
+            let least = (0..=10000)
+                .map(|i| at(i as f64 / 10000.0))
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                b <= least + 1e-15,
+                "{da} {db} {chord} {slack}: {b} > {least}"
+            );
+            assert!(b >= least - chord * 1e-4 - 1e-15, "{b} well below {least}");
+            // never worse than the bound from the start alone
+            assert!(b >= da - chord - slack - 1e-15);
+        }
+        // about equal ends: half the chord below them, where the start alone gives a whole one
+        assert_eq!(two_sided_bound(0.05, 0.05, 0.002, 0.0), 0.049);
+    }
+}
