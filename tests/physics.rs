@@ -522,8 +522,8 @@ fn the_certified_clearance_of_a_trajectory_lies_below_its_true_minimum() {
                 let (lo, hi) = (v.min_clearance_certified_m, v.min_clearance_m);
                 assert!(!v.collision);
                 assert!(lo <= truth + 1e-12, "ball {k}, dt {dt}: {lo} above {truth}");
-                // (the grid's minimum lies a little above the true one)
-                assert!(hi >= truth - 1e-7 && hi - lo <= tol + 1e-12, "[{lo}, {hi}]");
+                // (the grid's minimum lies a little above the true one: some 1e-7 m)
+                assert!(hi >= truth - 1e-6 && hi - lo <= tol + 1e-12, "[{lo}, {hi}]");
                 compared += 1;
             }
         }

@@ -579,11 +579,13 @@ impl ExactChecker {
         let CheckScratch { kin, g, .. } = scratch;
         self.geom(q, kin, g);
         let tol = self.opts.tolerance;
+        // (the check's clear bound: above the motion bound, 0 at one sample, and the tolerance)
+        let clear = tol.max(0.0);
         self.pairs.iter().any(|p| {
             // (the floor's bound is its exact distance, which the check takes as such)
             if p.other != Other::Floor {
                 let lb = self.lower_bound(g, p.a, p.other);
-                if lb > tol || lb.max(self.mesh_bound(g, p.a, p.other, tol)) > tol {
+                if lb > clear || lb.max(self.mesh_bound(g, p.a, p.other, tol)) > clear {
                     return false;
                 }
             }
