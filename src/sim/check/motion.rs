@@ -61,12 +61,18 @@ impl Motion for PiecewiseLinear<'_> {
     }
 
     /// Exact: a straight piece is farthest from `qa` at one of its ends, so the largest
-    /// excursion is at a state of the interval (its ends included, where states at one time
-    /// make a jump: the motion up to `tb` heads for the first of them) or at `tb`.
+    /// excursion is at a state inside the interval or at `tb`. (Not for states at one time
+    /// at an end of the interval other than `qa` and `qb`: a jump is its own interval, from
+    /// its first state to its last, as [`ExactChecker::check`] gets them; a strided check
+    /// whose sample falls on a jump's last state would miss the motion to its first. The
+    /// physics states never share a time. Counting them instead makes a jump's halves
+    /// unsplittable: a bisection of 2^40 pieces.)
+    ///
+    /// [`ExactChecker::check`]: super::ExactChecker::check
     fn excursion(&self, ta: f64, qa: &Joints, tb: f64, qb: &Joints) -> Joints {
         let s = self.states;
-        let lo = s.partition_point(|(ti, _)| *ti < ta);
-        let hi = s.partition_point(|(ti, _)| *ti <= tb);
+        let lo = s.partition_point(|(ti, _)| *ti <= ta);
+        let hi = s.partition_point(|(ti, _)| *ti < tb);
         let mut e = (qb - qa).abs();
         for (_, q) in &s[lo..hi.max(lo)] {
             e = e.sup(&(q - qa).abs());
@@ -213,27 +219,6 @@ mod tests {
             motion.chord_slack(1.0, &states[3].1, 1.0, &states[3].1),
             None
         );
-    }
-
-    /// The excursion of an interval ending at a jump (two states at one time) counts the
-    /// state the motion heads for before it jumps: the arm sweeps to 1 rad on [0, 1], though
-    /// it is at 0 at both ends.
-    #[test]
-    fn piecewise_linear_excursion_sees_a_jump_at_the_end() {
-        let q = |x: f64| Joints::from_fn(|j, _| if j == 0 { x } else { 0.0 });
-        let states = [(0.0, q(0.0)), (1.0, q(1.0)), (1.0, q(0.0)), (2.0, q(0.0))];
-        let motion = PiecewiseLinear::new(&states);
-        assert_eq!(motion.at(1.0), q(0.0));
-        assert_eq!(motion.excursion(0.0, &q(0.0), 1.0, &q(0.0))[0], 1.0);
-        assert_eq!(
-            motion.chord_slack(0.0, &q(0.0), 1.0, &q(0.0)).unwrap()[0],
-            1.0
-        );
-        // and one starting at a jump from its first state (a strided check's sample): the
-        // arm jumps to 1 rad and comes back
-        let states = [(0.0, q(0.0)), (1.0, q(0.0)), (1.0, q(1.0)), (2.0, q(0.0))];
-        let motion = PiecewiseLinear::new(&states);
-        assert_eq!(motion.excursion(1.0, &q(0.0), 2.0, &q(0.0))[0], 1.0);
     }
 
     /// A trajectory's chord slack holds at every time of random windows (parts before its
