@@ -194,6 +194,31 @@ mod tests {
         assert!(shifted > 0, "some link pair skips a coaxial joint");
     }
 
+    /// `n` trials spread along the start-goal line of `s` (`mid`: the point of trial `k`),
+    /// each deciding with the checker of `s` whether what it drew is in contact (asserting
+    /// inside); how many were free and how many in contact.
+    fn along_the_line(
+        s: &crate::scenario::Scenario,
+        seed: u64,
+        n: usize,
+        mut trial: impl FnMut(&ExactChecker, usize, Joints, &mut ChaCha8Rng) -> bool,
+    ) -> (usize, usize) {
+        let ck =
+            ExactChecker::new(s.collision.clone(), &s.obstacles, CheckOptions::default()).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let (mut free, mut hit) = (0, 0);
+        for k in 0..n {
+            let w = k as f64 / (n - 1) as f64;
+            let mid = s.start.q * (1.0 - w) + s.goal.q * w;
+            if trial(&ck, k, mid, &mut rng) {
+                hit += 1;
+            } else {
+                free += 1;
+            }
+        }
+        (free, hit)
+    }
+
     /// `n` random motions of jitter `j` (rad) about the start-goal line of `s`: the freedom
     /// check a planner uses agrees with the full check on contact each time; how many were
     /// free and how many in contact.
@@ -203,25 +228,13 @@ mod tests {
         n: usize,
         j: f64,
     ) -> (usize, usize) {
-        let ck =
-            ExactChecker::new(s.collision.clone(), &s.obstacles, CheckOptions::default()).unwrap();
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let (mut free, mut hit) = (0, 0);
-        for k in 0..n {
-            let w = k as f64 / (n - 1) as f64;
-            let mid = s.start.q * (1.0 - w) + s.goal.q * w;
-            let jitter =
-                |rng: &mut ChaCha8Rng| mid + Joints::from_fn(|_, _| rng.random_range(-j..j));
-            let (a, b) = (jitter(&mut rng), jitter(&mut rng));
+        along_the_line(s, seed, n, |ck, k, mid, rng| {
+            let mut jitter = || mid + Joints::from_fn(|_, _| rng.random_range(-j..j));
+            let (a, b) = (jitter(), jitter());
             let full = ck.check(&[(0.0, a), (1.0, b)]).collision;
             assert_eq!(ck.motion_is_free(&a, &b), !full, "motion {k}");
-            if full {
-                hit += 1;
-            } else {
-                free += 1;
-            }
-        }
-        (free, hit)
+            full
+        })
     }
 
     /// The freedom check a planner uses agrees with the verdict's on contact, for random
@@ -244,24 +257,13 @@ mod tests {
         n: usize,
         j: f64,
     ) -> (usize, usize) {
-        let ck =
-            ExactChecker::new(s.collision.clone(), &s.obstacles, CheckOptions::default()).unwrap();
-        let mut scratch = ck.scratch();
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let (mut free, mut hit) = (0, 0);
+        let mut scratch = None;
         let mut last: Option<(Joints, bool)> = None;
-        for k in 0..n {
-            let w = k as f64 / (n - 1) as f64;
-            let q = s.start.q * (1.0 - w)
-                + s.goal.q * w
-                + Joints::from_fn(|_, _| rng.random_range(-j..j));
+        along_the_line(s, seed, n, |ck, k, mid, rng| {
+            let scratch = scratch.get_or_insert_with(|| ck.scratch());
+            let q = mid + Joints::from_fn(|_, _| rng.random_range(-j..j));
             let full = ck.check(&[(0.0, q)]).collision;
-            assert_eq!(ck.state_in_contact(&q, &mut scratch), full, "state {k}");
-            if full {
-                hit += 1;
-            } else {
-                free += 1;
-            }
+            assert_eq!(ck.state_in_contact(&q, scratch), full, "state {k}");
             // and at the edge of contact between this state and the last, where a pair lies
             // within the tolerance or just touches: bisected to 1e-9 of the move
             if let Some((p, was)) = last
@@ -271,13 +273,13 @@ mod tests {
                 for _ in 0..30 {
                     let mid = (lo + hi) * 0.5;
                     let c = ck.check(&[(0.0, mid)]).collision;
-                    assert_eq!(ck.state_in_contact(&mid, &mut scratch), c, "edge {k}");
+                    assert_eq!(ck.state_in_contact(&mid, scratch), c, "edge {k}");
                     if c { hi = mid } else { lo = mid }
                 }
             }
             last = Some((q, full));
-        }
-        (free, hit)
+            full
+        })
     }
 
     /// ... for the cylinder ROCR6 around the fixture mesh (obstacle, floor and self pairs)
