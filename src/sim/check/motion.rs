@@ -25,8 +25,7 @@ pub trait Motion {
     /// interval then lies within `f |qb - qa| + slack` of `qa` and within
     /// `(1 - f) |qb - qa| + slack` of `qb`: what bounds a distance from both ends of an
     /// interval at once ([`super::continuous`]'s clearance certification).
-    fn chord_slack(&self, ta: f64, qa: &Joints, tb: f64, qb: &Joints) -> Option<Joints> {
-        let _ = (ta, qa, tb, qb);
+    fn chord_slack(&self, _ta: f64, _qa: &Joints, _tb: f64, _qb: &Joints) -> Option<Joints> {
         None
     }
 }
