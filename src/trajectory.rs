@@ -203,8 +203,7 @@ impl Shape {
             } => {
                 let phi = sigma / radius;
                 let (sin, cos) = phi.sin_cos();
-                let half = (0.5 * phi).sin();
-                let q = start + u * (radius * sin) + w * (2.0 * radius * half * half);
+                let q = Self::arc_point(&start, &u, &w, radius, phi, sin);
                 let t = u * cos + w * sin;
                 let n = (w * cos - u * sin) / radius;
                 (q, t, n)
@@ -224,10 +223,16 @@ impl Shape {
                 radius,
             } => {
                 let phi = sigma / radius;
-                let half = (0.5 * phi).sin();
-                start + u * (radius * phi.sin()) + w * (2.0 * radius * half * half)
+                Self::arc_point(&start, &u, &w, radius, phi, phi.sin())
             }
         }
+    }
+
+    /// The arc's point at angle `phi` (`sin` = `sin(phi)`): `r (1 - cos phi)` as
+    /// `2 r sin^2(phi / 2)`, which keeps its digits at small angles.
+    fn arc_point(start: &Joints, u: &Joints, w: &Joints, r: f64, phi: f64, sin: f64) -> Joints {
+        let half = (0.5 * phi).sin();
+        start + u * (r * sin) + w * (2.0 * r * half * half)
     }
 }
 
@@ -285,6 +290,16 @@ impl Piece {
     fn position(&self, t: f64) -> Joints {
         self.shape.position(self.profile(t - self.t0).0)
     }
+}
+
+/// Where a time falls on a [`Trajectory`].
+enum At<'a> {
+    /// Inside this piece, at this time.
+    Inside(&'a Piece, f64),
+    /// At or before the start: the first waypoint, leaving along this piece.
+    Start(&'a Piece),
+    /// At rest at the last waypoint (at or after the end, or no pieces).
+    Rest,
 }
 
 /// A time-parameterized joint path: see the [module documentation](self) for the method.
@@ -561,33 +576,37 @@ impl Trajectory {
     /// acceleration). Where the acceleration switches, the value after the switch is
     /// returned. `O(log n)` in the number of pieces.
     pub fn sample(&self, t: f64) -> (Joints, Joints, Joints) {
-        let t = if t.is_nan() { 0.0 } else { t };
-        if t >= self.duration {
-            return (self.last, Joints::zeros(), Joints::zeros());
-        }
-        let j = self.pieces.partition_point(|p| p.t0 <= t).saturating_sub(1);
-        match self.pieces.get(j) {
-            Some(piece) if t > 0.0 => piece.sample(t),
-            Some(piece) => {
+        match self.locate(t) {
+            At::Inside(piece, t) => piece.sample(t),
+            At::Start(piece) => {
                 let (_, v, a) = piece.sample(0.0);
                 (self.first, v, a)
             }
-            None => (self.last, Joints::zeros(), Joints::zeros()),
+            At::Rest => (self.last, Joints::zeros(), Joints::zeros()),
         }
     }
 
     /// The position of [`Self::sample`] alone, bit for bit (what a check of the motion
     /// reads, at about half the cost).
     pub fn position(&self, t: f64) -> Joints {
+        match self.locate(t) {
+            At::Inside(piece, t) => piece.position(t),
+            At::Start(_) => self.first,
+            At::Rest => self.last,
+        }
+    }
+
+    /// Where time `t` falls (NaN read as 0), for [`Self::sample`] and [`Self::position`].
+    fn locate(&self, t: f64) -> At<'_> {
         let t = if t.is_nan() { 0.0 } else { t };
         if t >= self.duration {
-            return self.last;
+            return At::Rest;
         }
         let j = self.pieces.partition_point(|p| p.t0 <= t).saturating_sub(1);
         match self.pieces.get(j) {
-            Some(piece) if t > 0.0 => piece.position(t),
-            Some(_) => self.first,
-            None => self.last,
+            Some(piece) if t > 0.0 => At::Inside(piece, t),
+            Some(piece) => At::Start(piece),
+            None => At::Rest,
         }
     }
 
