@@ -249,8 +249,9 @@ mod tests {
     }
 
     /// `n` random states about the start-goal line of `s` (jitter `j`, rad): the contact test
-    /// a study rejects its starts and goals by agrees with a one-sample check each time; how
-    /// many were free and how many in contact.
+    /// a study rejects its starts and goals by, a state's clearances (`check_state`) and the
+    /// validity checker's clearance within a cutoff (`clearance_within`) agree with a
+    /// one-sample check each time; how many were free and how many in contact.
     fn state_contact_agrees(
         s: &crate::scenario::Scenario,
         seed: u64,
@@ -262,8 +263,33 @@ mod tests {
         along_the_line(s, seed, n, |ck, k, mid, rng| {
             let scratch = scratch.get_or_insert_with(|| ck.scratch());
             let q = mid + Joints::from_fn(|_, _| rng.random_range(-j..j));
-            let full = ck.check(&[(0.0, q)]).collision;
+            let v = ck.check(&[(0.0, q)]);
+            let full = v.collision;
             assert_eq!(ck.state_in_contact(&q, scratch), full, "state {k}");
+            let a = ck.check_state(&q, scratch);
+            assert_eq!(a.collision, full, "state {k}");
+            let same = |x: f64, y: f64| x == y || (x - y).abs() <= 1e-12;
+            assert!(
+                same(a.min_clearance_m, v.min_clearance_m),
+                "{k}: {a:?} {v:?}"
+            );
+            assert!(
+                same(a.min_floor_clearance_m, v.min_floor_clearance_m),
+                "{k}"
+            );
+            assert!(same(a.min_self_clearance_m, v.min_self_clearance_m), "{k}");
+            let least = a
+                .min_clearance_m
+                .min(a.min_floor_clearance_m)
+                .min(a.min_self_clearance_m);
+            for cutoff in [0.01, 0.05, 0.3] {
+                let c = ck.clearance_within(&q, scratch, cutoff, 0.0);
+                if full {
+                    assert!(c < 0.0, "{k}: {c} in contact");
+                } else {
+                    assert!(same(c, least.min(cutoff)), "{k}: {c} vs {least} ({cutoff})");
+                }
+            }
             // and at the edge of contact between this state and the last, where a pair lies
             // within the tolerance or just touches: bisected to 1e-9 of the move
             if let Some((p, was)) = last
@@ -285,7 +311,7 @@ mod tests {
     /// ... for the cylinder ROCR6 around the fixture mesh (obstacle, floor and self pairs)
     /// and the mesh ROCR6 around the beam.
     #[test]
-    fn state_in_contact_agrees_with_a_one_sample_check() {
+    fn state_queries_agree_with_a_one_sample_check() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
         let s = crate::scenario::Scenario::load(&dir.join("scenarios/fixture.toml")).unwrap();
         let (free, hit) = state_contact_agrees(&s, 7, 300, 0.8);

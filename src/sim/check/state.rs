@@ -96,11 +96,20 @@ impl CheckScratch {
 }
 
 impl ExactChecker {
-    /// World poses of every shape at `q`.
+    /// World poses of every shape at `q`, with their lowest points and axis distances.
     pub(super) fn geom(&self, q: &Joints, kin: &mut KinematicsData, out: &mut StateGeom) {
         forward_kinematics(&self.robot.robot, kin, q);
         for i in 0..self.robot.shapes.len() {
-            self.shape_geom(kin, out, i, true);
+            self.shape_geom(kin, out, i, true, true);
+        }
+    }
+
+    /// [`Self::geom`] as one state's own queries read it: the lowest points only when the
+    /// floor is checked, not the axis distances (which only feed the motion bounds).
+    fn state_geom(&self, q: &Joints, kin: &mut KinematicsData, out: &mut StateGeom) {
+        forward_kinematics(&self.robot.robot, kin, q);
+        for i in 0..self.robot.shapes.len() {
+            self.shape_geom(kin, out, i, self.opts.floor, false);
         }
     }
 
@@ -120,15 +129,22 @@ impl ExactChecker {
             _ => shapes[p.a].link,
         };
         forward_kinematics_upto(&self.robot.robot, kin, q, last);
-        self.shape_geom(kin, out, p.a, p.other == Other::Floor);
+        self.shape_geom(kin, out, p.a, p.other == Other::Floor, false);
         if let Other::Shape(b) = p.other {
-            self.shape_geom(kin, out, b, false);
+            self.shape_geom(kin, out, b, false, false);
         }
     }
 
-    /// Shape `i`'s world geometry from `kin` into `out`; with `full`, also its lowest point
-    /// and its distances from the joint axes (else those entries are left as they were).
-    fn shape_geom(&self, kin: &KinematicsData, out: &mut StateGeom, i: usize, full: bool) {
+    /// Shape `i`'s world geometry from `kin` into `out`; with `low`, also its lowest point,
+    /// with `rho` its distances from the joint axes (else those entries are left as they were).
+    fn shape_geom(
+        &self,
+        kin: &KinematicsData,
+        out: &mut StateGeom,
+        i: usize,
+        low: bool,
+        rho: bool,
+    ) {
         let s = &self.robot.shapes[i];
         let x_wl = &kin.x_wl[s.link];
         out.x[i] = x_wl * s.x_ls;
@@ -144,8 +160,10 @@ impl ExactChecker {
             (x_wl * nalgebra::Point3::from(ends[0])).coords,
             (x_wl * nalgebra::Point3::from(ends[1])).coords,
         ];
-        if full {
+        if low {
             out.low[i] = lowest_z(&s.kind.0, &(x_wl * s.kind.1));
+        }
+        if rho {
             for j in 0..s.joints {
                 out.rho[i][j] =
                     kin.joint_axis[j].cross(&(c - kin.joint_origin[j])).norm() + s.bound_radius;
@@ -329,9 +347,37 @@ impl ExactChecker {
         }
     }
 
-    /// [`Self::exact`], except that a mesh pair no nearer than `below` (> 0) may get `below`,
-    /// a lower bound on its distance, instead (cheap culling; never for a link inside).
+    /// [`Self::exact`], except that a mesh pair no nearer than `below` (> 0) may get a lower
+    /// bound on its distance of at least `below` instead (cheap culling; never for a link
+    /// inside): its hulls' distance when that reaches `below`, else what the walk of its
+    /// triangles leaves.
     pub(super) fn exact_below(&self, g: &StateGeom, a: usize, other: Other, below: f64) -> f64 {
+        self.exact_below_from(g, a, other, below, true)
+    }
+
+    /// [`Self::exact_below`] for the callers that discard whatever it gives at or above
+    /// `below` (a state's clearances): a cylinder, capsule or ball link goes straight to its
+    /// walk of a mesh obstacle's triangles, whose tree prunes what lies beyond `below` with
+    /// closed-form bounds for less than the hulls' GJK query costs. Below `below` the value
+    /// is the same (the hulls' bound, a lower bound, is then below it too).
+    fn exact_within(&self, g: &StateGeom, a: usize, other: Other, below: f64) -> f64 {
+        let solid = matches!(
+            Solid::of(&self.robot.shapes[a].kind.0),
+            Solid::Cylinder | Solid::Rounded
+        );
+        let hulls = !(solid && matches!(other, Other::Obstacle(_)));
+        self.exact_below_from(g, a, other, below, hulls)
+    }
+
+    /// [`Self::exact_below`], the mesh pair's hull bound tried first only with `hulls`.
+    fn exact_below_from(
+        &self,
+        g: &StateGeom,
+        a: usize,
+        other: Other,
+        below: f64,
+        hulls: bool,
+    ) -> f64 {
         let sa = &self.robot.shapes[a];
         let (sb, xb, may_be_inside) = match other {
             Other::Obstacle(o) => {
@@ -344,7 +390,7 @@ impl ExactChecker {
             Other::Shape(b) => (&self.robot.shapes[b].shape, g.x[b], false),
         };
         let mesh_pair = matches!(sa.kind.0, ShapeKind::Mesh(_)) || sb.as_trimesh().is_some();
-        if mesh_pair && below.is_finite() && !may_be_inside {
+        if hulls && mesh_pair && below.is_finite() && !may_be_inside {
             // the hulls first: far enough apart, the triangles need no walk; for a contact
             // test (a cutoff below FREE_BOUND_FLOOR) the hulls only, the walk pruning all but
             // the touching parts at once
@@ -562,7 +608,7 @@ impl ExactChecker {
             {
                 continue;
             }
-            let d = self.exact_below(g, p.a, p.other, *best);
+            let d = self.exact_within(g, p.a, p.other, *best);
             c.exact_queries += 1;
             *best = best.min(d.max(0.0));
             c.collision |= d <= 0.0;
@@ -577,7 +623,7 @@ impl ExactChecker {
     /// reject a start or goal. No allocation.
     pub fn state_in_contact(&self, q: &Joints, scratch: &mut CheckScratch) -> bool {
         let CheckScratch { kin, g, .. } = scratch;
-        self.geom(q, kin, g);
+        self.state_geom(q, kin, g);
         let tol = self.opts.tolerance;
         // (the check's clear bound: above the motion bound, 0 at one sample, and the tolerance)
         let clear = tol.max(0.0);
@@ -603,7 +649,7 @@ impl ExactChecker {
         g: &mut StateGeom,
         order: &mut Vec<(f64, usize)>,
     ) {
-        self.geom(q, kin, g);
+        self.state_geom(q, kin, g);
         order.clear();
         order.extend(self.pairs.iter().enumerate().map(|(i, p)| {
             let bound = match p.other {
@@ -652,7 +698,7 @@ impl ExactChecker {
                     continue;
                 }
             }
-            let d = self.exact_below(g, p.a, p.other, (best - credit).max(CONTACT));
+            let d = self.exact_within(g, p.a, p.other, (best - credit).max(CONTACT));
             if d <= 0.0 {
                 return -f64::MIN_POSITIVE;
             }
