@@ -45,7 +45,8 @@ fn physics_step(c: &mut Criterion) {
 /// (b) The exact check of one configuration: every link against the fixture mesh (and, for
 /// comparison, the paper's ball), the floor and the other links (`all`), and against the
 /// obstacle alone (`obstacle_only`), at the state of the planned (improved APF) motion
-/// nearest to the obstacle. Also the whole kinematic check of that motion (throughput in
+/// nearest to the obstacle: its clearances (`check_state`) and its contact verdict alone
+/// (`state_in_contact`). Also the whole kinematic check of that motion (throughput in
 /// checked samples: the per-state cost of the continuous check), and building the checker
 /// (done once per trial: a mesh's parry `TriMesh` with its BVH and pseudo-normals).
 fn check_one_state(c: &mut Criterion) {
@@ -83,6 +84,10 @@ fn check_one_state(c: &mut Criterion) {
             let mut scratch = ck.scratch();
             c.bench_function(&format!("check_state_{name}_{label}"), |b| {
                 b.iter(|| ck.check_state(black_box(&q), &mut scratch))
+            });
+            // the verdict alone (a study's start and goal test)
+            c.bench_function(&format!("state_in_contact_{name}_{label}"), |b| {
+                b.iter(|| ck.state_in_contact(black_box(&q), &mut scratch))
             });
         }
         c.bench_function(&format!("checker_new_{name}"), |b| {
