@@ -347,16 +347,17 @@ impl ExactChecker {
         }
     }
 
-    /// [`Self::exact`], except that a mesh pair no nearer than `below` (> 0) may get a lower
-    /// bound on its distance of at least `below` instead (cheap culling; never for a link
-    /// inside): its hulls' distance when that reaches `below`, else what the walk of its
-    /// triangles leaves.
+    /// [`Self::exact`], except that a mesh pair no nearer than `below` may get a lower bound
+    /// on its distance of at least `below` instead (cheap culling; never for a link inside):
+    /// its hulls' bound (with its covering's, [`Self::mesh_bound`], above
+    /// [`FREE_BOUND_FLOOR`]) when that reaches `below`, else what the walk of its triangles
+    /// leaves.
     pub(super) fn exact_below(&self, g: &StateGeom, a: usize, other: Other, below: f64) -> f64 {
         self.exact_below_from(g, a, other, below, true)
     }
 
     /// [`Self::exact_below`] for the callers that discard whatever it gives at or above
-    /// `below` (a state's clearances): a cylinder, capsule or ball link goes straight to its
+    /// `below` (a state's clearances; at a `below` of 0 a contact is known already): a cylinder, capsule or ball link goes straight to its
     /// walk of a mesh obstacle's triangles, whose tree prunes what lies beyond `below` with
     /// closed-form bounds for less than the hulls' GJK query costs. Below `below` the value
     /// is the same (the hulls' bound, a lower bound, is then below it too).
