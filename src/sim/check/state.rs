@@ -357,10 +357,11 @@ impl ExactChecker {
     }
 
     /// [`Self::exact_below`] for the callers that discard whatever it gives at or above
-    /// `below` (a state's clearances; at a `below` of 0 a contact is known already): a cylinder, capsule or ball link goes straight to its
-    /// walk of a mesh obstacle's triangles, whose tree prunes what lies beyond `below` with
-    /// closed-form bounds for less than the hulls' GJK query costs. Below `below` the value
-    /// is the same (the hulls' bound, a lower bound, is then below it too).
+    /// `below` (a state's clearances; at a `below` of 0 a contact is known already): a
+    /// cylinder, capsule or ball link goes straight to its walk of a mesh obstacle's
+    /// triangles, whose tree prunes what lies beyond `below` with closed-form bounds for less
+    /// than the hulls' GJK query costs. Below `below` the value is the same (the hulls'
+    /// bound, a lower bound, is then below it too).
     fn exact_within(&self, g: &StateGeom, a: usize, other: Other, below: f64) -> f64 {
         let solid = matches!(
             Solid::of(&self.robot.shapes[a].kind.0),
@@ -480,9 +481,9 @@ impl ExactChecker {
     }
 
     /// [`Self::exact`] for a mesh link `a` (its mesh `m`) against `sb` at `xb`: against a
-    /// mesh [`crate::sim::exact_distance::mesh_mesh_distance`], else parry's distance between the triangles and the other
-    /// shape (a BVH walk); then the inside
-    /// tests that a surface distance cannot make: the link inside a closed obstacle mesh
+    /// mesh [`crate::sim::exact_distance::mesh_mesh_distance`], else parry's distance between
+    /// the triangles and the other shape (a BVH walk); then the inside tests that a surface
+    /// distance cannot make: the link inside a closed obstacle mesh
     /// (`may_be_inside`: its centre is in the obstacle's bounds), or an obstacle inside the
     /// link's closed mesh. Self pairs have no inside test (a link cannot reach the inside of
     /// another without crossing its surface first, which the continuous check sees).
