@@ -5,6 +5,7 @@
 
 use super::checker::{ExactChecker, Other, Pair};
 use super::collision_model::lowest_z;
+use super::refine::Pending;
 use crate::math::{DOF, Iso3, Joints, Vec3, to_glam};
 use crate::robot::KinematicsData;
 use crate::robot::kinematics::{forward_kinematics, forward_kinematics_upto};
@@ -13,6 +14,8 @@ use crate::sim::exact_distance::{
     AxisCylinder, Solid, cylinder_box_distance, cylinder_pair_distance, inside_closed_mesh,
     mesh_distance, mesh_mesh_distance, segment_segment_distance,
 };
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
 
 /// Distance between two segments (m).
 fn segment_distance(a: &[Vec3; 2], b: &[Vec3; 2]) -> f64 {
@@ -65,6 +68,8 @@ pub struct CheckScratch {
     kin: KinematicsData,
     g: StateGeom,
     order: Vec<(f64, usize)>,
+    /// [`ExactChecker::clearance_within`]'s pairs, nearest-looking first (its bounds, pair).
+    heap: BinaryHeap<Reverse<Pending>>,
 }
 
 /// The clearances of one configuration ([`ExactChecker::check_state`]).
@@ -579,6 +584,7 @@ impl ExactChecker {
             kin: KinematicsData::new(&self.robot.robot),
             g: StateGeom::new(self.robot.shapes.len()),
             order: Vec::with_capacity(self.pairs.len()),
+            heap: BinaryHeap::with_capacity(self.pairs.len()),
         }
     }
 
@@ -587,7 +593,7 @@ impl ExactChecker {
     /// of its kind is queried exactly (nearest-looking first), so the minima are exact. No
     /// allocation.
     pub fn check_state(&self, q: &Joints, scratch: &mut CheckScratch) -> StateClearance {
-        let CheckScratch { kin, g, order } = scratch;
+        let CheckScratch { kin, g, order, .. } = scratch;
         self.ordered_pairs(q, kin, g, order);
         let mut c = StateClearance {
             collision: false,
@@ -653,14 +659,22 @@ impl ExactChecker {
     ) {
         self.state_geom(q, kin, g);
         order.clear();
-        order.extend(self.pairs.iter().enumerate().map(|(i, p)| {
-            let bound = match p.other {
-                Other::Shape(_) => self.sphere_bound(g, p.a, p.other),
-                _ => self.lower_bound(g, p.a, p.other),
-            };
-            (bound, i)
-        }));
+        order.extend(
+            self.pairs
+                .iter()
+                .enumerate()
+                .map(|(i, p)| (self.order_bound(g, p), i)),
+        );
         order.sort_unstable_by(|x, y| x.0.total_cmp(&y.0));
+    }
+
+    /// The bound a pair is ordered by in one state's queries: its lower bound; a self pair's
+    /// by its spheres alone (its capsules measured only where the spheres do not cull).
+    fn order_bound(&self, g: &StateGeom, p: &Pair) -> f64 {
+        match p.other {
+            Other::Shape(_) => self.sphere_bound(g, p.a, p.other),
+            _ => self.lower_bound(g, p.a, p.other),
+        }
     }
 
     /// The clearance of `q` over every pair (obstacles, floor, self), or `cutoff` when it is
@@ -676,12 +690,21 @@ impl ExactChecker {
         cutoff: f64,
         self_credit: f64,
     ) -> f64 {
-        let CheckScratch { kin, g, order } = scratch;
-        self.ordered_pairs(q, kin, g, order);
+        let CheckScratch { kin, g, heap, .. } = scratch;
+        self.state_geom(q, kin, g);
+        // nearest-looking first, from a heap: the loop mostly stops after a few pairs, before
+        // a sort of them all would have ended
+        heap.clear();
+        heap.extend(
+            self.pairs
+                .iter()
+                .enumerate()
+                .map(|(i, p)| Reverse(Pending(self.order_bound(g, p), 0, i))),
+        );
         let mut best = cutoff;
         // (a distance that must be known: contact, whatever the credit)
         const CONTACT: f64 = 1e-9;
-        for &(lb, i) in order.iter() {
+        while let Some(Reverse(Pending(lb, _, i))) = heap.pop() {
             let p = &self.pairs[i];
             let credit = if matches!(p.other, Other::Shape(_)) {
                 self_credit
@@ -689,7 +712,7 @@ impl ExactChecker {
                 0.0
             };
             if lb > 0.0 && lb >= best {
-                break; // sorted: every later bound is at least as large
+                break; // every later bound is at least as large
             }
             if lb > 0.0 && lb + credit >= best {
                 continue;
