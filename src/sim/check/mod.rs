@@ -326,6 +326,57 @@ mod tests {
         );
     }
 
+    /// The same for a ROCR6 of capsules and balls (each cylinder of `assets/rocr6.urdf` made
+    /// a capsule of its radius and length, the short ones balls of its radius) around the
+    /// fixture mesh: the rounded links' walk of the mesh without the hulls first.
+    #[test]
+    fn state_queries_of_rounded_links_agree_with_a_one_sample_check() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let urdf = std::fs::read_to_string(dir.join("assets/rocr6.urdf")).unwrap();
+        let rounded_urdf = |text: &str| {
+            let mut out = String::new();
+            let mut rest = text;
+            let (mut capsules, mut balls) = (0, 0);
+            while let Some(at) = rest.find("<cylinder ") {
+                out.push_str(&rest[..at]);
+                let end = at + rest[at..].find("/>").unwrap() + 2;
+                let tag = &rest[at..end];
+                let attr = |name: &str| {
+                    let from = tag.find(&format!("{name}=\"")).unwrap() + name.len() + 2;
+                    tag[from..from + tag[from..].find('"').unwrap()].to_string()
+                };
+                let (r, l) = (attr("radius"), attr("length"));
+                if l.parse::<f64>().unwrap() < 0.05 {
+                    out.push_str(&format!("<sphere radius=\"{r}\"/>"));
+                    balls += 1;
+                } else {
+                    out.push_str(&format!("<capsule radius=\"{r}\" length=\"{l}\"/>"));
+                    capsules += 1;
+                }
+                rest = &rest[end..];
+            }
+            out.push_str(rest);
+            (out, capsules, balls)
+        };
+        let (rounded, capsules, balls) = rounded_urdf(&urdf);
+        assert!(
+            capsules >= 4 && balls >= 1,
+            "{capsules} capsules, {balls} balls"
+        );
+        let tmp = tempfile::tempdir().unwrap();
+        let path = tmp.path().join("rocr6-rounded.urdf");
+        std::fs::write(&path, rounded).unwrap();
+        let scenario = dir.join("scenarios/fixture.toml");
+        let text = std::fs::read_to_string(&scenario).unwrap();
+        let text = format!("robot = {:?}\n{text}", path.display().to_string());
+        let s = crate::scenario::Scenario::from_str(&text, &scenario).unwrap();
+        let (free, hit) = state_contact_agrees(&s, 9, 300, 0.8);
+        assert!(
+            free > 30 && hit > 30,
+            "rounded links: free {free}, in contact {hit}"
+        );
+    }
+
     /// `scenarios/beam.toml` with the mesh ROCR6 (`assets/rocr6-mesh.urdf`).
     fn mesh_rocr6_at_the_beam() -> crate::scenario::Scenario {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
