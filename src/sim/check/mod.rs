@@ -332,37 +332,14 @@ mod tests {
     #[test]
     fn state_queries_of_rounded_links_agree_with_a_one_sample_check() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-        let urdf = std::fs::read_to_string(dir.join("assets/rocr6.urdf")).unwrap();
-        let rounded_urdf = |text: &str| {
-            let mut out = String::new();
-            let mut rest = text;
-            let (mut capsules, mut balls) = (0, 0);
-            while let Some(at) = rest.find("<cylinder ") {
-                out.push_str(&rest[..at]);
-                let end = at + rest[at..].find("/>").unwrap() + 2;
-                let tag = &rest[at..end];
-                let attr = |name: &str| {
-                    let from = tag.find(&format!("{name}=\"")).unwrap() + name.len() + 2;
-                    tag[from..from + tag[from..].find('"').unwrap()].to_string()
-                };
-                let (r, l) = (attr("radius"), attr("length"));
-                if l.parse::<f64>().unwrap() < 0.05 {
-                    out.push_str(&format!("<sphere radius=\"{r}\"/>"));
-                    balls += 1;
-                } else {
-                    out.push_str(&format!("<capsule radius=\"{r}\" length=\"{l}\"/>"));
-                    capsules += 1;
-                }
-                rest = &rest[end..];
-            }
-            out.push_str(rest);
-            (out, capsules, balls)
-        };
-        let (rounded, capsules, balls) = rounded_urdf(&urdf);
-        assert!(
-            capsules >= 4 && balls >= 1,
-            "{capsules} capsules, {balls} balls"
-        );
+        let mut rounded = std::fs::read_to_string(dir.join("assets/rocr6.urdf")).unwrap();
+        // the two short cylinders (the turret's and the flange's) as balls
+        for (r, l) in [("0.06", "0.035"), ("0.035", "0.02")] {
+            let tag = format!("<cylinder radius=\"{r}\" length=\"{l}\"/>");
+            assert!(rounded.contains(&tag), "{tag} in rocr6.urdf");
+            rounded = rounded.replace(&tag, &format!("<sphere radius=\"{r}\"/>"));
+        }
+        let rounded = rounded.replace("<cylinder ", "<capsule ");
         let tmp = tempfile::tempdir().unwrap();
         let path = tmp.path().join("rocr6-rounded.urdf");
         std::fs::write(&path, rounded).unwrap();
