@@ -211,7 +211,14 @@ impl ExactChecker {
         // displacement between states e and k is at most their difference), and the exact
         // distances known, `(state, distance)` in state order.
         let mut cum = vec![0.0f64; np * ns];
-        let mut known: Vec<Vec<(usize, f64)>> = vec![Vec::new(); np];
+        // (the floor's at every sample: its bound is its distance)
+        let mut known: Vec<Vec<(usize, f64)>> = pairs
+            .iter()
+            .map(|p| match p.other {
+                Other::Floor => Vec::with_capacity(ns),
+                _ => Vec::new(),
+            })
+            .collect();
         // Per shape, for the current interval: `rho_bar`, the motion bound from each joint
         // on (`tail[s][j] = sum_{i >= j} exc_i rho_bar[s][i]`), and the displacement of the
         // poses at its ends.
@@ -332,7 +339,9 @@ impl ExactChecker {
                     Other::Shape(b) => Some(b),
                     _ => None,
                 };
-                let rho = PairRho {
+                // (built only where a piece is kept or split: most pairs are certified by
+                // their bound alone)
+                let rho = || PairRho {
                     rho_a: rho_bar[a],
                     rho_b: b.map_or([0.0; DOF], |b| rho_bar[b]),
                     from_a: pair.from_a,
@@ -355,7 +364,7 @@ impl ExactChecker {
                         (t, &q),
                         (tn, &qn),
                         pair,
-                        &rho,
+                        &rho(),
                         0,
                     );
                 } else if bound[p] > m {
@@ -369,7 +378,7 @@ impl ExactChecker {
                                 tb: tn,
                                 qb: qn,
                                 p,
-                                rho,
+                                rho: rho(),
                             },
                             bound[p] - m,
                             tol,
@@ -385,7 +394,7 @@ impl ExactChecker {
                         (tn, &qn),
                         pair,
                         p,
-                        &rho,
+                        &rho(),
                         (0, free_only),
                     );
                 } else if let Other::Obstacle(_) = other {
