@@ -546,15 +546,7 @@ impl PlanningModel {
             let end = spheres.len();
             // a covering's neighbours: the spheres that overlap (a series': `new` gives them)
             if kind == ModelKind::Spheres {
-                neighbours.extend((start..end).map(|j| {
-                    (start..end)
-                        .filter(|&i| {
-                            i != j
-                                && (spheres[i].center - spheres[j].center).norm()
-                                    < spheres[i].radius + spheres[j].radius
-                        })
-                        .collect::<Vec<usize>>()
-                }));
+                neighbours.extend(overlapping(&spheres, start..end));
             }
             obstacles.push(ObstacleEnvelope {
                 name: o.name.clone(),
@@ -694,6 +686,90 @@ pub fn enclosing_sphere(list: &[Sphere]) -> Sphere {
                 center: c,
                 radius: r,
             }
+        }
+    }
+}
+
+/// For each sphere of `spheres[range]`, the others of the range that it overlaps,
+/// `|c_i - c_j| < r_i + r_j`, in index order: the lists the test of every pair gives, by a
+/// sweep along x (spheres sorted by their centres' x; a sphere farther along x from `j` than
+/// `r_j` plus the largest radius overlaps neither `j` nor, being sorted, any sphere after it
+/// in the sweep; with a margin for rounding). A mesh covering of a few hundred spheres, built
+/// per trial where the obstacle is jittered, took a tenth of a kinematic trial by every pair.
+pub fn overlapping(spheres: &[Sphere], range: Range<usize>) -> Vec<Vec<usize>> {
+    let mut out = vec![Vec::new(); range.len()];
+    let mut order: Vec<usize> = range.clone().collect();
+    order.sort_by(|&a, &b| spheres[a].center.x.total_cmp(&spheres[b].center.x));
+    let r_max = spheres[range.clone()]
+        .iter()
+        .map(|s| s.radius)
+        .fold(0.0, f64::max);
+    for (k, &j) in order.iter().enumerate() {
+        let (cj, rj) = (spheres[j].center, spheres[j].radius);
+        let reach = (rj + r_max) * (1.0 + 1e-9) + 1e-12;
+        for &i in &order[k + 1..] {
+            if spheres[i].center.x - cj.x > reach {
+                break;
+            }
+            // the pair's test, the same either way round: `a - b` is `-(b - a)` exactly
+            if (spheres[i].center - cj).norm() < spheres[i].radius + rj {
+                out[i - range.start].push(j);
+                out[j - range.start].push(i);
+            }
+        }
+    }
+    for list in &mut out {
+        list.sort_unstable();
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// The sweep finds the same overlapping spheres, in the same order, as the test of every
+    /// pair: random clouds of spheres of mixed sizes (some coincident, some touching exactly
+    /// along x, as a covering's grid makes them), in a range inside a longer list.
+    #[test]
+    fn the_sweep_finds_the_overlaps_of_every_pair() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for case in 0..200 {
+            let n = rng.random_range(0..120);
+            let spread = rng.random_range(0.01..1.0);
+            let mut spheres: Vec<Sphere> = (0..n + 5)
+                .map(|_| Sphere {
+                    center: Vec3::new(
+                        rng.random_range(-spread..spread),
+                        rng.random_range(-spread..spread),
+                        rng.random_range(-spread..spread),
+                    ),
+                    radius: rng.random_range(0.0..0.1),
+                })
+                .collect();
+            if n > 3 {
+                // exact ties: a copy, and a sphere touching another along x
+                spheres[4] = spheres[3];
+                spheres[5].center =
+                    spheres[3].center + Vec3::x() * (spheres[3].radius + spheres[5].radius);
+            }
+            let range = 2..(n + 2).max(2);
+            let every_pair: Vec<Vec<usize>> = range
+                .clone()
+                .map(|j| {
+                    range
+                        .clone()
+                        .filter(|&i| {
+                            i != j
+                                && (spheres[i].center - spheres[j].center).norm()
+                                    < spheres[i].radius + spheres[j].radius
+                        })
+                        .collect()
+                })
+                .collect();
+            assert_eq!(overlapping(&spheres, range), every_pair, "case {case}");
         }
     }
 }
