@@ -692,34 +692,60 @@ pub fn enclosing_sphere(list: &[Sphere]) -> Sphere {
 
 /// For each sphere of `spheres[range]`, the others of the range that it overlaps,
 /// `|c_i - c_j| < r_i + r_j`, in index order: the lists the test of every pair gives, by a
-/// sweep along x (spheres sorted by their centres' x; a sphere farther along x from `j` than
-/// `r_j` plus the largest radius overlaps neither `j` nor, being sorted, any sphere after it
-/// in the sweep; with a margin for rounding). A mesh covering of a few hundred spheres, built
-/// per trial where the obstacle is jittered, took a tenth of a kinematic trial by every pair.
+/// sweep along the axis the centres spread most along (spheres sorted by that coordinate; a
+/// sphere farther along it from `j` than `r_j` plus the largest radius overlaps neither `j`
+/// nor, being sorted, any sphere after it in the sweep; with a margin for rounding). The
+/// pairs found are put in index order by two counting passes, and each list is allocated
+/// once at its size. A mesh covering of a few hundred spheres, each overlapping some thirty,
+/// is built per trial where the obstacle is jittered: by every pair, and then by a sweep whose
+/// lists grew as they were found, it took a tenth of a kinematic trial.
 pub fn overlapping(spheres: &[Sphere], range: Range<usize>) -> Vec<Vec<usize>> {
-    let mut out = vec![Vec::new(); range.len()];
-    let mut order: Vec<usize> = range.clone().collect();
-    order.sort_by(|&a, &b| spheres[a].center.x.total_cmp(&spheres[b].center.x));
-    let r_max = spheres[range.clone()]
-        .iter()
-        .map(|s| s.radius)
-        .fold(0.0, f64::max);
+    let list = &spheres[range.clone()];
+    let n = list.len();
+    let (lo, hi) = list.iter().fold(
+        (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY)),
+        |(lo, hi), s| (lo.inf(&s.center), hi.sup(&s.center)),
+    );
+    let axis = (hi - lo).iamax();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| list[a].center[axis].total_cmp(&list[b].center[axis]));
+    // the sweep's coordinates in its order, side by side
+    let key: Vec<f64> = order.iter().map(|&i| list[i].center[axis]).collect();
+    let r_max = list.iter().map(|s| s.radius).fold(0.0, f64::max);
+    // (owner, member) in both directions, local indices
+    let mut pairs: Vec<(usize, usize)> = Vec::new();
     for (k, &j) in order.iter().enumerate() {
-        let (cj, rj) = (spheres[j].center, spheres[j].radius);
+        let (cj, rj) = (list[j].center, list[j].radius);
         let reach = (rj + r_max) * (1.0 + 1e-9) + 1e-12;
-        for &i in &order[k + 1..] {
-            if spheres[i].center.x - cj.x > reach {
-                break;
-            }
+        let ahead = key[k + 1..].partition_point(|&x| x - key[k] <= reach);
+        for &i in &order[k + 1..k + 1 + ahead] {
             // the pair's test, the same either way round: `a - b` is `-(b - a)` exactly
-            if (spheres[i].center - cj).norm() < spheres[i].radius + rj {
-                out[i - range.start].push(j);
-                out[j - range.start].push(i);
+            if (list[i].center - cj).norm() < list[i].radius + rj {
+                pairs.push((i, j));
+                pairs.push((j, i));
             }
         }
     }
-    for list in &mut out {
-        list.sort_unstable();
+    // by member (a counting sort), then dealt to the owners in that order: each list ascends
+    let mut start = vec![0usize; n + 1];
+    for &(_, m) in &pairs {
+        start[m + 1] += 1;
+    }
+    for m in 0..n {
+        start[m + 1] += start[m];
+    }
+    let mut by_member = vec![(0usize, 0usize); pairs.len()];
+    for &(o, m) in &pairs {
+        by_member[start[m]] = (o, m);
+        start[m] += 1;
+    }
+    let mut degree = vec![0usize; n];
+    for &(o, _) in &pairs {
+        degree[o] += 1;
+    }
+    let mut out: Vec<Vec<usize>> = degree.iter().map(|&d| Vec::with_capacity(d)).collect();
+    for (o, m) in by_member {
+        out[o].push(range.start + m);
     }
     out
 }
