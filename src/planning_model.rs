@@ -727,23 +727,24 @@ pub fn overlapping(spheres: &[Sphere], range: Range<usize>) -> Vec<Vec<usize>> {
         }
     }
     // by member (a counting sort), then dealt to the owners in that order: each list ascends
-    let mut start = vec![0usize; n + 1];
+    // (a sphere is as often an owner as a member: its count is its list's length)
+    let mut count = vec![0usize; n];
     for &(_, m) in &pairs {
-        start[m + 1] += 1;
+        count[m] += 1;
     }
-    for m in 0..n {
-        start[m + 1] += start[m];
-    }
+    let mut next: Vec<usize> = count
+        .iter()
+        .scan(0, |at, &c| {
+            *at += c;
+            Some(*at - c)
+        })
+        .collect();
     let mut by_member = vec![(0usize, 0usize); pairs.len()];
     for &(o, m) in &pairs {
-        by_member[start[m]] = (o, m);
-        start[m] += 1;
+        by_member[next[m]] = (o, m);
+        next[m] += 1;
     }
-    let mut degree = vec![0usize; n];
-    for &(o, _) in &pairs {
-        degree[o] += 1;
-    }
-    let mut out: Vec<Vec<usize>> = degree.iter().map(|&d| Vec::with_capacity(d)).collect();
+    let mut out: Vec<Vec<usize>> = count.iter().map(|&c| Vec::with_capacity(c)).collect();
     for (o, m) in by_member {
         out[o].push(range.start + m);
     }
@@ -757,8 +758,9 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     /// The sweep finds the same overlapping spheres, in the same order, as the test of every
-    /// pair: random clouds of spheres of mixed sizes (some coincident, some touching exactly
-    /// along x, as a covering's grid makes them), in a range inside a longer list.
+    /// pair: random clouds of spheres of mixed sizes (a coincident pair, and a pair touching
+    /// along x up to rounding, as a covering's grid makes them), in a range inside a longer
+    /// list.
     #[test]
     fn the_sweep_finds_the_overlaps_of_every_pair() {
         let mut rng = ChaCha8Rng::seed_from_u64(11);
@@ -776,7 +778,7 @@ mod tests {
                 })
                 .collect();
             if n > 3 {
-                // exact ties: a copy, and a sphere touching another along x
+                // ties: a copy, and a sphere touching another along x (up to rounding)
                 spheres[4] = spheres[3];
                 spheres[5].center =
                     spheres[3].center + Vec3::x() * (spheres[3].radius + spheres[5].radius);
