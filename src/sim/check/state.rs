@@ -103,18 +103,27 @@ impl CheckScratch {
 impl ExactChecker {
     /// World poses of every shape at `q`, with their lowest points and axis distances.
     pub(super) fn geom(&self, q: &Joints, kin: &mut KinematicsData, out: &mut StateGeom) {
-        forward_kinematics(&self.robot.robot, kin, q);
-        for i in 0..self.robot.shapes.len() {
-            self.shape_geom(kin, out, i, true, true);
-        }
+        self.all_shapes_geom(q, kin, out, true, true);
     }
 
     /// [`Self::geom`] as one state's own queries read it: the lowest points only when the
     /// floor is checked, not the axis distances (which only feed the motion bounds).
     fn state_geom(&self, q: &Joints, kin: &mut KinematicsData, out: &mut StateGeom) {
+        self.all_shapes_geom(q, kin, out, self.opts.floor, false);
+    }
+
+    /// Every shape's [`Self::shape_geom`] at `q`.
+    fn all_shapes_geom(
+        &self,
+        q: &Joints,
+        kin: &mut KinematicsData,
+        out: &mut StateGeom,
+        low: bool,
+        rho: bool,
+    ) {
         forward_kinematics(&self.robot.robot, kin, q);
         for i in 0..self.robot.shapes.len() {
-            self.shape_geom(kin, out, i, self.opts.floor, false);
+            self.shape_geom(kin, out, i, low, rho);
         }
     }
 
