@@ -7,6 +7,18 @@ use cli::{Cli, error_code, run};
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
+    // A build for a higher x86-64 level (.cargo/config.toml) on a processor without it: say
+    // so, before any code that may use the missing instructions (std itself is built for the
+    // baseline).
+    #[cfg(target_arch = "x86_64")]
+    if let Some(feature) = missing_processor_feature() {
+        eprintln!(
+            "error: this build of apf-arm uses the processor feature `{feature}`, which this \
+             processor lacks; build it for this machine with \
+             RUSTFLAGS=\"-C target-cpu=native\" cargo build --release"
+        );
+        return ExitCode::from(2);
+    }
     // Die quietly on a closed stdout (`apf-arm ... | head`), as command-line tools do, instead
     // of panicking on the failed write.
     #[cfg(unix)]
@@ -36,4 +48,74 @@ fn main() -> ExitCode {
             ExitCode::from(error_code(&e))
         }
     }
+}
+
+/// The first instruction-set extension this build was compiled to use (the x86-64-v3 level
+/// of `.cargo/config.toml`, or whatever `RUSTFLAGS` chose) that the processor running it
+/// lacks, if any, read from CPUID (`is_x86_feature_detected!` answers `true` for a feature
+/// the build enables, whatever the processor).
+#[cfg(target_arch = "x86_64")]
+#[inline(never)]
+fn missing_processor_feature() -> Option<&'static str> {
+    let cpuid = raw_cpuid::CpuId::new();
+    let basic = cpuid.get_feature_info();
+    let leaf7 = cpuid.get_extended_feature_info();
+    let ext = cpuid.get_extended_processor_and_feature_identifiers();
+    let b = |f: fn(&raw_cpuid::FeatureInfo) -> bool| basic.as_ref().is_some_and(f);
+    let e = |f: fn(&raw_cpuid::ExtendedFeatures) -> bool| leaf7.as_ref().is_some_and(f);
+    let avx = b(|f| f.has_avx() && f.has_oxsave());
+    [
+        (cfg!(target_feature = "sse3"), "sse3", b(|f| f.has_sse3())),
+        (
+            cfg!(target_feature = "ssse3"),
+            "ssse3",
+            b(|f| f.has_ssse3()),
+        ),
+        (
+            cfg!(target_feature = "sse4.1"),
+            "sse4.1",
+            b(|f| f.has_sse41()),
+        ),
+        (
+            cfg!(target_feature = "sse4.2"),
+            "sse4.2",
+            b(|f| f.has_sse42()),
+        ),
+        (
+            cfg!(target_feature = "popcnt"),
+            "popcnt",
+            b(|f| f.has_popcnt()),
+        ),
+        (cfg!(target_feature = "avx"), "avx", avx),
+        (
+            cfg!(target_feature = "avx2"),
+            "avx2",
+            avx && e(|f| f.has_avx2()),
+        ),
+        (
+            cfg!(target_feature = "fma"),
+            "fma",
+            avx && b(|f| f.has_fma()),
+        ),
+        (
+            cfg!(target_feature = "f16c"),
+            "f16c",
+            avx && b(|f| f.has_f16c()),
+        ),
+        (cfg!(target_feature = "bmi1"), "bmi1", e(|f| f.has_bmi1())),
+        (cfg!(target_feature = "bmi2"), "bmi2", e(|f| f.has_bmi2())),
+        (
+            cfg!(target_feature = "movbe"),
+            "movbe",
+            b(|f| f.has_movbe()),
+        ),
+        (
+            cfg!(target_feature = "lzcnt"),
+            "lzcnt",
+            ext.as_ref().is_some_and(|f| f.has_lzcnt()),
+        ),
+    ]
+    .into_iter()
+    .find(|&(built_for, _, present)| built_for && !present)
+    .map(|(_, name, _)| name)
 }
