@@ -64,56 +64,26 @@ fn missing_processor_feature() -> Option<&'static str> {
     let b = |f: fn(&raw_cpuid::FeatureInfo) -> bool| basic.as_ref().is_some_and(f);
     let e = |f: fn(&raw_cpuid::ExtendedFeatures) -> bool| leaf7.as_ref().is_some_and(f);
     let avx = b(|f| f.has_avx() && f.has_oxsave());
+    // (built for it, its name, the processor has it)
+    macro_rules! feature {
+        ($name:tt, $present:expr) => {
+            (cfg!(target_feature = $name), $name, $present)
+        };
+    }
     [
-        (cfg!(target_feature = "sse3"), "sse3", b(|f| f.has_sse3())),
-        (
-            cfg!(target_feature = "ssse3"),
-            "ssse3",
-            b(|f| f.has_ssse3()),
-        ),
-        (
-            cfg!(target_feature = "sse4.1"),
-            "sse4.1",
-            b(|f| f.has_sse41()),
-        ),
-        (
-            cfg!(target_feature = "sse4.2"),
-            "sse4.2",
-            b(|f| f.has_sse42()),
-        ),
-        (
-            cfg!(target_feature = "popcnt"),
-            "popcnt",
-            b(|f| f.has_popcnt()),
-        ),
-        (cfg!(target_feature = "avx"), "avx", avx),
-        (
-            cfg!(target_feature = "avx2"),
-            "avx2",
-            avx && e(|f| f.has_avx2()),
-        ),
-        (
-            cfg!(target_feature = "fma"),
-            "fma",
-            avx && b(|f| f.has_fma()),
-        ),
-        (
-            cfg!(target_feature = "f16c"),
-            "f16c",
-            avx && b(|f| f.has_f16c()),
-        ),
-        (cfg!(target_feature = "bmi1"), "bmi1", e(|f| f.has_bmi1())),
-        (cfg!(target_feature = "bmi2"), "bmi2", e(|f| f.has_bmi2())),
-        (
-            cfg!(target_feature = "movbe"),
-            "movbe",
-            b(|f| f.has_movbe()),
-        ),
-        (
-            cfg!(target_feature = "lzcnt"),
-            "lzcnt",
-            ext.as_ref().is_some_and(|f| f.has_lzcnt()),
-        ),
+        feature!("sse3", b(|f| f.has_sse3())),
+        feature!("ssse3", b(|f| f.has_ssse3())),
+        feature!("sse4.1", b(|f| f.has_sse41())),
+        feature!("sse4.2", b(|f| f.has_sse42())),
+        feature!("popcnt", b(|f| f.has_popcnt())),
+        feature!("avx", avx),
+        feature!("avx2", avx && e(|f| f.has_avx2())),
+        feature!("fma", avx && b(|f| f.has_fma())),
+        feature!("f16c", avx && b(|f| f.has_f16c())),
+        feature!("bmi1", e(|f| f.has_bmi1())),
+        feature!("bmi2", e(|f| f.has_bmi2())),
+        feature!("movbe", b(|f| f.has_movbe())),
+        feature!("lzcnt", ext.as_ref().is_some_and(|f| f.has_lzcnt())),
     ]
     .into_iter()
     .find(|&(built_for, _, present)| built_for && !present)
