@@ -8,8 +8,8 @@ use std::process::ExitCode;
 
 fn main() -> ExitCode {
     // A build for a higher x86-64 level (.cargo/config.toml) on a processor without it: say
-    // so, before any code that may use the missing instructions (std itself is built for the
-    // baseline).
+    // so first, before the rest of the program meets an instruction the processor lacks
+    // (std itself is built for the baseline; seen under qemu-x86_64 -cpu Westmere).
     #[cfg(target_arch = "x86_64")]
     if let Some(feature) = missing_processor_feature() {
         eprintln!(
