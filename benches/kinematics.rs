@@ -1,4 +1,7 @@
-//! FK of all frames, the point Jacobian, and IK (all solutions) of the ROCR6.
+//! FK of all frames, the point Jacobian, and IK (all solutions) of the ROCR6; and the latency
+//! floor of a plan's iteration: forward kinematics and its six `sin_cos` when each call's
+//! configuration depends on the last call's result, as a plan's iterations do (the time of
+//! one call in such a chain, not its throughput).
 
 use apf_arm::math::{Jacobian3, Joints, Vec3};
 use apf_arm::robot::ik::IkSolver;
@@ -21,6 +24,29 @@ fn bench(c: &mut Criterion) {
     c.bench_function("point_jacobian", |b| {
         b.iter(|| point_jacobian(&m, &data, link, black_box(&p), &mut jac))
     });
+    // each configuration from the last call's tool position: 1e-300 times it adds nothing to
+    // q (far below its last bit), but the next call has to wait for this one's result
+    let tool = m.tool_link;
+    let mut qd = q;
+    c.bench_function("fk_all_frames_dependent", |b| {
+        b.iter(|| {
+            forward_kinematics(&m, &mut data, &qd);
+            let x = data.x_wl[tool].translation.vector.x;
+            for j in 0..6 {
+                qd[j] += 1e-300 * x;
+            }
+        })
+    });
+    let mut qs = q;
+    c.bench_function("sin_cos6_dependent", |b| {
+        b.iter(|| {
+            let sc: [(f64, f64); 6] = std::array::from_fn(|j| qs[j].sin_cos());
+            for j in 0..6 {
+                qs[j] += 1e-300 * (sc[j].0 + sc[j].1);
+            }
+        })
+    });
+    black_box((qd, qs));
     let ik = IkSolver::new(&m).unwrap();
     let target = *data.tool_pose(&m);
     c.bench_function("ik_all_solutions", |b| {
