@@ -290,6 +290,20 @@ fn parse_obj(bytes: &[u8]) -> std::result::Result<RawMesh, String> {
 fn parse_stl(bytes: &[u8]) -> std::result::Result<RawMesh, String> {
     let mesh =
         stl_io::read_stl(&mut Cursor::new(bytes)).map_err(|e| format!("cannot parse STL: {e}"))?;
+    // A binary file holds its triangle count at bytes 80..84 and 50 bytes a triangle after:
+    // a count below what the file holds would drop the rest without a word.
+    if let Some(n) = bytes
+        .get(80..84)
+        .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+    {
+        let held = (bytes.len() - 84) / 50;
+        if mesh.faces.len() == n as usize && held > n as usize {
+            return Err(format!(
+                "binary STL header says {n} triangles, but the file holds {held}: truncated \
+                 count (a broken export?)"
+            ));
+        }
+    }
     let vertices = mesh.vertices.iter().map(|v| v.0.map(f64::from)).collect();
     let triangles = mesh.faces.iter().map(|f| f.vertices).collect();
     Ok((vertices, triangles))
@@ -643,6 +657,35 @@ mod tests {
         stl[80] = 5; // claims 5 triangles, holds less than one
         let msg = load_err("short.stl", &stl);
         assert!(msg.contains("cannot parse STL"), "{msg}");
+    }
+
+    #[test]
+    fn a_binary_stl_count_below_its_triangles_is_an_error() {
+        let tri = |z: f32| {
+            let mut t = vec![0u8; 12]; // normal
+            for v in [[0.0, 0.0, z], [1.0, 0.0, z], [0.0, 1.0, z]] {
+                for c in v {
+                    t.extend_from_slice(&f32::to_le_bytes(c));
+                }
+            }
+            t.extend_from_slice(&[0, 0]);
+            t
+        };
+        let stl = |count: u8| {
+            let mut b = vec![0u8; 84];
+            b[..3].copy_from_slice(b"bin");
+            b[80] = count;
+            b.extend(tri(0.0));
+            b.extend(tri(1.0));
+            b
+        };
+        let f = TempFile::new("two.stl", &stl(2));
+        assert_eq!(TriMeshData::load(&f.0).unwrap().triangles.len(), 2);
+        let msg = load_err("one-of-two.stl", &stl(1));
+        assert!(
+            msg.contains("says 1 triangles, but the file holds 2"),
+            "{msg}"
+        );
     }
 
     #[test]

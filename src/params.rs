@@ -181,6 +181,18 @@ pub fn non_negative(key: &str, v: f64) -> CheckResult {
     }
 }
 
+/// `Err` unless `v` lies in `[lo, hi]` (`unit` is named in the message, e.g. "s").
+pub fn in_range(key: &str, v: f64, lo: f64, hi: f64, unit: &str) -> CheckResult {
+    if (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(ParamError::new(
+            key,
+            format!("must lie in [{lo:e}, {hi:e}] {unit}, got {v}"),
+        ))
+    }
+}
+
 /// `Err` unless `v` is > 0 or +infinity (a clamp that may be off).
 pub fn positive_or_inf(key: &str, v: f64) -> CheckResult {
     if v > 0.0 {

@@ -181,6 +181,16 @@ impl LinkMesh {
         raw: &TriMeshData,
     ) -> Result<LinkMesh, String> {
         let mut data = raw.transformed(&scale, &crate::math::Iso3::identity());
+        let (lo, hi) = data.aabb();
+        let extent = (hi - lo).max();
+        let max = crate::robot::urdf::MAX_LENGTH_M;
+        if !(extent <= max && extent >= 1e-6) {
+            return Err(format!(
+                "scale {:?} makes the mesh {extent:e} m across (it must lie between 1 um and \
+                 {max} m; a unit mistake?)",
+                [scale.x, scale.y, scale.z]
+            ));
+        }
         let closed = data.is_closed();
         if closed {
             data.orient_outward();
@@ -345,5 +355,23 @@ mod tests {
         );
         let e = resolve("missing.stl", other.path(), &[]).unwrap_err();
         assert!(e.contains("not found"), "{e}");
+    }
+
+    #[test]
+    fn a_scale_that_makes_the_mesh_absurdly_large_or_small_is_an_error() {
+        let file = Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/assets/meshes/fixture.obj"
+        ));
+        let raw = TriMeshData::load(file).unwrap();
+        let build = |s: f64| LinkMesh::build("fixture.obj", file, Vec3::repeat(s), &raw);
+        assert!(build(1.0).is_ok());
+        for s in [1e3, 1e-200] {
+            let e = build(s).err().expect("refused");
+            assert!(
+                e.starts_with("scale") && e.contains("a unit mistake"),
+                "{e}"
+            );
+        }
     }
 }

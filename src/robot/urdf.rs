@@ -17,6 +17,19 @@ use std::path::{Path, PathBuf};
 /// Where the default robot (the ROCR6) lives in the repository.
 pub const DEFAULT_URDF: &str = "assets/rocr6.urdf";
 
+/// The largest length a URDF may give (m): a joint origin's offset, a primitive's size, a
+/// scaled mesh's extent. A 6-DOF arm's links are a few metres at most; larger numbers are a
+/// unit mistake (millimetres for metres), and the exact checker's coverings of link geometry
+/// grow with the size.
+pub const MAX_LENGTH_M: f64 = 20.0;
+
+/// The largest magnitude of a joint limit (rad; about 16 turns).
+pub const MAX_JOINT_LIMIT_RAD: f64 = 100.0;
+
+/// The slowest joint velocity limit accepted (rad/s): a trajectory's duration, and with it the
+/// samples of its check, grow as its inverse.
+pub const MIN_JOINT_VELOCITY: f64 = 1e-3;
+
 /// The ROCR6 URDF, embedded in the binary so that it works from any directory.
 pub const ROCR6_URDF: &str = include_str!("../../assets/rocr6.urdf");
 
@@ -90,9 +103,21 @@ pub(crate) fn robot_document<'a>(
 fn precheck_xml(text: &str, path: &Path) -> Result<()> {
     let doc = robot_document(text, path, "")?;
     let root = doc.root_element();
+    let mut names = std::collections::HashSet::new();
     for joint in root.children().filter(|n| n.has_tag_name("joint")) {
         let name = joint.attribute("name").unwrap_or("?");
         let key = format!("joint[{name}]");
+        if !names.insert(name) {
+            // (urdf-rs keeps both: a scenario's joint values would go to the wrong joint)
+            return Err(Error::input(path, &key, "joint defined twice"));
+        }
+        if joint.children().any(|n| n.has_tag_name("mimic")) {
+            return Err(Error::input(
+                path,
+                format!("{key}.mimic"),
+                "mimic joints are not supported (every revolute joint is planned independently)",
+            ));
+        }
         let ty = joint
             .attribute("type")
             .ok_or_else(|| Error::input(path, &key, "missing attribute type"))?;
@@ -159,7 +184,13 @@ fn shape_from_geometry(
     packages: &[PathBuf],
 ) -> Result<ShapeKind> {
     let positive = |v: f64, what: &str| -> Result<f64> {
-        if v.is_finite() && v > 0.0 {
+        if v.is_finite() && v > MAX_LENGTH_M {
+            Err(Error::input(
+                path,
+                format!("{key}.{what}"),
+                format!("{v} m is too large (at most {MAX_LENGTH_M} m; a unit mistake?)"),
+            ))
+        } else if v.is_finite() && v > 0.0 {
             Ok(v)
         } else {
             Err(Error::input(
@@ -217,7 +248,48 @@ fn pose(p: &urdf_rs::Pose, path: &Path, key: &str) -> Result<Iso3> {
             "non-finite xyz or rpy",
         ));
     }
+    if let Some(v) = xyz.iter().find(|v| v.abs() > MAX_LENGTH_M) {
+        return Err(Error::input(
+            path,
+            format!("{key}.origin.xyz"),
+            format!("{v} m is too far (at most {MAX_LENGTH_M} m; a unit mistake?)"),
+        ));
+    }
     Ok(iso_from_xyz_rpy(xyz, rpy))
+}
+
+/// A link's `<inertial>` (none for a massless link: no `<inertial>`, or mass 0), checked:
+/// a finite mass >= 0, a finite inertia with non-negative moments, a finite origin.
+fn inertial(u: &urdf_rs::Inertial, path: &Path, lkey: &str) -> Result<Option<Inertial>> {
+    let key = format!("{lkey}.inertial");
+    let mass = u.mass.value;
+    if !(mass.is_finite() && mass >= 0.0) {
+        return Err(Error::input(
+            path,
+            format!("{key}.mass.value"),
+            format!("must be a finite number >= 0 (kg), got {mass}"),
+        ));
+    }
+    let i = &u.inertia;
+    let moments = [i.ixx, i.iyy, i.izz, i.ixy, i.ixz, i.iyz];
+    let names = ["ixx", "iyy", "izz", "ixy", "ixz", "iyz"];
+    for (k, (name, v)) in names.iter().zip(moments).enumerate() {
+        // (the first three are the principal moments)
+        if !v.is_finite() || (k < 3 && v < 0.0) {
+            return Err(Error::input(
+                path,
+                format!("{key}.inertia.{name}"),
+                format!("must be a finite number (>= 0 for a moment, kg m^2), got {v}"),
+            ));
+        }
+    }
+    let x_li = pose(&u.origin, path, &key)?;
+    Ok((mass > 0.0).then(|| Inertial {
+        mass,
+        com: x_li.translation.vector,
+        x_li,
+        inertia: moments,
+    }))
 }
 
 fn build(
@@ -331,16 +403,7 @@ fn build(
                 x_ls: pose(&c.origin, path, &ckey)?,
             });
         }
-        let inertial = (ul.inertial.mass.value > 0.0).then(|| {
-            let i = &ul.inertial.inertia;
-            let x_li = iso_from_xyz_rpy(ul.inertial.origin.xyz.0, ul.inertial.origin.rpy.0);
-            Inertial {
-                mass: ul.inertial.mass.value,
-                com: x_li.translation.vector,
-                x_li,
-                inertia: [i.ixx, i.iyy, i.izz, i.ixy, i.ixz, i.iyz],
-            }
-        });
+        let inertial = inertial(&ul.inertial, path, &lkey)?;
         let (parent, joint, joint_name, x_pj, num_ancestor_joints) = match parent_joint[li] {
             None => (None, LinkJoint::Root, String::new(), Iso3::identity(), 0),
             Some(ji) => {
@@ -377,11 +440,24 @@ fn build(
                                 ),
                             ));
                         }
-                        if lim.velocity <= 0.0 {
+                        if lim.lower.abs().max(lim.upper.abs()) > MAX_JOINT_LIMIT_RAD {
+                            return Err(Error::input(
+                                path,
+                                format!("{jkey}.limit"),
+                                format!(
+                                    "lower ({}) and upper ({}) must lie within +-{MAX_JOINT_LIMIT_RAD} rad",
+                                    lim.lower, lim.upper
+                                ),
+                            ));
+                        }
+                        if !(MIN_JOINT_VELOCITY..=1e3).contains(&lim.velocity) {
                             return Err(Error::input(
                                 path,
                                 format!("{jkey}.limit.velocity"),
-                                format!("must be > 0, got {}", lim.velocity),
+                                format!(
+                                    "must lie in [{MIN_JOINT_VELOCITY}, 1000] rad/s, got {}",
+                                    lim.velocity
+                                ),
                             ));
                         }
                         if lim.effort < 0.0 {
@@ -557,6 +633,63 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("velocity"), "{e}");
+    }
+
+    #[test]
+    fn values_out_of_range_and_unsupported_elements_name_their_element() {
+        let err = |from: &str, to: &str| {
+            let text = ROCR6_URDF.replacen(from, to, 1);
+            assert!(text != ROCR6_URDF, "{from:?} not found");
+            from_str(&text, p()).unwrap_err().to_string()
+        };
+        let limit = r#"<limit lower="-2.792526803190927" upper="2.792526803190927" effort="150" velocity="3.141592653589793"/>"#;
+        let with_limit = |l: &str, v: &str| {
+            err(
+                limit,
+                &format!(r#"<limit lower="-{l}" upper="{l}" effort="150" velocity="{v}"/>"#),
+            )
+        };
+        // (upper - lower overflowed to infinity at 1e308)
+        let e = with_limit("1e308", "3");
+        assert!(
+            e.contains("joint[joint3].limit") && e.contains("100 rad"),
+            "{e}"
+        );
+        let e = with_limit("3", "1e-6");
+        assert!(e.contains("joint[joint3].limit.velocity"), "{e}");
+        let e = err(r#"<joint name="joint3""#, r#"<joint name="joint2""#);
+        assert!(
+            e.contains("joint[joint2]") && e.contains("defined twice"),
+            "{e}"
+        );
+        let e = err(
+            r#"<axis xyz="0 0 1"/>
+    <limit lower="-2.79"#,
+            r#"<axis xyz="0 0 1"/>
+    <mimic joint="joint2"/>
+    <limit lower="-2.79"#,
+        );
+        assert!(e.contains("joint[joint3].mimic"), "{e}");
+        let e = err(r#"<origin xyz="-0.270 0 0""#, r#"<origin xyz="-1e30 0 0""#);
+        assert!(e.contains("joint[joint3].origin.xyz"), "{e}");
+        let e = err(
+            r#"<cylinder radius="0.07" length="0.10"/>"#,
+            r#"<box size="100 100 100"/>"#,
+        );
+        assert!(e.contains("link[base_link].collision[0].size"), "{e}");
+        let e = err(r#"ixx="6.300e-3""#, r#"ixx="NaN""#);
+        assert!(e.contains("link[link1].inertial.inertia.ixx"), "{e}");
+        let e = err(r#"iyy="6.300e-3""#, r#"iyy="-1""#);
+        assert!(e.contains("link[link1].inertial.inertia.iyy"), "{e}");
+        let e = err(r#"<mass value="3.0"/>"#, r#"<mass value="-3"/>"#);
+        assert!(e.contains("link[link1].inertial.mass.value"), "{e}");
+        let e = err(
+            r#"<origin xyz="0 0 0.05" rpy="0 0 0"/>
+      <mass"#,
+            r#"<origin xyz="NaN 0 0.05" rpy="0 0 0"/>
+      <mass"#,
+        );
+        assert!(e.contains("link[base_link].inertial.origin"), "{e}");
     }
 
     #[test]

@@ -9,7 +9,7 @@
 //! or period; they only trade the resolution of the reported minimum clearances for speed.
 
 use crate::math::Joints;
-use crate::params::{CheckParams, CheckResult, ParamError, non_negative, parse_table, positive};
+use crate::params::{CheckParams, CheckResult, ParamError, in_range, parse_table, positive};
 use crate::robot::RobotModel;
 use crate::scene::Obstacle;
 use crate::sim::check::{ExactChecker, Verdict};
@@ -118,18 +118,15 @@ impl Default for ExecutionSettings {
 
 impl CheckParams for ExecutionSettings {
     fn check(&self) -> CheckResult {
-        positive("acceleration", self.acceleration)?;
-        if !(self.velocity_scale > 0.0 && self.velocity_scale <= 1.0) {
-            return Err(ParamError::new(
-                "velocity_scale",
-                format!("must lie in (0, 1], got {}", self.velocity_scale),
-            ));
-        }
-        non_negative("settle_s", self.settle_s)?;
+        // (the bounds keep an execution's length and its check's samples finite and sane:
+        // see also MAX_STEPS and MAX_CHECK_SAMPLES)
+        in_range("acceleration", self.acceleration, 1e-3, 1e4, "rad/s^2")?;
+        in_range("velocity_scale", self.velocity_scale, 1e-3, 1.0, "")?;
+        in_range("settle_s", self.settle_s, 0.0, 60.0, "s")?;
         if let Some(dt) = self.kinematic_dt {
-            positive("kinematic_dt", dt)?;
+            in_range("kinematic_dt", dt, 1e-5, 1.0, "s")?;
         }
-        positive("check_dt", self.check_dt)?;
+        in_range("check_dt", self.check_dt, 1e-4, 10.0, "s")?;
         positive("contact_tolerance", self.contact_tolerance)?;
         if self.contact_tolerance > MAX_CONTACT_TOLERANCE {
             return Err(ParamError::new(
@@ -205,11 +202,20 @@ pub struct Execution {
     pub trajectory: Trajectory,
 }
 
+/// The most steps an execution simulates (physics) or records (kinematic): 1e6 physics steps
+/// are over an hour of motion at the default 1/240 s.
+pub const MAX_STEPS: f64 = 1e6;
+
+/// The most samples of a kinematic execution's exact check ([`ExecutionSettings::check_dt`]).
+pub const MAX_CHECK_SAMPLES: f64 = 1e6;
+
 /// Why an execution failed.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ExecError {
     /// The path could not be time-parameterized.
     Trajectory(String),
+    /// The trajectory is too long for the settings' time steps (the message says which).
+    TooLong(String),
     /// The physics world could not be built.
     World(String),
     /// The simulation produced a non-finite state (at time t).
@@ -220,6 +226,7 @@ impl std::fmt::Display for ExecError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             ExecError::Trajectory(m) => write!(f, "time parameterization failed: {m}"),
+            ExecError::TooLong(m) => write!(f, "execution too long: {m}"),
             ExecError::World(m) => write!(f, "physics world: {m}"),
             ExecError::NonFinite(t) => write!(f, "non-finite state at t = {t:.4} s"),
         }
@@ -243,8 +250,24 @@ pub fn execute(
     let dt = settings.dt();
     let t_traj = traj.duration();
     let t_end = t_traj + settings.settle_s;
-    let n = (t_end / dt).ceil() as usize;
     let all = settings.mode == Mode::Physics || settings.kinematic_states;
+    let steps = t_end / dt;
+    if all && steps > MAX_STEPS {
+        return Err(ExecError::TooLong(format!(
+            "{t_end:.1} s at the time step {dt} s is {steps:.3e} steps, at most {MAX_STEPS:e} \
+             (the trajectory lasts {t_traj:.1} s: slow joint velocity limits, or a small \
+             execution.velocity_scale or acceleration?)"
+        )));
+    }
+    let samples = t_traj / settings.check_dt;
+    if settings.mode == Mode::Kinematic && samples > MAX_CHECK_SAMPLES {
+        return Err(ExecError::TooLong(format!(
+            "the trajectory lasts {t_traj:.1} s, {samples:.3e} check samples at \
+             execution.check_dt = {} s, at most {MAX_CHECK_SAMPLES:e}",
+            settings.check_dt
+        )));
+    }
+    let n = steps.ceil() as usize;
     let mut states = Vec::with_capacity(if all { n + 1 } else { 2 });
     let (q0, _, _) = traj.sample(0.0);
     states.push(State {
@@ -403,6 +426,58 @@ mod tests {
         assert!(err.to_string().contains("kinematic_states"), "{err}");
     }
 
+    #[test]
+    fn an_execution_too_long_for_its_steps_is_refused_before_it_runs() {
+        let robot = crate::robot::RobotModel::rocr6().unwrap();
+        let a = Joints::from([0.0, -0.6, -1.4, 0.5, -1.57, 0.9]);
+        let b = Joints::from([-1.1, -0.7, -1.2, 0.4, -1.57, 0.3]);
+        // the slowest settings accepted: about 350 s of motion
+        let slow = ExecutionSettings {
+            mode: Mode::Kinematic,
+            acceleration: 1e-3,
+            velocity_scale: 1e-3,
+            ..Default::default()
+        };
+        let x = execute(&robot, &[], &[a, b], &slow).unwrap();
+        assert!(
+            x.trajectory_duration_s > 300.0,
+            "{}",
+            x.trajectory_duration_s
+        );
+        let mut slowest = robot.clone();
+        for j in &mut slowest.joints {
+            j.velocity = crate::robot::urdf::MIN_JOINT_VELOCITY;
+        }
+        for (robot, s) in [
+            (
+                &robot,
+                ExecutionSettings {
+                    check_dt: 1e-4,
+                    ..slow
+                },
+            ),
+            (
+                &robot,
+                ExecutionSettings {
+                    kinematic_dt: Some(1e-4),
+                    ..slow
+                },
+            ),
+            (
+                &slowest,
+                ExecutionSettings {
+                    mode: Mode::Physics,
+                    ..slow
+                },
+            ),
+        ] {
+            match execute(robot, &[], &[a, b], &s) {
+                Err(ExecError::TooLong(m)) => assert!(m.contains("at most 1e6"), "{m}"),
+                other => panic!("{:?}", other.map(|x| x.duration_s)),
+            }
+        }
+    }
+
     /// The `[execution]` block documented (commented out) in conveyor-sphere.toml parses and
     /// states the defaults.
     #[test]
@@ -449,6 +524,22 @@ mod tests {
             ("[execution]\ncheck_stride = 0", "execution.check_stride"),
             ("[execution]\ncheck_stride = -2", "execution.check_stride"),
             ("[execution]\ncheck_stride = 1.5", "execution.check_stride"),
+            // values whose work would run away (out of memory, or a bisection without end)
+            ("[execution]\ncheck_dt = 1e-7", "execution.check_dt"),
+            (
+                "[execution]\nkinematic_dt = 1e-12",
+                "execution.kinematic_dt",
+            ),
+            ("[execution]\nsettle_s = 1e12", "execution.settle_s"),
+            ("[execution]\nacceleration = 1e20", "execution.acceleration"),
+            (
+                "[execution]\nacceleration = 1e-300",
+                "execution.acceleration",
+            ),
+            (
+                "[execution]\nvelocity_scale = 1e-300",
+                "execution.velocity_scale",
+            ),
         ] {
             let e = parse(text).unwrap_err().to_string();
             assert!(e.contains(key) && e.contains("s.toml"), "{text}: {e}");
