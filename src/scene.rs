@@ -292,6 +292,71 @@ pub fn shape_signed_distance(shape: &ObstacleShape, p: &Vec3) -> f64 {
     }
 }
 
+/// What a covering covers: a primitive solid, or a mesh's surface (and its inside).
+#[derive(Clone, Copy)]
+pub enum Coverable<'a> {
+    /// A primitive in its own frame.
+    Solid(crate::covering::Solid),
+    /// A triangle mesh.
+    Mesh(&'a crate::mesh::TriMeshData),
+}
+
+/// `Err` (a message saying how much work and what to change) when covering `what` within
+/// `tolerance` (m) would be more work than the coverings allow: more spheres than
+/// [`crate::covering::MAX_COVERING_SPHERES`] by [`crate::covering::estimated_spheres`], or
+/// more surface samples than [`crate::covering::mesh::MAX_SURFACE_SAMPLES`] by
+/// [`crate::covering::mesh::sample_count`]. Such a size or tolerance is off by its units, not
+/// a task; unchecked, it ends in an out-of-memory abort.
+pub fn covering_within_budget(what: Coverable, tolerance: f64) -> Result<(), String> {
+    use crate::covering::{MAX_COVERING_SPHERES, estimated_spheres, mesh};
+    let (n, max, unit) = match what {
+        Coverable::Solid(solid) => (
+            estimated_spheres(&solid, tolerance),
+            MAX_COVERING_SPHERES,
+            "spheres",
+        ),
+        Coverable::Mesh(m) => (
+            mesh::sample_count(&m.vertices, &m.triangles, tolerance),
+            mesh::MAX_SURFACE_SAMPLES,
+            "surface samples",
+        ),
+    };
+    if n <= max {
+        return Ok(());
+    }
+    Err(format!(
+        "covering it within {} mm would take about {n:.1e} {unit} (at most {max:.0e}): raise \
+         the tolerance, or check the size and its units",
+        tolerance * 1e3
+    ))
+}
+
+/// [`covering_within_budget`] for a link's collision shape.
+pub fn link_covering_within_budget(kind: &ShapeKind, tolerance: f64) -> Result<(), String> {
+    match (kind, link_solid(kind)) {
+        (ShapeKind::Mesh(m), _) => covering_within_budget(Coverable::Mesh(&m.data), tolerance),
+        (_, Some(solid)) => covering_within_budget(Coverable::Solid(solid), tolerance),
+        (_, None) => Ok(()),
+    }
+}
+
+/// [`covering_within_budget`] for an obstacle's shape (a ball is its own covering).
+pub fn obstacle_covering_within_budget(
+    shape: &ObstacleShape,
+    tolerance: f64,
+) -> Result<(), String> {
+    match shape {
+        ObstacleShape::Ball { .. } => Ok(()),
+        ObstacleShape::Mesh { mesh, .. } => {
+            covering_within_budget(Coverable::Mesh(mesh), tolerance)
+        }
+        _ => match shape.primitive() {
+            Some((solid, _)) => covering_within_budget(Coverable::Solid(solid), tolerance),
+            None => Ok(()),
+        },
+    }
+}
+
 /// Spheres (world frame) covering `shape` within `tolerance` (m): [`crate::covering::cover`]
 /// of the primitive in its own frame, placed; a mesh's surface by
 /// [`crate::covering::mesh::cover_surface`].

@@ -1098,3 +1098,72 @@ fn special_and_oversized_input_files_are_refused_at_once() {
         }
     }
 }
+
+// --- work that would run away: sizes and tolerances off by their units --------------------
+
+#[test]
+fn a_covering_of_too_many_spheres_is_refused_before_it_is_built() {
+    // (each aborted with an out-of-memory error before the bound)
+    inspect(
+        "fine-tolerance",
+        &base_with(
+            "shape = \"ball\"\ncenter = [250, -300, 112]\nradius = 75",
+            "shape = \"cuboid\"\ncenter = [250, -300, 150]\nsize = [60, 60, 300]\n\
+             envelope = { tolerance = 0.01 }",
+        ),
+        &["s.toml: obstacles[0].envelope.tolerance: covering it within 0.01 mm"],
+    );
+    inspect(
+        "huge-cuboid",
+        &base_with(
+            "shape = \"ball\"\ncenter = [250, -300, 112]\nradius = 75",
+            "shape = \"cuboid\"\ncenter = [900000, 0, 0]\nsize = [100000, 100000, 100000]",
+        ),
+        &[
+            "s.toml: obstacles[0]: covering it within 10 mm",
+            "raise the tolerance",
+        ],
+    );
+    mesh_case("huge-mesh", "scale = 1e5\n", Some(cube_obj().as_bytes())).refuses(
+        &["inspect", "s.toml"],
+        &[
+            "s.toml: obstacles[0]: covering it within 10 mm",
+            "surface samples",
+        ],
+    );
+    inspect(
+        "fine-arm-tolerance",
+        &base_with("units = \"mm\"", "units = \"mm\"\n[arm]\ntolerance = 0.01"),
+        &["s.toml: arm.tolerance: base_link/base_column: covering it within 0.01 mm"],
+    );
+}
+
+#[test]
+fn executions_whose_steps_would_run_away_are_refused() {
+    for (key, value) in [
+        ("check_dt", "1e-7"),
+        ("kinematic_dt", "1e-12"),
+        ("settle_s", "1e12"),
+        ("acceleration", "1e20"),
+        ("velocity_scale", "1e-300"),
+    ] {
+        inspect(
+            &format!("execution-{key}"),
+            &format!("{BASE}\n[execution]\n{key} = {value}\n"),
+            &[&format!("s.toml: execution.{key}: must lie in")],
+        );
+    }
+}
+
+#[test]
+fn a_urdf_link_box_of_100_m_is_refused() {
+    urdf_case(
+        "urdf-huge-box",
+        r#"<cylinder radius="0.07" length="0.10"/>"#,
+        r#"<box size="100 100 100"/>"#,
+    )
+    .refuses(
+        &["inspect", "s.toml"],
+        &["r.urdf: link[base_link].collision[0].size", "at most 20 m"],
+    );
+}

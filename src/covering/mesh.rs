@@ -21,13 +21,36 @@ use std::collections::HashMap;
 /// A candidate sphere: centre and radius.
 type Candidate = (Vec3, f64);
 
+/// The most surface samples [`sample_count`] may count for one mesh's covering (about 100 MB
+/// of points before they are thinned).
+pub const MAX_SURFACE_SAMPLES: f64 = 4e6;
+
+/// The number of points [`cover_surface`] samples on the triangles `tris` of `vertices` at
+/// `tolerance` (m), before thinning: its work and memory grow with it, as the surface area
+/// over the tolerance squared. What callers check against [`MAX_SURFACE_SAMPLES`] before
+/// asking for a covering.
+pub fn sample_count(vertices: &[Vec3], tris: &[[u32; 3]], tolerance: f64) -> f64 {
+    let spacing = 0.75 * 0.5 * tolerance;
+    tris.iter()
+        .map(|t| {
+            let n = subdivisions(t.map(|i| vertices[i as usize]), spacing) as f64;
+            0.5 * (n + 1.0) * (n + 2.0)
+        })
+        .sum()
+}
+
+/// How many parts [`surface_samples`] cuts the edges of the triangle `[a, b, c]` into.
+fn subdivisions([a, b, c]: [Vec3; 3], spacing: f64) -> usize {
+    let longest = (b - a).norm().max((c - b).norm()).max((a - c).norm());
+    ((longest / spacing).ceil() as usize).clamp(1, 10_000)
+}
+
 /// Points on the triangles `tris` of `vertices`, every surface point within `spacing` of one.
 pub fn surface_samples(vertices: &[Vec3], tris: &[[u32; 3]], spacing: f64) -> Vec<Vec3> {
     let mut out = Vec::new();
     for t in tris {
         let [a, b, c] = t.map(|i| vertices[i as usize]);
-        let longest = (b - a).norm().max((c - b).norm()).max((a - c).norm());
-        let n = ((longest / spacing).ceil() as usize).clamp(1, 10_000);
+        let n = subdivisions([a, b, c], spacing);
         for i in 0..=n {
             for j in 0..=n - i {
                 let (u, v) = (i as f64 / n as f64, j as f64 / n as f64);
@@ -274,6 +297,15 @@ mod tests {
                 assert!(far <= t + 1e-9, "h {h} t {t}: sticks out {far}");
             }
             assert!(spheres.len() < 2000, "{} spheres", spheres.len());
+        }
+    }
+
+    #[test]
+    fn sample_count_counts_what_the_covering_samples() {
+        for (h, t) in [(0.05, 0.01), (0.2, 0.003)] {
+            let (v, tris) = cube(h);
+            let n = surface_samples(&v, &tris, 0.75 * 0.5 * t).len();
+            assert_eq!(sample_count(&v, &tris, t), n as f64);
         }
     }
 }

@@ -157,6 +157,41 @@ impl Solid {
     }
 }
 
+/// The most spheres [`estimated_spheres`] may predict for one solid's covering: about 1 GB and
+/// a few seconds of work at the limit (measured: a 300 x 60 x 60 mm box at 0.05 mm, 78,000
+/// spheres, 0.9 GB, 3.5 s).
+pub const MAX_COVERING_SPHERES: f64 = 1e5;
+
+/// An estimate, from above for the shapes measured, of the number of spheres [`cover`] gives:
+/// the face area over `tolerance` times the thickness (the smaller of the half extents, or of
+/// radius and half length), plus the edge and rim length over `tolerance` (the growth the
+/// module documentation states). A cube of 4 m at 10 mm: 9,600 estimated, 7,196 made; a 300 x
+/// 60 x 60 mm box at 0.05 mm: 86,000 and 78,271; a 3 x 3 x 0.1 m board at 1 mm: 396,000 and
+/// 65,595 (a board's lattice does better). What callers check against
+/// [`MAX_COVERING_SPHERES`] before asking for a covering.
+pub fn estimated_spheres(solid: &Solid, tolerance: f64) -> f64 {
+    let (t, e) = (tolerance, solid.dims());
+    match *solid {
+        Solid::Ball { .. } => 1.0,
+        Solid::Capsule {
+            radius,
+            half_length,
+        } => 2.0 + 2.0 * half_length / (t * (2.0 * radius + t)).sqrt(),
+        Solid::Box { .. } => {
+            let d = 2.0 * e;
+            let area = 2.0 * (d.x * d.y + d.y * d.z + d.z * d.x);
+            area / (t * e.min().max(t)) + 4.0 * (d.x + d.y + d.z) / t
+        }
+        Solid::Cylinder {
+            radius,
+            half_length,
+        } => {
+            let area = 2.0 * PI * radius * (radius + 2.0 * half_length);
+            area / (t * radius.min(half_length).max(t)) + 4.0 * PI * radius / t
+        }
+    }
+}
+
 /// Spheres (in the solid's frame) whose union contains the solid, none sticking out more than
 /// `tolerance` (metres) beyond it; see the [module documentation](self).
 ///
@@ -1315,6 +1350,45 @@ mod tests {
                 );
                 assert!(s.len() <= max, "t={t}: {name}: {} spheres", s.len());
             }
+        }
+    }
+
+    #[test]
+    fn the_estimate_of_a_covering_bounds_its_spheres_from_above() {
+        for (solid, t) in [
+            (
+                Solid::Box {
+                    half_extents: Vec3::new(0.15, 0.03, 0.03),
+                },
+                0.002,
+            ),
+            (
+                Solid::Box {
+                    half_extents: Vec3::new(0.3, 0.2, 0.01),
+                },
+                0.005,
+            ),
+            (
+                Solid::Cylinder {
+                    radius: 0.05,
+                    half_length: 0.11,
+                },
+                0.002,
+            ),
+            (
+                Solid::Capsule {
+                    radius: 0.04,
+                    half_length: 0.1,
+                },
+                0.001,
+            ),
+            (Solid::Ball { radius: 0.1 }, 0.01),
+        ] {
+            let (made, estimate) = (cover(&solid, t).len() as f64, estimated_spheres(&solid, t));
+            assert!(
+                made <= estimate && estimate <= 20.0 * made.max(1.0),
+                "{solid:?} at {t}: {made} made, {estimate} estimated"
+            );
         }
     }
 }

@@ -191,6 +191,15 @@ impl LinkMesh {
                 [scale.x, scale.y, scale.z]
             ));
         }
+        // (the exact checker covers every link mesh at its own tolerance)
+        let check_tolerance = crate::sim::check::CHECK_COVER_TOLERANCE;
+        crate::scene::covering_within_budget(crate::scene::Coverable::Mesh(&data), check_tolerance)
+            .map_err(|e| {
+                format!(
+                    "scale {:?}: the mesh is {extent:.3} m across; {e}",
+                    [scale.x, scale.y, scale.z]
+                )
+            })?;
         let closed = data.is_closed();
         if closed {
             data.orient_outward();
@@ -367,7 +376,7 @@ mod tests {
         let build = |s: f64| LinkMesh::build("fixture.obj", file, Vec3::repeat(s), &raw);
         assert!(build(1.0).is_ok());
         for s in [1e3, 1e-200] {
-            let e = build(s).err().expect("refused");
+            let e = build(s).expect_err("refused");
             assert!(
                 e.starts_with("scale") && e.contains("a unit mistake"),
                 "{e}"

@@ -284,7 +284,7 @@ fn inertial(u: &urdf_rs::Inertial, path: &Path, lkey: &str) -> Result<Option<Ine
         }
     }
     let x_li = pose(&u.origin, path, &key)?;
-    Ok((mass > 0.0).then(|| Inertial {
+    Ok((mass > 0.0).then_some(Inertial {
         mass,
         com: x_li.translation.vector,
         x_li,

@@ -41,6 +41,24 @@ pub(super) fn resolve_arm(
         Some(t) => ck.positive("arm.tolerance", t)? * ck.scale,
         None => DEFAULT_TOLERANCE,
     };
+    if model == ModelKind::Spheres {
+        // (the spheres model covers every collision shape of the links at this tolerance)
+        for l in &robot.links {
+            for c in &l.collision {
+                crate::scene::link_covering_within_budget(&c.kind, tolerance).map_err(|e| {
+                    ck.err(
+                        "arm.tolerance",
+                        format!(
+                            "{}/{}: {e} (default {} mm)",
+                            l.name,
+                            c.name,
+                            DEFAULT_TOLERANCE * 1e3
+                        ),
+                    )
+                })?;
+            }
+        }
+    }
     let margin = match spec.margin {
         Some(m) => ck.non_negative("arm.margin", m)? * ck.scale,
         None => 0.0,

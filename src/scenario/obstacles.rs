@@ -191,6 +191,23 @@ pub(super) fn resolve_obstacle(
         Some(t) => ck.positive(&k("envelope.tolerance"), t)? * ck.scale,
         None => DEFAULT_TOLERANCE,
     };
+    if env.spheres.is_none() {
+        // (the spheres model's covering, built below)
+        crate::scene::obstacle_covering_within_budget(&shape, tolerance).map_err(|e| {
+            let at = if env.tolerance.is_some() {
+                k("envelope.tolerance")
+            } else {
+                key.to_string()
+            };
+            ck.err(
+                &at,
+                format!(
+                    "{e} (envelope.tolerance, default {} mm)",
+                    DEFAULT_TOLERANCE * 1e3
+                ),
+            )
+        })?;
+    }
     let envelope = match &env.spheres {
         Some(list) => {
             if env.count.is_some()

@@ -72,7 +72,8 @@ mod verdict;
 
 pub use checker::{CheckOptions, ExactChecker};
 pub use collision_model::{
-    LinkShape, RobotCollisionModel, bounding_capsule, inner_capsule, lowest_z,
+    CHECK_COVER_TOLERANCE, LinkShape, RobotCollisionModel, bounding_capsule, inner_capsule,
+    lowest_z,
 };
 pub use motion::{Motion, PiecewiseLinear, TrajectoryMotion};
 pub use state::{CheckScratch, StateClearance};
