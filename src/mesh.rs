@@ -288,6 +288,9 @@ fn parse_obj(bytes: &[u8]) -> std::result::Result<RawMesh, String> {
 
 /// Reads an ASCII or binary STL file into a raw mesh.
 fn parse_stl(bytes: &[u8]) -> std::result::Result<RawMesh, String> {
+    if bytes.is_empty() {
+        return Err("empty mesh: the file is empty".to_string());
+    }
     let mesh =
         stl_io::read_stl(&mut Cursor::new(bytes)).map_err(|e| format!("cannot parse STL: {e}"))?;
     // A binary file holds its triangle count at bytes 80..84 and 50 bytes a triangle after:

@@ -202,6 +202,22 @@ pub fn positive_or_inf(key: &str, v: f64) -> CheckResult {
     }
 }
 
+/// The largest iteration cap a planner accepts: its path or tree grows with the iterations
+/// (1e7 states of six joints are about 0.5 GB).
+pub const MAX_ITERATIONS: usize = 10_000_000;
+
+/// `Err` unless the iteration cap `v` lies in `[1, MAX_ITERATIONS]`.
+pub fn iteration_cap(key: &str, v: usize) -> CheckResult {
+    if (1..=MAX_ITERATIONS).contains(&v) {
+        Ok(())
+    } else {
+        Err(ParamError::new(
+            key,
+            format!("must lie in [1, {MAX_ITERATIONS}], got {v}"),
+        ))
+    }
+}
+
 /// `Err` unless the count `v` is at least 1.
 pub fn at_least_one(key: &str, v: usize) -> CheckResult {
     if v >= 1 {

@@ -1167,3 +1167,109 @@ fn a_urdf_link_box_of_100_m_is_refused() {
         &["r.urdf: link[base_link].collision[0].size", "at most 20 m"],
     );
 }
+
+// --- more of the sweep's findings: names, caps, flags, SRDFs ------------------------------
+
+#[test]
+fn a_planner_configuration_name_that_is_no_plain_file_name() {
+    // (it went into the MCAP file names: trial-0-../x.mcap)
+    for name in ["\"../x\"", "\"a/b\"", "\".hidden\""] {
+        inspect(
+            "config-name",
+            &format!("{BASE}\n[planners.{name}]\nalgorithm = \"improved-apf\"\n"),
+            &["s.toml: planners.", "letters, digits and - _ . + only"],
+        );
+    }
+}
+
+#[test]
+fn planner_counts_beyond_their_caps() {
+    for (table, key, value, needle) in [
+        ("genetic", "population", "100000000", "at most 100000"),
+        ("genetic", "tournament", "50", "at most 40"),
+        (
+            "improved-apf",
+            "max_iterations",
+            "100000000000",
+            "must lie in [1, 10000000]",
+        ),
+        (
+            "rrt-connect",
+            "max_iterations",
+            "100000000000",
+            "must lie in [1, 10000000]",
+        ),
+        (
+            "sampling-apf",
+            "goal_tolerance",
+            "0.01",
+            "the lattice's reach",
+        ),
+    ] {
+        inspect(
+            &format!("cap-{table}-{key}"),
+            &format!("{BASE}\n[planner.{table}]\n{key} = {value}\n"),
+            &[&format!("s.toml: planner.{table}.{key}:"), needle],
+        );
+    }
+}
+
+#[test]
+fn flags_that_would_be_ignored_are_refused() {
+    let c = Case::scenario("ignored-flags", BASE);
+    for (args, needle) in [
+        (
+            &[
+                "robot",
+                "ik",
+                "--position",
+                "0.5,0,0.3",
+                "--rpy",
+                "0,3.14,0",
+                "--yaw",
+                "1",
+            ][..],
+            "cannot be used with",
+        ),
+        (&["plan", "s.toml", "--diagnostics"][..], "--json"),
+        (&["plan", "s.toml", "--execute", "--states"][..], "--json"),
+    ] {
+        let o = c.run(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains(needle) && !err.contains("panicked"),
+            "{args:?}: {err}"
+        );
+    }
+}
+
+#[test]
+fn an_srdf_with_a_misspelt_element_or_for_another_robot() {
+    let srdf = |body: &str| format!("<robot name=\"rocr6\">{body}</robot>");
+    let with_srdf = base_with("units = \"mm\"", "units = \"mm\"\nsrdf = \"r.srdf\"");
+    let ok = Case::scenario("srdf-ok", &with_srdf);
+    ok.write(
+        "r.srdf",
+        srdf(r#"<disable_collisions link1="link1" link2="link2" reason="Adjacent"/>"#).as_bytes(),
+    );
+    assert_eq!(ok.run(&["inspect", "s.toml"]).status.code(), Some(0));
+    for (text, needle) in [
+        (
+            srdf(r#"<disable_colisions link1="link1" link2="link2"/>"#),
+            "r.srdf: robot.disable_colisions: not an SRDF element",
+        ),
+        (URDF.to_string(), "not an SRDF element"),
+        (
+            "<robot name=\"other\"></robot>".to_string(),
+            "r.srdf: robot.name: the SRDF is for robot \"other\"",
+        ),
+    ] {
+        let c = Case::scenario("srdf-bad", &with_srdf);
+        c.write("r.srdf", text.as_bytes());
+        c.refuses(&["inspect", "s.toml"], &[needle]);
+    }
+    let c = Case::scenario("srdf-dir", &with_srdf);
+    std::fs::create_dir(c.path("r.srdf")).unwrap();
+    c.refuses(&["inspect", "s.toml"], &["s.toml: srdf:", "is a directory"]);
+}

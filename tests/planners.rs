@@ -480,7 +480,7 @@ fn planner_tables_are_parsed_with_defaults_and_unknown_keys_refused() {
     .replace("[planner.rrt-connect]\nchecker = \"model\"\n", "")
     .replace("[planner.genetic]\nchecker = \"model\"\n", "");
     let cases = [
-        ("sampling-apf", "h = 0.1", "h", 0.1),
+        ("sampling-apf", "h = 0.1\ngoal_tolerance = 0.13", "h", 0.1),
         ("numerical-apf", "fd_step = 1e-4", "fd_step", 1e-4),
         (
             "cartesian-apf",

@@ -42,8 +42,8 @@ pub struct PlanArgs {
     /// Plan N times and report the median and 95th percentile of the plan time.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     pub repeat: u32,
-    /// Include per-iteration diagnostics in the JSON (U_att, U_rep, forces, lambda, ...).
-    #[arg(long)]
+    /// With --json: include per-iteration diagnostics (U_att, U_rep, forces, lambda, ...).
+    #[arg(long, requires = "json")]
     pub diagnostics: bool,
     /// Seed of the planner's random stream (randomized planners only).
     #[arg(long, default_value_t = 0)]
@@ -55,7 +55,7 @@ pub struct PlanArgs {
     #[arg(long, requires = "execute")]
     pub kinematic: bool,
     /// With --execute --json (or --from-study --json): include every executed state [t, q1..q6].
-    #[arg(long)]
+    #[arg(long, requires = "json")]
     pub states: bool,
     /// Write the run (plan, iterations, forces, execution, contacts) to this MCAP file for
     /// Foxglove (assets/foxglove-layout.json).

@@ -54,14 +54,9 @@ pub struct IkArgs {
     /// Tool pointing down (tool z along world -z), tool x at --yaw about world z.
     #[arg(long)]
     pub down: bool,
-    /// With --down: yaw of the tool x axis about world z, rad.
-    #[arg(
-        long,
-        default_value_t = 0.0,
-        allow_hyphen_values = true,
-        requires = "down"
-    )]
-    pub yaw: f64,
+    /// With --down: yaw of the tool x axis about world z, rad [default: 0].
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "rpy")]
+    pub yaw: Option<f64>,
     /// Tool orientation as URDF roll,pitch,yaw (fixed axes X, Y, Z), rad.
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub rpy: Option<Vec<f64>>,
@@ -142,10 +137,11 @@ fn ik(a: IkArgs) -> Result<Exit> {
     let rot = match &a.rpy {
         Some(r) => rot_from_rpy(fixed_arg("--rpy", r, "roll, pitch, yaw in rad")?),
         None => {
-            if !a.yaw.is_finite() {
+            let yaw = a.yaw.unwrap_or(0.0);
+            if !yaw.is_finite() {
                 return Err(usage("--yaw: not a finite number"));
             }
-            down_rotation(a.yaw)
+            down_rotation(yaw)
         }
     };
     let reference = a

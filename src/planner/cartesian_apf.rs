@@ -40,7 +40,8 @@ use super::registry::Registered;
 use super::{PlanOutcome, PlanStats, PlanStatus, Planner, Problem};
 use crate::math::{Joints, Vec3};
 use crate::params::{
-    CheckParams, CheckResult, ParamError, at_least_one, non_negative, positive, positive_or_inf,
+    CheckParams, CheckResult, ParamError, at_least_one, iteration_cap, non_negative, positive,
+    positive_or_inf,
 };
 use crate::planning_model::PlanningModel;
 use crate::robot::kinematics::{forward_kinematics, tool_jacobian};
@@ -158,7 +159,7 @@ impl CheckParams for CartesianApfParams {
             ));
         }
         at_least_one("stall_window", self.stall_window)?;
-        at_least_one("max_iterations", self.max_iterations)?;
+        iteration_cap("max_iterations", self.max_iterations)?;
         Ok(())
     }
 }

@@ -157,6 +157,20 @@ impl CheckParams for GeneticParams {
             }
         };
         at_least("population", self.population, 2)?;
+        // (a generation's memory and time grow with these; larger is a typo, not a budget)
+        for (key, v, max) in [
+            ("population", self.population, 100_000),
+            ("generations", self.generations, 1_000_000),
+            ("tournament", self.tournament, self.population),
+            ("samples_per_segment", self.samples_per_segment, 10_000),
+        ] {
+            if v > max {
+                return Err(ParamError::new(
+                    key,
+                    format!("must be at most {max}, got {v}"),
+                ));
+            }
+        }
         at_least("generations", self.generations, 1)?;
         at_least("tournament", self.tournament, 1)?;
         at_least("samples_per_segment", self.samples_per_segment, 1)?;

@@ -35,8 +35,8 @@ use super::{IterationDiag, PlanOutcome, PlanStats, PlanStatus, Planner, Problem}
 use crate::error::Result;
 use crate::math::Joints;
 use crate::params::{
-    CheckParams, CheckResult, FromTable, at_least_one, non_negative, parse_layered, positive,
-    positive_or_inf,
+    CheckParams, CheckResult, FromTable, at_least_one, iteration_cap, non_negative, parse_layered,
+    positive, positive_or_inf,
 };
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -107,7 +107,7 @@ impl CheckParams for DescentParams {
         non_negative("local_min_ratio", self.local_min_ratio)?;
         non_negative("stall_progress", self.stall_progress)?;
         at_least_one("stall_window", self.stall_window)?;
-        at_least_one("max_iterations", self.max_iterations)
+        iteration_cap("max_iterations", self.max_iterations)
     }
 }
 

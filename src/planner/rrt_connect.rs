@@ -31,7 +31,7 @@ use super::registry::Registered;
 use super::validity::{Checker, ValidityChecker};
 use super::{PlanOutcome, PlanStats, PlanStatus, Planner, Problem};
 use crate::math::{DOF, Joints};
-use crate::params::{CheckParams, CheckResult, ParamError, at_least_one, non_negative, positive};
+use crate::params::{CheckParams, CheckResult, ParamError, iteration_cap, non_negative, positive};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -95,7 +95,7 @@ impl CheckParams for RrtConnectParams {
                 format!("must be in [0, 1], got {}", self.goal_bias),
             ));
         }
-        at_least_one("max_iterations", self.max_iterations)?;
+        iteration_cap("max_iterations", self.max_iterations)?;
         if let Some(m) = self.margin {
             non_negative("margin", m)?;
         }

@@ -24,7 +24,9 @@ use super::registry::Registered;
 use super::{PlanOutcome, PlanStats, PlanStatus, Planner, Problem};
 use crate::error::Result;
 use crate::math::{DOF, Joints};
-use crate::params::{CheckParams, CheckResult, FromTable, at_least_one, parse_layered, positive};
+use crate::params::{
+    CheckParams, CheckResult, FromTable, ParamError, iteration_cap, parse_layered, positive,
+};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::time::Instant;
@@ -64,8 +66,20 @@ impl CheckParams for SamplingApfParams {
     fn check(&self) -> CheckResult {
         positive("h", self.h)?;
         positive("goal_tolerance", self.goal_tolerance)?;
+        // (a lattice of step h in six joints reaches within h sqrt(6) / 2 of a point: a
+        // smaller tolerance could never be met)
+        let reach = self.h * 6f64.sqrt() / 2.0;
+        if self.goal_tolerance < reach {
+            return Err(ParamError::new(
+                "goal_tolerance",
+                format!(
+                    "must be >= h sqrt(6) / 2 = {reach:.4} rad (the lattice's reach), got {}",
+                    self.goal_tolerance
+                ),
+            ));
+        }
         self.field.check()?;
-        at_least_one("max_iterations", self.max_iterations)
+        iteration_cap("max_iterations", self.max_iterations)
     }
 }
 

@@ -1,7 +1,9 @@
 //! The self-collision part of an SRDF (MoveIt's Semantic Robot Description Format): its
 //! `<disable_collisions link1="a" link2="b" reason="..."/>` entries, the link pairs whose
-//! self-collision is not checked. Everything else in the file (groups, end effectors,
-//! virtual joints, passive joints) is read past.
+//! self-collision is not checked. The other SRDF elements (groups, end effectors, virtual
+//! joints, passive joints, ...) are read past; an element SRDF does not have is an error (a
+//! misspelt `<disable_colisions>` would otherwise disable nothing), and so is an SRDF whose
+//! `<robot name>` is not the URDF's.
 //!
 //! With an SRDF, the self pairs checked are MoveIt's: every pair of links except the ones
 //! it disables (adjacent links included: an SRDF lists them, as MoveIt's setup assistant
@@ -10,11 +12,28 @@
 use crate::error::{Error, Result};
 use std::path::Path;
 
+/// The elements an SRDF's `<robot>` may hold (srdfdom's): any other is a misspelling, or a
+/// file that is not an SRDF (a URDF's `<link>`).
+pub const ELEMENTS: [&str; 10] = [
+    "group",
+    "group_state",
+    "end_effector",
+    "virtual_joint",
+    "passive_joint",
+    "joint_properties",
+    "link_sphere_approximations",
+    "disable_default_collisions",
+    "disable_collisions",
+    "enable_collisions",
+];
+
 /// An SRDF's disabled link pairs.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Srdf {
     /// The file it came from.
     pub file: std::path::PathBuf,
+    /// The `name` of its `<robot>`, which must be the URDF's.
+    pub robot: Option<String>,
     /// `(link1, link2, reason)` of every `<disable_collisions>`, in file order.
     pub disabled: Vec<(String, String, String)>,
 }
@@ -30,6 +49,16 @@ pub fn load(path: &Path) -> Result<Srdf> {
 pub fn parse(text: &str, path: &Path) -> Result<Srdf> {
     let doc = crate::robot::urdf::robot_document(text, path, " (an SRDF)")?;
     let root = doc.root_element();
+    if let Some(n) = root
+        .children()
+        .find(|n| n.is_element() && !ELEMENTS.contains(&n.tag_name().name()))
+    {
+        return Err(Error::input(
+            path,
+            format!("robot.{}", n.tag_name().name()),
+            format!("not an SRDF element (known: {})", ELEMENTS.join(", ")),
+        ));
+    }
     let mut disabled = Vec::new();
     for (i, n) in root
         .children()
@@ -53,11 +82,25 @@ pub fn parse(text: &str, path: &Path) -> Result<Srdf> {
     }
     Ok(Srdf {
         file: path.to_path_buf(),
+        robot: root.attribute("name").map(str::to_string),
         disabled,
     })
 }
 
 impl Srdf {
+    /// `Err` unless the SRDF is written for the robot `name` (its `<robot name>`, as MoveIt
+    /// requires; an SRDF without a name is taken).
+    pub fn check_robot(&self, name: &str) -> Result<()> {
+        match &self.robot {
+            Some(r) if r != name => Err(Error::input(
+                &self.file,
+                "robot.name",
+                format!("the SRDF is for robot {r:?}, the URDF is robot {name:?}"),
+            )),
+            _ => Ok(()),
+        }
+    }
+
     /// The disabled pairs as link indices of `links` (by name), or an error naming the entry
     /// whose link the robot does not have.
     pub fn link_pairs(&self, links: &[&str]) -> Result<Vec<(usize, usize)>> {
@@ -115,6 +158,21 @@ mod tests {
                 .to_string()
                 .contains("invalid XML")
         );
+        assert_eq!(s.robot.as_deref(), Some("r"));
+        assert!(s.check_robot("r").is_ok());
+        let e = s.check_robot("other").unwrap_err().to_string();
+        assert!(e.contains("robot.name") && e.contains("\"other\""), "{e}");
+        // a misspelt element, or a URDF given as the SRDF
+        for (text, key) in [
+            (
+                r#"<robot name="r"><disable_colisions link1="a" link2="b"/></robot>"#,
+                "robot.disable_colisions",
+            ),
+            (r#"<robot name="r"><link name="a"/></robot>"#, "robot.link"),
+        ] {
+            let e = parse(text, p).unwrap_err().to_string();
+            assert!(e.contains(key) && e.contains("not an SRDF element"), "{e}");
+        }
         assert!(
             parse("<srdf/>", p)
                 .unwrap_err()

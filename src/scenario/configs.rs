@@ -23,10 +23,13 @@ pub(super) fn resolve_configs(
     let mut out = BTreeMap::new();
     for (name, table) in raw {
         let key = format!("planners.{name}");
-        if name.is_empty() || name.contains(',') || name.chars().any(char::is_whitespace) {
+        // (the name goes into file names: a study's MCAP logs, trial-<i>-<name>.mcap)
+        let plain = |c: char| c.is_ascii_alphanumeric() || "-_.+".contains(c);
+        if name.is_empty() || name.starts_with('.') || !name.chars().all(plain) {
             return Err(ck.err(
                 &key,
-                "a configuration's name must be non-empty, without commas or spaces",
+                "a configuration's name must be non-empty, of letters, digits and - _ . + only, \
+                 not starting with a dot",
             ));
         }
         if known.contains(&name.as_str()) {

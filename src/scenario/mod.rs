@@ -253,6 +253,12 @@ impl Scenario {
                 if !p.exists() {
                     return Err(ck.err("robot", format!("URDF file {} not found", p.display())));
                 }
+                if p.is_dir() {
+                    return Err(ck.err(
+                        "robot",
+                        format!("{} is a directory, expected a URDF file", p.display()),
+                    ));
+                }
                 let packages: Vec<PathBuf> =
                     raw.packages.iter().map(|d| base_dir.join(d)).collect();
                 if let Some(d) = packages.iter().find(|d| !d.is_dir()) {
@@ -324,7 +330,14 @@ impl Scenario {
                 if !p.exists() {
                     return Err(ck.err("srdf", format!("SRDF file {} not found", p.display())));
                 }
+                if p.is_dir() {
+                    return Err(ck.err(
+                        "srdf",
+                        format!("{} is a directory, expected an SRDF file", p.display()),
+                    ));
+                }
                 let srdf = crate::robot::srdf::load(&p)?;
+                srdf.check_robot(&robot.name)?;
                 srdf_path = Some(p.clone());
                 let links: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
                 RobotCollisionModel::with_disabled_link_pairs(
