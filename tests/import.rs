@@ -510,3 +510,108 @@ fn import_cli_prints_one_line_per_set_and_the_output_dir() {
     ]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// A `.tar.bz2` of `entries` (name, text) with the names written into the headers as they
+/// are: the `tar` crate's builder refuses names with `..`, which an archive may still hold.
+fn tar_bz2_raw(entries: &[(String, String)]) -> Vec<u8> {
+    let enc = bzip2::write::BzEncoder::new(Vec::new(), bzip2::Compression::default());
+    let mut b = tar::Builder::new(enc);
+    for (name, text) in entries {
+        let mut h = tar::Header::new_ustar();
+        h.as_old_mut().name[..name.len()].copy_from_slice(name.as_bytes());
+        h.set_size(text.len() as u64);
+        h.set_mode(0o644);
+        h.set_cksum();
+        b.append(&h, text.as_bytes()).unwrap();
+    }
+    b.into_inner().unwrap().finish().unwrap()
+}
+
+#[test]
+fn import_refuses_a_set_named_as_a_path_step_and_writes_nothing() {
+    for dir in ["..", ".._ur5", "index.json_ur5"] {
+        let (s, g) = joints(1.0);
+        let es = vec![
+            (
+                format!("problems/{dir}/scene0001.yaml"),
+                SHELF_2.to_string(),
+            ),
+            (format!("problems/{dir}/request0001.yaml"), request(s, g)),
+        ];
+        let f = fixture(&entries());
+        std::fs::write(&f.archive, tar_bz2_raw(&es)).unwrap();
+        let out = f.root.join("P").join("out");
+        let o = common::run(&[
+            "import",
+            "mbm",
+            f.archive.to_str().unwrap(),
+            "--robot",
+            f.settings.robot.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{dir}: {e}");
+        assert!(
+            e.starts_with(&format!(
+                "error: {}: problems/{dir}/scene0001.yaml: the set name",
+                f.archive.display()
+            )),
+            "{e}"
+        );
+        assert!(!f.root.join("P").exists(), "{dir}: something was written");
+    }
+}
+
+#[test]
+fn a_forced_import_replaces_the_earlier_one_and_refuses_a_directory_that_holds_none() {
+    let f = fixture(&entries());
+    let out = f.root.join("out");
+    mbm::import(&f.archive, &f.settings, &out).unwrap();
+    assert_eq!(tree(&out).len(), 6);
+    // one problem of one set, imported over the four of two sets
+    let one: Vec<(String, String)> = entries()
+        .into_iter()
+        .filter(|(n, _)| n.starts_with("problems/table_rocr6/") && n.contains("0002"))
+        .collect();
+    let small = f.root.join("data").join("one.tar.bz2");
+    std::fs::write(&small, tar_bz2(&one)).unwrap();
+    let mut forced = f.settings.clone();
+    forced.force = true;
+    mbm::import(&small, &forced, &out).unwrap();
+    let files: Vec<PathBuf> = tree(&out).into_iter().map(|t| t.0).collect();
+    assert_eq!(
+        files,
+        [Path::new("index.json"), Path::new("table/table-0002.toml")],
+        "exactly what the second import wrote"
+    );
+    assert!(!out.join("shelf").exists() && !out.join("table/meshes").exists());
+    // what `suite` runs: one problem
+    assert_eq!(apf_arm::study::suite::discover(&out).unwrap().len(), 1);
+
+    // a non-empty directory that holds no import: refused, left as it was
+    let other = f.root.join("other");
+    std::fs::create_dir_all(other.join("shelf")).unwrap();
+    std::fs::write(other.join("shelf/notes.toml"), "keep").unwrap();
+    let e = mbm::import(&f.archive, &forced, &other).unwrap_err();
+    assert!(
+        matches!(e, apf_arm::Error::Input { .. })
+            && e.to_string().starts_with(&format!(
+                "{}: the output directory holds no earlier import",
+                other.join("index.json").display()
+            )),
+        "{e}"
+    );
+    assert_eq!(tree(&other).len(), 1);
+    // an index that names a set outside the directory: refused before anything is removed
+    std::fs::write(
+        other.join("index.json"),
+        r#"{"importer": "mbm", "sets": [{"set": "shelf"}, {"set": ".."}]}"#,
+    )
+    .unwrap();
+    let e = mbm::import(&f.archive, &forced, &other)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("index.json: sets[1].set: \"..\""), "{e}");
+    assert!(other.join("shelf/notes.toml").is_file());
+}

@@ -604,14 +604,18 @@ fn merge_refused(dirs: &[&Path], out: &Path) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-/// Complete lines of the journal.
+/// Complete record lines of the journal (its header line, `{"journal": ...}`, left out).
 fn journal_lines(dir: &Path) -> Vec<String> {
     let mut text = String::new();
     if let Ok(mut f) = std::fs::File::open(dir.join("journal.jsonl")) {
         let _ = f.read_to_string(&mut text);
     }
     let complete = text.rfind('\n').map_or("", |i| &text[..=i]);
-    complete.lines().map(String::from).collect()
+    complete
+        .lines()
+        .filter(|l| !l.starts_with("{\"journal\":"))
+        .map(String::from)
+        .collect()
 }
 
 #[test]
@@ -982,4 +986,230 @@ fn the_checkers_rules_are_stated_and_set() {
         assert!(err.contains("execution.contact_tolerance"), "{err}");
     }
     let _ = std::fs::remove_dir_all(&d);
+}
+
+/// A small finished study into a fresh `name`: 6 trials (or a shard of them), seed 5,
+/// improved APF alone, kinematic; `extra` flags appended.
+fn small_study(name: &str, extra: &[&str]) -> PathBuf {
+    let d = scratch(name);
+    small_study_into(&d, extra);
+    d
+}
+
+fn small_study_into(d: &Path, extra: &[&str]) -> Output {
+    ok(small_study_cmd(d, extra))
+}
+
+fn small_study_cmd(d: &Path, extra: &[&str]) -> Command {
+    let mut c = bin();
+    c.args(["study", SCENARIO, "--trials", "6", "--seed", "5"])
+        .args([
+            "--kinematic",
+            "--quiet",
+            "--planners",
+            "improved-apf",
+            "--out",
+        ])
+        .arg(d)
+        .args(extra);
+    c
+}
+
+/// Run `c`, which must fail with exit code 2: its error output.
+fn refused(mut c: Command) -> String {
+    let o = c.output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(2), "{c:?}: {err}");
+    err
+}
+
+#[test]
+fn a_resume_checks_study_json_as_the_command_line_does() {
+    let d = small_study("resume-settings", &[]);
+    let original = read(&d, "study.json");
+    let resume_with = |key: &str, value: Value| {
+        let mut s: Value = serde_json::from_str(&original).unwrap();
+        s[key] = value;
+        std::fs::write(d.join("study.json"), s.to_string()).unwrap();
+        let mut c = bin();
+        c.args(["study", "--resume"]).arg(&d).arg("--quiet");
+        refused(c)
+    };
+    let file = d.join("study.json").display().to_string();
+    for (key, value, want) in [
+        (
+            "trials",
+            serde_json::json!(1_000_000_000_000u64),
+            "trials: 1000000000000: expected 1 to 100000000",
+        ),
+        ("trials", serde_json::json!(0), "trials: 0: expected 1 to"),
+        (
+            "shard",
+            serde_json::json!([5, 2]),
+            "shard: [5, 2]: expected [K, N] with 1 <= K <= N",
+        ),
+        (
+            "planners",
+            serde_json::json!([]),
+            "planners: no planner: at least one is needed",
+        ),
+    ] {
+        let err = resume_with(key, value);
+        assert!(
+            err.starts_with(&format!("error: {file}: {want}")),
+            "{key}: {err}"
+        );
+    }
+    // fewer trials than the records hold: the records are not this study's
+    let err = resume_with("trials", serde_json::json!(2));
+    assert!(
+        err.contains(
+            "trials.jsonl: line 3: not a record of this study: trial 2 is not one of the 2 it runs"
+        ),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_new_study_never_mixes_with_what_its_directory_held() {
+    // an unfinished study is refused, its journal kept
+    let d = scratch("out-unfinished");
+    std::fs::write(d.join("study.json"), "{}").unwrap();
+    std::fs::write(d.join("journal.jsonl"), "284 trials\n").unwrap();
+    let err = refused(small_study_cmd(&d, &[]));
+    assert!(
+        err.contains("journal.jsonl: the directory holds an unfinished study: continue it with `apf-arm study --resume"),
+        "{err}"
+    );
+    assert_eq!(read(&d, "journal.jsonl"), "284 trials\n");
+
+    // a directory with files that are not a study's is refused, untouched
+    let n = scratch("out-not-a-study");
+    std::fs::write(n.join("notes.txt"), "mine").unwrap();
+    std::fs::write(n.join("summary.json"), "mine too").unwrap();
+    let err = refused(small_study_cmd(&n, &[]));
+    assert!(
+        err.contains("holds files that are not a study's (notes.txt)"),
+        "{err}"
+    );
+    assert_eq!(read(&n, "summary.json"), "mine too");
+
+    // over a finished study, a new one killed at its start leaves nothing of the old one
+    let f = small_study("out-finished", &[]);
+    let mut c = bin();
+    c.args([
+        "study",
+        SCENARIO,
+        "--trials",
+        "3",
+        "--seed",
+        "9",
+        "--kinematic",
+        "--quiet",
+    ])
+    .arg("--out")
+    .arg(&f)
+    .env("APF_ARM_FAULT", "abort-before-rename:journal.jsonl");
+    let o = c.output().unwrap();
+    assert!(!o.status.success(), "the fault hook did not fire");
+    let mut left: Vec<String> = std::fs::read_dir(&f)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| !n.ends_with(".tmp"))
+        .collect();
+    left.sort();
+    assert_eq!(left, ["study.json"], "only the new study's settings");
+    let s: Value = serde_json::from_str(&read(&f, "study.json")).unwrap();
+    assert_eq!(s["seed"], 9);
+    // and what it left is replaced by the next new study
+    small_study_into(&f, &[]);
+    assert_eq!(summary(&f)["seed"], 5);
+    assert!(!f.join("journal.jsonl").exists());
+    for d in [d, n, f] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+/// A copy of the shard directory `from` (what a merge reads) as `name`, with its
+/// trials.jsonl replaced by `trials`.
+fn shard_copy(from: &Path, name: &str, trials: &str) -> PathBuf {
+    let d = scratch(name);
+    for f in ["study.json", "summary.json"] {
+        std::fs::copy(from.join(f), d.join(f)).unwrap();
+    }
+    std::fs::write(d.join("trials.jsonl"), trials).unwrap();
+    d
+}
+
+#[test]
+fn a_merge_names_the_shard_whose_records_are_wrong_and_never_writes_over_a_shard() {
+    let s1 = small_study("merge-s1", &["--shard", "1/3"]);
+    let s2 = small_study("merge-s2", &["--shard", "2/3"]);
+    let s3 = small_study("merge-s3", &["--shard", "3/3"]);
+    let s2of2 = small_study("merge-s2of2", &["--shard", "2/2"]);
+    let merge = |dirs: &[&Path], out: &Path| {
+        let mut c = bin();
+        c.arg("merge").args(dirs).arg("--out").arg(out);
+        c
+    };
+    // the output is one of the shards
+    let before = read(&s1, "summary.json");
+    let err = refused(merge(
+        &[&s1, &s2, &s3],
+        &s1.join("..").join("study-merge-s1"),
+    ));
+    assert!(err.contains("is the shard directory"), "{err}");
+    assert_eq!(read(&s1, "summary.json"), before, "shard 1 untouched");
+    // shards of different shard counts
+    let m = scratch("merge-out");
+    let err = refused(merge(&[&s1, &s2, &s2of2], &m));
+    assert!(
+        err.contains("study-merge-s2of2: shard 2/2, where ")
+            && err.contains("is shard 1/3: the shards have different shard counts"),
+        "{err}"
+    );
+    // a shard's records cut short, missing or one too many: that shard's file is named
+    let t2 = read(&s2, "trials.jsonl");
+    let second = t2.find('\n').unwrap() + 1;
+    let cut = shard_copy(&s2, "merge-cut", &t2[..second + 50]);
+    let err = refused(merge(&[&s1, &cut, &s3], &m));
+    assert!(
+        err.contains(&format!(
+            "{}: line 2: not a trial record (the line is cut short: the file is incomplete)",
+            cut.join("trials.jsonl").display()
+        )),
+        "{err}"
+    );
+    let empty = shard_copy(&s2, "merge-empty", "");
+    let err = refused(merge(&[&s1, &empty, &s3], &m));
+    assert!(
+        err.contains(&format!(
+            "{}: 0 records, where shard 2/3 has 2 trials of 1 planner(s): 2 records",
+            empty.join("trials.jsonl").display()
+        )),
+        "{err}"
+    );
+    let extra = shard_copy(&s2, "merge-extra", &format!("{t2}{}", &t2[..second]));
+    let err = refused(merge(&[&s1, &extra, &s3], &m));
+    assert!(
+        err.contains(
+            "merge-extra/trials.jsonl: line 3: a second record of trial 1 and improved-apf"
+        ),
+        "{err}"
+    );
+    let t1 = read(&s1, "trials.jsonl");
+    let foreign = shard_copy(&s2, "merge-foreign", &format!("{t2}{t1}"));
+    let err = refused(merge(&[&s1, &foreign, &s3], &m));
+    assert!(
+        err.contains("merge-foreign/trials.jsonl: line 3: trial 0 is not one of shard 2/3's"),
+        "{err}"
+    );
+    assert!(!m.join("summary.json").exists());
+    // the whole set merges
+    ok(merge(&[&s1, &s2, &s3], &m));
+    assert_eq!(summary(&m)["trials"], 6);
+    for d in [s1, s2, s3, s2of2, m, cut, empty, extra, foreign] {
+        let _ = std::fs::remove_dir_all(d);
+    }
 }

@@ -186,3 +186,115 @@ fn a_kinematic_run_kept_for_a_log_holds_every_state() {
     }
     assert_eq!(executed, 2);
 }
+
+/// Cancels the study once its first trial is finished.
+struct CancelAfterFirst(CancelToken);
+
+impl Observer for CancelAfterFirst {
+    fn trial_finished(&mut self, _t: &TrialRun) {
+        self.0.cancel();
+    }
+}
+
+/// A study of 20 trials of `scenario` with `seed` into a fresh `name`, interrupted after its
+/// first trial (`some`) or before any: its directory and settings.
+fn interrupted(name: &str, scenario_name: &str, seed: u64, some: bool) -> (PathBuf, StudySettings) {
+    let out = scratch(name);
+    let settings = StudySettings::new(
+        scenario(scenario_name),
+        20,
+        seed,
+        vec!["improved-apf".into()],
+        true,
+        None,
+        McapMode::None,
+    )
+    .unwrap();
+    let cancel = CancelToken::new();
+    if !some {
+        cancel.cancel();
+    }
+    let options = RunOptions {
+        threads: 1,
+        out: Some(out.clone()),
+        cancel: cancel.clone(),
+        ..Default::default()
+    };
+    let ran = run(&settings, &options, &mut CancelAfterFirst(cancel)).unwrap();
+    assert!(matches!(ran, StudyOutput::Interrupted { .. }), "{name}");
+    (out, settings)
+}
+
+fn resume(out: &Path, settings: &StudySettings) -> apf_arm::error::Result<StudyOutput> {
+    let options = RunOptions {
+        threads: 1,
+        out: Some(out.to_path_buf()),
+        resume: true,
+        ..Default::default()
+    };
+    run(settings, &options, &mut ())
+}
+
+#[test]
+fn a_resume_refuses_a_journal_of_another_study_naming_the_line() {
+    let (x, xs) = interrupted("journal-x", "conveyor-sphere", 0, true);
+    let (y, ys) = interrupted("journal-y", "conveyor-sphere", 5, false);
+    let (z, zs) = interrupted("journal-z", "conveyor-beam", 0, false);
+    let journal = std::fs::read_to_string(x.join("journal.jsonl")).unwrap();
+    let (head, records) = journal.split_once('\n').unwrap();
+    assert!(head.starts_with("{\"journal\":1,"), "{head}");
+    assert!(records.starts_with("{\"trial\":0,\"planner\":\"improved-apf\","));
+    let refused = |dir: &Path, settings: &StudySettings, text: &str| {
+        let j = dir.join("journal.jsonl");
+        std::fs::write(&j, text).unwrap();
+        let e = resume(dir, settings).unwrap_err().to_string();
+        let prefix = format!("{}: ", j.display());
+        assert!(e.starts_with(&prefix), "{e}");
+        e[prefix.len()..].to_string()
+    };
+    // another seed, another scenario: the header says so
+    assert_eq!(
+        refused(&y, &ys, &journal),
+        "line 1: the journal belongs to another study: its seed is 0, this study's 5"
+    );
+    let e = refused(&z, &zs, &journal);
+    assert!(
+        e.starts_with("line 1: the journal belongs to another study: its scenario_hash is"),
+        "{e}"
+    );
+    // without a header (as written before headers were), the records tell the seed
+    let e = refused(&y, &ys, records);
+    assert!(
+        e.starts_with("line 1: not a record of this study: planner_seed ")
+            && e.ends_with("is not derived from its seed 5"),
+        "{e}"
+    );
+    // a trial the study does not run, a planner it does not have
+    let e = refused(
+        &x,
+        &xs,
+        &journal.replacen("{\"trial\":0,", "{\"trial\":99,", 1),
+    );
+    assert_eq!(
+        e,
+        "line 2: not a record of this study: trial 99 is not one of the 20 it runs"
+    );
+    let e = refused(
+        &x,
+        &xs,
+        &journal.replacen("\"planner\":\"improved-apf\"", "\"planner\":\"genetic\"", 1),
+    );
+    assert!(
+        e.starts_with("line 2: not a record of this study: planner \"genetic\""),
+        "{e}"
+    );
+    // its own journal resumes to the whole study
+    std::fs::write(x.join("journal.jsonl"), &journal).unwrap();
+    let StudyOutput::Finished { records, .. } = resume(&x, &xs).unwrap() else {
+        panic!("not cancelled")
+    };
+    assert_eq!(records.len(), 20);
+    for d in [x, y, z] {
+        std::fs::remove_dir_all(d).ok();
+    }
+}

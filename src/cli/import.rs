@@ -33,7 +33,9 @@ pub struct MbmArgs {
     /// Where to write the scenarios and index.json.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
-    /// Write into a non-empty DIR (files of the same names are replaced, others are left).
+    /// Replace an earlier import in DIR: the set directories its index.json lists (and those
+    /// of this import) are removed before the new ones are written, so DIR holds this import
+    /// only. A non-empty DIR without an index.json of `import` is refused.
     #[arg(long)]
     pub force: bool,
 }
@@ -50,7 +52,9 @@ fn run_mbm(a: MbmArgs) -> Result<Exit> {
     if let Some(p) = &a.srdf {
         // refuse an SRDF that does not fit the robot now, not when each scenario is loaded
         let links: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
-        srdf::load(p)?.link_pairs(&links)?;
+        let s = srdf::load(p)?;
+        s.check_robot(&robot.name)?;
+        s.link_pairs(&links)?;
     }
     let settings = Settings {
         arm_joints: robot.joints.iter().map(|j| j.name.clone()).collect(),

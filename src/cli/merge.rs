@@ -14,7 +14,7 @@ pub struct MergeArgs {
     /// The shard directories (each written by `study --shard K/N --out DIR`).
     #[arg(required = true)]
     pub dirs: Vec<PathBuf>,
-    /// Where to write the merged study.
+    /// Where to write the merged study (not one of the shard directories).
     #[arg(long)]
     pub out: PathBuf,
 }

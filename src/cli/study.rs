@@ -6,7 +6,8 @@
 use super::{Exit, planner_flag, print_json, usage};
 use apf_arm::error::Result;
 use apf_arm::study::runner::{
-    CancelToken, Observer, RunOptions, Start, StudyOutput, StudySettings, run as run_study,
+    CancelToken, MAX_TRIALS, Observer, RunOptions, Start, StudyOutput, StudySettings,
+    run as run_study,
 };
 use apf_arm::study::summary::table;
 use apf_arm::study::trial::{self, TrialRun};
@@ -32,7 +33,7 @@ pub struct StudyArgs {
     #[arg(required_unless_present = "resume")]
     pub scenario: Option<PathBuf>,
     /// Number of trials (all shards together), at most 100,000,000.
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=100_000_000), required_unless_present = "resume")]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=MAX_TRIALS), required_unless_present = "resume")]
     pub trials: Option<u64>,
     /// Study seed: trial i draws only from the stream (seed, i).
     #[arg(long, default_value_t = 0)]
@@ -46,7 +47,11 @@ pub struct StudyArgs {
     /// Execute kinematically (the trajectory itself, no dynamics) instead of in physics.
     #[arg(long)]
     pub kinematic: bool,
-    /// Output directory: trials.jsonl, trials.csv, summary.json, study.log.
+    /// Output directory: study.json, the journal while it runs, then trials.jsonl,
+    /// trials.csv, summary.json, study.log (mcap/). It must be new or empty, or hold only an
+    /// earlier study's files, which are removed before this study starts; a directory with an
+    /// unfinished study (journal.jsonl: continue it with --resume, or remove it) or with other
+    /// files is refused.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Run only shard K of N (trials i with i mod N = K - 1), e.g. 2/8.

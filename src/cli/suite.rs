@@ -44,7 +44,10 @@ pub struct SuiteArgs {
     #[arg(long, value_name = "SECONDS")]
     pub plan_time_limit: Option<f64>,
     /// Output directory: suite.json, trials.jsonl/.csv, summary.json, study.log (all
-    /// problems) and sets/<set>/ (the same per set), mcap/.
+    /// problems) and sets/<set>/ (the same per set), mcap/. It must be new or empty, or hold
+    /// only an earlier suite's outputs, which are removed before this suite starts; a
+    /// directory with an unfinished suite (journal.jsonl: --resume it, or remove it) or with
+    /// other files is refused.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// MCAP logs under OUT/mcap/: none, failures, all.

@@ -21,7 +21,9 @@
 //!   (`meshes[k]` with `vertices` and `triangles`, posed by `pose` times `mesh_poses[k]`) is
 //!   written as an OBJ file beside the scenarios (`<set>/meshes/<name>-<id>.obj`, metres, in
 //!   the mesh's own frame) and becomes a `mesh` obstacle. Cones, planes, mesh resources,
-//!   octomaps and objects in another frame are refused.
+//!   octomaps and objects in another frame are refused, and so is a scene whose
+//!   `fixed_frame_transforms` are not all the identity (the objects would not be where their
+//!   poses in the world frame put them).
 //! - Each primitive is one obstacle named after the object's `id`, or `id#k` when the object
 //!   has several shapes (k counts its primitives, then its meshes, from 0).
 //! - Start and goal: the arm's joints are looked up by name in the request's
@@ -44,6 +46,10 @@ use std::path::{Component, Path, PathBuf};
 
 /// How far a quaternion's norm may be from 1 before it is refused (it is normalized).
 pub const QUAT_NORM_TOL: f64 = 1e-3;
+
+/// How far a scene's fixed frame transform may be from the identity (m, and rad) and still
+/// be taken as the identity; any other is refused.
+pub const FRAME_IDENTITY_TOL: f64 = 1e-9;
 
 /// The largest archive entry read (bytes, decompressed): a YAML document is text input.
 pub const MAX_ENTRY_BYTES: u64 = 16 << 20;
@@ -177,6 +183,22 @@ impl Origin<'_> {
 #[derive(Debug, Deserialize)]
 struct SceneDoc {
     world: Option<WorldDoc>,
+    #[serde(default)]
+    fixed_frame_transforms: Vec<FrameTransformDoc>,
+}
+
+/// A `geometry_msgs/TransformStamped` of the scene's fixed frames.
+#[derive(Debug, Deserialize)]
+struct FrameTransformDoc {
+    #[serde(default)]
+    child_frame_id: String,
+    transform: TransformDoc,
+}
+
+#[derive(Debug, Deserialize)]
+struct TransformDoc {
+    translation: XyzDoc,
+    rotation: QuatDoc,
 }
 
 #[derive(Debug, Deserialize)]
@@ -590,9 +612,34 @@ fn mesh(origin: &Origin, key: &str, m: &MeshDoc) -> Result<Shape> {
 /// malformed, a dimension count or value is wrong, a quaternion is not unit, the counts of
 /// shapes and poses differ, an id is empty or repeated, or the scene holds something not
 /// supported (cones, planes, mesh resources, an octomap, another frame than the world,
-/// an operation other than add).
+/// an operation other than add, a fixed frame transform other than the identity).
 pub fn parse_scene(text: &str, origin: &Origin) -> Result<Vec<Obstacle>> {
     let doc: SceneDoc = parse_yaml(text, origin)?;
+    // Objects are read in the world frame as the URDF root; a fixed frame transform that is
+    // not the identity says some frame (the world itself, perhaps) is elsewhere, which the
+    // poses here would silently ignore.
+    for (i, t) in doc.fixed_frame_transforms.iter().enumerate() {
+        let key = format!("fixed_frame_transforms[{i}].transform");
+        let tk = format!("{key}.translation");
+        let rk = format!("{key}.rotation");
+        let x = position(origin, &tk, &t.transform.translation)?;
+        let q = orientation(origin, &rk, &t.transform.rotation)?;
+        let (k, what) = if x.norm() > FRAME_IDENTITY_TOL {
+            (tk, format!("[{}, {}, {}] m", x.x, x.y, x.z))
+        } else if q.angle() > FRAME_IDENTITY_TOL {
+            (rk, format!("a rotation of {} rad", q.angle()))
+        } else {
+            continue;
+        };
+        return Err(origin.err(
+            &k,
+            format!(
+                "{what} for the frame {:?}: only identity fixed frame transforms are supported \
+                 (objects are read in the world frame, the URDF root)",
+                t.child_frame_id
+            ),
+        ));
+    }
     let Some(world) = doc.world else {
         return Ok(Vec::new());
     };
@@ -837,6 +884,28 @@ pub fn set_name(dir: &str) -> &str {
     }
 }
 
+/// Why `set` cannot name a directory of the output, or `None` when it can: a set becomes the
+/// directory `<out>/<set>/`, so only a plain name stays inside the output (no `/` or `\`,
+/// not `.` or `..`, no leading `.`, no control characters, not empty) and one that is not
+/// the index file's name ([`INDEX_FILE`], in any case).
+pub fn unsafe_set_name(set: &str) -> Option<&'static str> {
+    if set.is_empty() {
+        Some("is empty")
+    } else if set == "." || set == ".." {
+        Some("is a path step, not a name")
+    } else if set.starts_with('.') {
+        Some("starts with '.'")
+    } else if set.contains(['/', '\\']) {
+        Some("holds a path separator")
+    } else if set.chars().any(char::is_control) {
+        Some("holds a control character")
+    } else if set.eq_ignore_ascii_case(INDEX_FILE) {
+        Some("is the name of the index file")
+    } else {
+        None
+    }
+}
+
 /// The problems of an archive's entries: scenes and requests paired by directory and number,
 /// parsed and converted, sorted by set, then number. Entries that are neither
 /// (`<dir>/sceneNNNN.yaml` nor `<dir>/requestNNNN.yaml`) are left out and returned by name.
@@ -845,7 +914,8 @@ pub fn set_name(dir: &str) -> &str {
 /// arm's joint names in the robot's order.
 ///
 /// # Errors
-/// An [`Error::Input`] when an entry appears twice, a scene has no request or a request no
+/// An [`Error::Input`] when a set's name is not a plain directory name
+/// ([`unsafe_set_name`]), an entry appears twice, a scene has no request or a request no
 /// scene, two directories make the same set, there is no problem at all, or a document is
 /// wrong ([`parse_scene`], [`parse_request`]).
 pub fn problems(
@@ -867,6 +937,17 @@ pub fn problems(
             continue;
         };
         let set = set_name(&n.dir).to_string();
+        if let Some(why) = unsafe_set_name(&set) {
+            return Err(Error::input(
+                archive,
+                e.name.clone(),
+                format!(
+                    "the set name {set:?} (of the directory {:?}) {why}: a set must be a plain \
+                     directory name",
+                    n.dir
+                ),
+            ));
+        }
         if let Some(d) = set_dirs.insert(set.clone(), n.dir.clone())
             && d != n.dir
         {
@@ -1186,8 +1267,8 @@ pub struct Settings {
     pub robot: PathBuf,
     /// The SRDF (an existing file), if any: the scenarios' `srdf`.
     pub srdf: Option<PathBuf>,
-    /// Write into a non-empty output directory (files of the same names are replaced, others
-    /// left).
+    /// Replace an earlier import in the output directory: its sets are removed first (see
+    /// [`import`]). Without it the output directory must be empty.
     pub force: bool,
 }
 
@@ -1256,15 +1337,93 @@ fn canonical(p: &Path, what: &str) -> Result<PathBuf> {
     std::fs::canonicalize(p).map_err(|e| Error::file(p, format!("cannot find the {what}: {e}")))
 }
 
+/// What `index.json` of an earlier import holds that `--force` needs: its sets.
+#[derive(Debug, Deserialize)]
+struct EarlierIndex {
+    importer: String,
+    sets: Vec<EarlierSet>,
+}
+
+#[derive(Debug, Deserialize)]
+struct EarlierSet {
+    set: String,
+}
+
+/// The sets of the earlier import in the non-empty directory `out` (its [`INDEX_FILE`]),
+/// each a plain name ([`unsafe_set_name`]): what a forced import removes first.
+///
+/// # Errors
+/// An [`Error::Input`] naming the index when there is none, it is not an index of this
+/// importer, or a set in it is not a plain name (an import never wrote it, and removing it
+/// could reach outside `out`).
+fn earlier_sets(out: &Path) -> Result<Vec<String>> {
+    let path = out.join(INDEX_FILE);
+    let not_ours = |why: String| {
+        Error::file(
+            &path,
+            format!(
+                "{why}: --force replaces only an earlier import (or writes into an empty \
+                 directory); remove the directory's contents or choose another --out"
+            ),
+        )
+    };
+    let text = crate::input::read_to_string(&path, crate::input::InputKind::Text).map_err(|e| {
+        not_ours(format!(
+            "the output directory holds no earlier import ({e})"
+        ))
+    })?;
+    let index: EarlierIndex = serde_json::from_str(&text)
+        .map_err(|e| not_ours(format!("not an index of `apf-arm import`: {e}")))?;
+    if index.importer != "mbm" {
+        return Err(Error::input(
+            &path,
+            "importer",
+            format!("{:?}: not an index of `apf-arm import mbm`", index.importer),
+        ));
+    }
+    let mut sets = Vec::with_capacity(index.sets.len());
+    for (i, s) in index.sets.into_iter().enumerate() {
+        if let Some(why) = unsafe_set_name(&s.set) {
+            return Err(Error::input(
+                &path,
+                format!("sets[{i}].set"),
+                format!("{:?} {why}: not a set an import writes", s.set),
+            ));
+        }
+        sets.push(s.set);
+    }
+    Ok(sets)
+}
+
+/// Remove the file or directory `p` (a symbolic link itself, not what it points to), if any.
+fn remove_entry(p: &Path) -> Result<()> {
+    let res = match std::fs::symlink_metadata(p) {
+        Ok(m) if m.is_dir() => std::fs::remove_dir_all(p),
+        Ok(_) => std::fs::remove_file(p),
+        Err(_) => return Ok(()),
+    };
+    res.map_err(|source| Error::Output {
+        path: p.to_path_buf(),
+        source,
+    })
+}
+
 /// Import a MotionBenchMaker archive into `out`: one scenario per problem
 /// (`<set>/<set>-<NNNN>.toml`, meshes in `<set>/meshes/`) and `index.json`, each written
 /// atomically. The scenarios refer to the robot and SRDF by paths relative to their own
 /// directory (absolute where no relative path exists).
 ///
+/// `out` must be empty (or missing) unless `force` is set; then it must hold an earlier
+/// import: the set directories its `index.json` lists, and those of this import, are removed
+/// before anything is written (other files are left), so that the directory holds what this
+/// import wrote and nothing of the earlier one (a suite run on it runs these problems only).
+/// The archive is read and checked whole first: a bad archive removes nothing.
+///
 /// # Errors
 /// [`Error::InvalidArgument`] when `out` is a non-empty directory and `force` is not set;
 /// an [`Error::Input`] for an unreadable archive, robot or SRDF or a wrong document
-/// ([`problems`]); an [`Error::Output`] when a file cannot be written.
+/// ([`problems`]), or (with `force`) a non-empty `out` without an earlier import's
+/// `index.json`; an [`Error::Output`] when a file cannot be written or removed.
 pub fn import(archive: &Path, settings: &Settings, out: &Path) -> Result<Imported> {
     let robot = canonical(&settings.robot, "robot")?;
     let srdf = match &settings.srdf {
@@ -1273,17 +1432,26 @@ pub fn import(archive: &Path, settings: &Settings, out: &Path) -> Result<Importe
     };
     let ar = read_archive(archive)?;
     let (problems, ignored) = problems(archive, &ar.entries, &settings.arm_joints)?;
-    if !settings.force
-        && let Ok(mut d) = std::fs::read_dir(out)
-        && d.next().is_some()
-    {
+    let non_empty = std::fs::read_dir(out).is_ok_and(|mut d| d.next().is_some());
+    if non_empty && !settings.force {
         return Err(Error::invalid_argument(format!(
-            "{}: the output directory is not empty (--force writes into it)",
+            "{}: the output directory is not empty (--force replaces an earlier import there)",
             out.display()
         )));
     }
+    let earlier = if non_empty {
+        earlier_sets(out)?
+    } else {
+        Vec::new()
+    };
     ensure_dir(out)?;
     let dir = canonical(out, "output directory")?;
+    // the earlier import's sets and those about to be written go first, so that the
+    // directory ends up holding this import only (and not a crashed one's leftovers)
+    let new_sets: BTreeSet<&str> = problems.iter().map(|p| p.set.as_str()).collect();
+    for set in earlier.iter().map(String::as_str).chain(new_sets) {
+        remove_entry(&dir.join(set))?;
+    }
     let archive_name = archive
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -1607,6 +1775,43 @@ world:
     }
 
     #[test]
+    fn a_fixed_frame_transform_other_than_the_identity_is_refused() {
+        let frames = |t: &str, r: &str| {
+            format!(
+                "fixed_frame_transforms:\n  - header: {{frame_id: world}}\n    child_frame_id: \
+                 world\n    transform:\n      translation: {t}\n      rotation: {r}\n{TWO_OBJECTS}"
+            )
+        };
+        // the identity (as MoveIt writes the planning frame's) changes nothing
+        for (t, r) in [
+            ("[0, 0, 0]", "[0, 0, 0, 1]"),
+            ("{x: 0, y: 0, z: 0}", "{x: 0, y: 0, z: 0, w: -1}"),
+        ] {
+            assert_eq!(scene(&frames(t, r)).unwrap(), scene(TWO_OBJECTS).unwrap());
+        }
+        assert_eq!(
+            scene_err(&frames("[5, 5, 5]", "[0, 0, 0, 1]")),
+            "problems.tar.bz2: problems/box_ur5/scene0003.yaml: \
+             fixed_frame_transforms[0].transform.translation: [5, 5, 5] m for the frame \
+             \"world\": only identity fixed frame transforms are supported (objects are read in \
+             the world frame, the URDF root)"
+        );
+        let e = scene_err(&frames(
+            "[0, 0, 0]",
+            "[0, 0, 0.7071067811865476, 0.7071067811865476]",
+        ));
+        assert!(
+            e.contains("fixed_frame_transforms[0].transform.rotation: a rotation of 1.57"),
+            "{e}"
+        );
+        let e = scene_err(&frames("[0, 0]", "[0, 0, 0, 1]"));
+        assert!(
+            e.contains("fixed_frame_transforms[0].transform.translation: expected 3 numbers"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn yaml_type_errors_name_the_field_path() {
         let text = TWO_OBJECTS.replace("dimensions: [0.4, 0.2, 0.1]", "dimensions: [0.4, a, 0.1]");
         let e = scene_err(&text);
@@ -1848,6 +2053,52 @@ start_state:
         assert_eq!(set_name("bookshelf_small_ur5"), "bookshelf_small");
         assert_eq!(set_name("box_ur5"), "box");
         assert_eq!(set_name("cage"), "cage");
+    }
+
+    #[test]
+    fn a_set_name_that_is_not_a_plain_directory_name_is_refused() {
+        for bad in [
+            "..",
+            ".",
+            ".hidden",
+            "a\\b",
+            "a\u{1}b",
+            "index.json",
+            "INDEX.JSON",
+            "",
+        ] {
+            assert!(unsafe_set_name(bad).is_some(), "{bad:?} accepted");
+        }
+        for good in ["box", "bookshelf_small", "a.b", "cage-2"] {
+            assert_eq!(unsafe_set_name(good), None, "{good:?} refused");
+        }
+        let scene_text = "world:\n  collision_objects: []\n";
+        for (dir, set) in [
+            ("..", ".."),
+            (".._ur5", ".."),
+            ("index.json_ur5", "index.json"),
+        ] {
+            let entries = [
+                Entry {
+                    name: format!("problems/{dir}/scene0001.yaml"),
+                    text: scene_text.into(),
+                },
+                Entry {
+                    name: format!("problems/{dir}/request0001.yaml"),
+                    text: REQUEST.into(),
+                },
+            ];
+            let e = problems(Path::new(ARCHIVE), &entries, &arm())
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.starts_with(&format!(
+                    "problems.tar.bz2: problems/{dir}/scene0001.yaml: the set name {set:?} (of \
+                     the directory {dir:?}) "
+                )),
+                "{e}"
+            );
+        }
     }
 
     #[test]

@@ -29,25 +29,51 @@ pub fn jsonl(records: &[TrialRecord]) -> Result<String> {
     Ok(s)
 }
 
-/// Read a `trials.jsonl` (or the journal of an interrupted study); a torn last line (an
-/// interrupted write) is skipped, any other bad line is an error naming the line.
+/// Read a `trials.jsonl`: every line a record. Written whole and renamed into place, it has
+/// no torn line: a line cut short (the file truncated) or any other bad line is an error
+/// naming the file and the line.
 pub fn read_jsonl(path: &Path) -> Result<Vec<TrialRecord>> {
     let text = crate::input::read_to_string(path, crate::input::InputKind::Records)
         .map_err(|e| Error::file(path, format!("cannot read: {e}")))?;
+    Ok(records_of(path, &text, 0, false)?
+        .into_iter()
+        .map(|(_, r)| r)
+        .collect())
+}
+
+/// Records, each with its line number in its file (1-based).
+pub type NumberedRecords = Vec<(usize, TrialRecord)>;
+
+/// The records of the JSON-lines text `text` of the file `path` from its line `skip + 1` on,
+/// each with its line number (1-based); blank lines are skipped. A last line without its
+/// newline that is not a record (an interrupted append) is dropped when `torn_ok` (a
+/// journal), an error otherwise.
+pub(crate) fn records_of(
+    path: &Path,
+    text: &str,
+    skip: usize,
+    torn_ok: bool,
+) -> Result<NumberedRecords> {
     let lines: Vec<&str> = text.lines().collect();
     let mut out = Vec::with_capacity(lines.len());
-    for (i, l) in lines.iter().enumerate() {
+    for (i, l) in lines.iter().enumerate().skip(skip) {
         if l.trim().is_empty() {
             continue;
         }
+        let torn = i + 1 == lines.len() && !text.ends_with('\n');
         match serde_json::from_str::<TrialRecord>(l) {
-            Ok(r) => out.push(r),
-            Err(_) if i + 1 == lines.len() && !text.ends_with('\n') => break,
+            Ok(r) => out.push((i + 1, r)),
+            Err(_) if torn && torn_ok => break,
             Err(e) => {
+                let cut = if torn {
+                    " (the line is cut short: the file is incomplete)"
+                } else {
+                    ""
+                };
                 return Err(Error::input(
                     path,
                     format!("line {}", i + 1),
-                    format!("not a trial record: {e}"),
+                    format!("not a trial record{cut}: {e}"),
                 ));
             }
         }

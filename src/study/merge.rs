@@ -4,11 +4,13 @@
 //! The merge reads only the shard directories: the scenario file need not be at hand (nor at
 //! the same path as on the machines that ran the shards); the shards must agree on its
 //! SHA-256, the seed, the trial count, the planners and the execution mode, and be the
-//! complete set.
+//! complete set of one shard count, each shard's `trials.jsonl` whole (one record of each
+//! planner for each of its trials: a file cut short is refused, naming the shard's file).
+//! The output directory may not be one of the shards.
 
 use crate::error::{Error, Result};
 use crate::output::ensure_dir;
-use crate::study::export::{read_jsonl, sort_records, write_all};
+use crate::study::export::{records_of, sort_records, write_all};
 use crate::study::journal::JOURNAL_FILE;
 use crate::study::runner::{StudySettings, now_utc, shard_indices};
 use crate::study::summary::{StudyMeta, StudySummary, Timing, host, summarize};
@@ -37,13 +39,79 @@ pub struct Merged {
     pub shards: u64,
 }
 
+/// The records of a shard's `trials.jsonl` (`path`), checked against its settings `s`:
+/// exactly one record of each of its planners for each of its trials.
+///
+/// # Errors
+/// An [`Error::Input`] naming the file (and the line) when a line is not a record (a line
+/// cut short included), a record is of another trial or planner or appears twice, or
+/// records are missing.
+fn shard_records(path: &Path, s: &StudySettings) -> Result<Vec<TrialRecord>> {
+    let text = crate::input::read_to_string(path, crate::input::InputKind::Records)
+        .map_err(|e| Error::file(path, format!("cannot read (did the shard finish?): {e}")))?;
+    let lines = records_of(path, &text, 0, false)?;
+    let trials: BTreeSet<u64> = s.indices().into_iter().collect();
+    let shard = s
+        .shard
+        .map_or(String::new(), |(k, n)| format!("shard {k}/{n}"));
+    let mut seen = BTreeSet::new();
+    for (line, r) in &lines {
+        let bad = |msg: String| Error::input(path, format!("line {line}"), msg);
+        if !trials.contains(&r.trial) {
+            return Err(bad(format!("trial {} is not one of {shard}'s", r.trial)));
+        }
+        if !s.planners.contains(&r.planner) {
+            return Err(bad(format!(
+                "planner {:?} is not one of the study's ({})",
+                r.planner,
+                s.planners.join(", ")
+            )));
+        }
+        if !seen.insert((r.trial, r.planner.as_str())) {
+            return Err(bad(format!(
+                "a second record of trial {} and {}",
+                r.trial, r.planner
+            )));
+        }
+    }
+    let want = trials.len() * s.planners.len();
+    if lines.len() != want {
+        return Err(Error::file(
+            path,
+            format!(
+                "{} records, where {shard} has {} trials of {} planner(s): {want} records \
+                 (is the file cut short?)",
+                lines.len(),
+                trials.len(),
+                s.planners.len()
+            ),
+        ));
+    }
+    Ok(lines.into_iter().map(|(_, r)| r).collect())
+}
+
 /// Merge the shard directories `dirs` into `out`: check that they are the complete set of
-/// shards of one study, then write what an unsharded run writes.
+/// shards of one study, each with its records whole, then write what an unsharded run
+/// writes. `out` may not be one of `dirs` (the merge would overwrite a shard).
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged> {
+    if let Ok(o) = std::fs::canonicalize(out)
+        && let Some(d) = dirs
+            .iter()
+            .find(|d| std::fs::canonicalize(d).is_ok_and(|d| d == o))
+    {
+        return Err(Error::invalid_argument(format!(
+            "--out {}: is the shard directory {} (merging into it would overwrite the shard); \
+             merge into another directory",
+            out.display(),
+            d.display()
+        )));
+    }
     // (settings and meta with the shard and the scenario path blanked, as the shards must agree)
     let mut base: Option<(StudySettings, StudyMeta)> = None;
     let mut first: Option<((u64, u64), StudySettings, StudyMeta)> = None;
     let mut shards = BTreeSet::new();
+    // the first shard's directory and (k, n): every shard has its n
+    let mut count: Option<(&PathBuf, (u64, u64))> = None;
     let mut records = Vec::new();
     let (mut wall, mut run, mut threads) = (0.0, 0, 0);
     for d in dirs {
@@ -91,10 +159,25 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged> {
                 format!("shard {}/{} given twice", shard.0, shard.1),
             ));
         }
+        if let Some((d0, (k0, n0))) = &count
+            && *n0 != shard.1
+        {
+            return Err(Error::file(
+                d,
+                format!(
+                    "shard {}/{}, where {} is shard {k0}/{n0}: the shards have different shard \
+                     counts (shards of one study have the same N)",
+                    shard.0,
+                    shard.1,
+                    d0.display()
+                ),
+            ));
+        }
+        count.get_or_insert((d, shard));
         if first.as_ref().is_none_or(|(f, _, _)| shard < *f) {
             first = Some((shard, s.clone(), summary.meta.clone()));
         }
-        records.extend(read_jsonl(&d.join("trials.jsonl"))?);
+        records.extend(shard_records(&d.join("trials.jsonl"), &s)?);
         wall += summary.timing.wall_time_s;
         run += summary.timing.trials_run;
         threads += summary.timing.threads;

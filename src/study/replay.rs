@@ -8,7 +8,7 @@ use crate::error::{Error, Result};
 use crate::math::{Iso3, Joints, Vec3};
 use crate::scenario::sample::{Jitter, Trial, place};
 use crate::study::export::read_jsonl;
-use crate::study::journal::JOURNAL_FILE;
+use crate::study::journal::{JOURNAL_FILE, read_journal};
 use crate::study::runner::{StudySettings, context};
 use crate::study::trial::{McapMode, StudyContext, TrialRecord, TrialRun};
 use std::path::Path;
@@ -50,7 +50,12 @@ pub fn find_record(
                 "no trials.jsonl or journal.jsonl: not a study directory",
             )
         })?;
-    read_jsonl(&path)?
+    let records = if path.ends_with(JOURNAL_FILE) {
+        read_journal(&path)?.1.into_iter().map(|(_, r)| r).collect()
+    } else {
+        read_jsonl(&path)?
+    };
+    records
         .into_iter()
         .find(|r| r.trial == trial && r.planner == planner)
         .ok_or_else(|| {

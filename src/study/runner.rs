@@ -50,7 +50,7 @@ use crate::run::Judge;
 use crate::scenario::Scenario;
 use crate::sim::execute::Mode;
 use crate::study::export::{sort_records, write_all};
-use crate::study::journal::{Journal, finished_trials};
+use crate::study::journal::{Expected, JOURNAL_FILE, Journal, finished_trials};
 use crate::study::summary::{StudyMeta, StudySummary, Timing, host, summarize};
 use crate::study::trial::{McapMode, StudyContext, TrialRecord, TrialRun};
 use rayon::prelude::*;
@@ -106,6 +106,53 @@ pub struct CheckerRules {
 /// The settings file's name in a study directory.
 pub const SETTINGS_FILE: &str = "study.json";
 
+/// The most trials a study may have (`--trials`, and `trials` of `study.json`): its trial
+/// list is held in memory.
+pub const MAX_TRIALS: u64 = 100_000_000;
+
+/// The longest time budget of a plan, s (`--plan-time-limit`, `plan_time_limit_s`).
+pub const MAX_PLAN_TIME_LIMIT_S: f64 = 1e6;
+
+/// The files and directories a study writes into its directory besides the journal: what a
+/// new study there removes first ([`run`]).
+pub const STUDY_OUTPUTS: [&str; 6] = [
+    SETTINGS_FILE,
+    "trials.jsonl",
+    "trials.csv",
+    "summary.json",
+    "study.log",
+    "mcap",
+];
+
+/// Check the settings a study and a suite share, as the command line checks its flags:
+/// `Err((key, what is wrong))`.
+pub(crate) fn check_common(
+    planners: &[String],
+    shard: Option<(u64, u64)>,
+    plan_time_limit_s: Option<f64>,
+) -> std::result::Result<(), (&'static str, String)> {
+    if planners.is_empty() {
+        return Err(("planners", "no planner: at least one is needed".into()));
+    }
+    if let Some((k, n)) = shard
+        && !(1 <= k && k <= n)
+    {
+        return Err((
+            "shard",
+            format!("[{k}, {n}]: expected [K, N] with 1 <= K <= N"),
+        ));
+    }
+    if let Some(t) = plan_time_limit_s
+        && !(t.is_finite() && t > 0.0 && t <= MAX_PLAN_TIME_LIMIT_S)
+    {
+        return Err((
+            "plan_time_limit_s",
+            format!("{t}: expected seconds > 0 and at most {MAX_PLAN_TIME_LIMIT_S}"),
+        ));
+    }
+    Ok(())
+}
+
 impl StudySettings {
     /// The settings of a new study of the scenario file `scenario` (read now for its hash).
     pub fn new(
@@ -133,15 +180,47 @@ impl StudySettings {
         })
     }
 
-    /// Read a study directory's settings.
+    /// Read a study directory's settings, checked as the command line checks its flags
+    /// ([`StudySettings::check`]).
     pub fn read(dir: &Path) -> Result<StudySettings> {
         let p = dir.join(SETTINGS_FILE);
         let text =
             crate::input::read_to_string(&p, crate::input::InputKind::Text).map_err(|e| {
                 Error::file(&p, format!("cannot read (is this a study directory?): {e}"))
             })?;
-        serde_json::from_str(&text)
-            .map_err(|e| Error::file(&p, format!("not a study settings file: {e}")))
+        let s: StudySettings = serde_json::from_str(&text)
+            .map_err(|e| Error::file(&p, format!("not a study settings file: {e}")))?;
+        s.check().map_err(|(key, msg)| Error::input(&p, key, msg))?;
+        Ok(s)
+    }
+
+    /// Check what the command line checks of its flags (unknown or repeated planners are
+    /// checked when the study's context is built): 1 to [`MAX_TRIALS`] trials, at least one
+    /// planner, a shard `(k, n)` with `1 <= k <= n`, a plan time limit in (0,
+    /// [`MAX_PLAN_TIME_LIMIT_S`]]. `Err((key, what is wrong))`.
+    pub fn check(&self) -> std::result::Result<(), (&'static str, String)> {
+        if !(1..=MAX_TRIALS).contains(&self.trials) {
+            return Err((
+                "trials",
+                format!("{}: expected 1 to {MAX_TRIALS}", self.trials),
+            ));
+        }
+        check_common(&self.planners, self.shard, self.plan_time_limit_s)
+    }
+
+    /// What identifies the study's results, stated in its journal's header so that a
+    /// journal of another study is not taken for its own: the scenario's SHA-256, the trials,
+    /// the seed, the planners, the execution, the shard, the plan time limit.
+    pub fn identity(&self) -> serde_json::Value {
+        serde_json::json!({
+            "scenario_hash": self.scenario_hash,
+            "trials": self.trials,
+            "seed": self.seed,
+            "planners": self.planners,
+            "kinematic": self.kinematic,
+            "shard": self.shard,
+            "plan_time_limit_s": self.plan_time_limit_s,
+        })
     }
 
     /// Write them into a study directory (atomically).
@@ -249,7 +328,8 @@ pub struct RunOptions {
     /// Worker threads (0: one per CPU).
     pub threads: usize,
     /// Output directory (study.json, the journal, the outputs, mcap/); `None`: nothing is
-    /// written and an interruption keeps nothing.
+    /// written and an interruption keeps nothing. For a new study it must be missing, empty
+    /// or an earlier study's (see [`run`]).
     pub out: Option<PathBuf>,
     /// Continue the study in `out` (its finished trials are read, not run again) instead of
     /// starting anew there.
@@ -311,12 +391,27 @@ enum Message {
 }
 
 /// Run the study `settings` with `options`, telling `observer` of its progress.
+///
+/// A new study's output directory must be missing, empty, or hold only an earlier study's
+/// files ([`STUDY_OUTPUTS`]): those are removed before this study writes anything, so that
+/// old and new never mix. A directory holding a journal (an unfinished study: resume it or
+/// remove it) or any other file is refused. A resumed study checks the records it reads
+/// against its own settings ([`crate::study::journal`]).
+///
+/// # Errors
+/// [`Error::InvalidArgument`] for settings outside what the command line accepts
+/// ([`StudySettings::check`]); an [`Error::Input`] for an output directory refused as above,
+/// a scenario that does not load or a journal of another study; an [`Error::Output`] when
+/// an output cannot be written.
 pub fn run(
     settings: &StudySettings,
     options: &RunOptions,
     observer: &mut impl Observer,
 ) -> Result<StudyOutput> {
     let out = options.out.as_deref();
+    settings
+        .check()
+        .map_err(|(key, msg)| Error::invalid_argument(format!("{key}: {msg}")))?;
     if settings.mcap != McapMode::None && out.is_none() {
         return Err(Error::InvalidArgument(
             "MCAP logs need an output directory".into(),
@@ -344,6 +439,11 @@ pub fn run(
         all: &settings.indices(),
         planners: &settings.planners,
         mcap: settings.mcap,
+        identity: settings.identity(),
+        seed: settings.seed,
+        problems: None,
+        outputs: &STUDY_OUTPUTS,
+        command: "study",
     };
     let done = match run_batch(&batch, options, observer, write_settings, work)? {
         Ran::Finished(done) => done,
@@ -380,6 +480,86 @@ pub(crate) struct Batch<'a> {
     pub planners: &'a [String],
     /// Which runs get MCAP logs (under `OUT/mcap/`).
     pub mcap: McapMode,
+    /// What identifies the run: its journal's header ([`crate::study::journal`]).
+    pub identity: serde_json::Value,
+    /// The seed the planners' seeds derive from (checked in the records resumed).
+    pub seed: u64,
+    /// In a suite: each problem's `<set>/<name>`, by index (checked in the records resumed).
+    pub problems: Option<&'a [String]>,
+    /// What the run writes into its directory besides the journal: what a new run there
+    /// removes first ([`prepare_new_dir`]).
+    pub outputs: &'a [&'a str],
+    /// The command that runs it (`study`, `suite`), for messages.
+    pub command: &'static str,
+}
+
+/// Make `dir` ready for a new run (not a resume) of `batch`, so that what an earlier run
+/// left never mixes with what this one writes: a missing or empty directory is ready; one
+/// that holds only what a run writes (`batch.outputs`, and the temporary files of
+/// interrupted writes) has those removed; one with a journal (an unfinished run: resume it
+/// or remove it) or with anything else is refused.
+fn prepare_new_dir(dir: &Path, batch: &Batch) -> Result<()> {
+    // missing, or not a directory (creating it reports that)
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
+    let temp_of = |name: &str, of: &str| {
+        name.strip_prefix('.')
+            .and_then(|n| n.strip_suffix(".tmp"))
+            .is_some_and(|n| n.strip_prefix(of).is_some_and(|n| n.starts_with('.')))
+    };
+    let (mut ours, mut others) = (Vec::new(), Vec::new());
+    for e in entries {
+        let e = e.map_err(|source| Error::Output {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name == JOURNAL_FILE {
+            return Err(Error::file(
+                e.path(),
+                format!(
+                    "the directory holds an unfinished {c}: continue it with `apf-arm {c} \
+                     --resume {}`, or remove it",
+                    dir.display(),
+                    c = batch.command
+                ),
+            ));
+        }
+        let of_ours = batch.outputs.contains(&name.as_str())
+            || batch
+                .outputs
+                .iter()
+                .chain([&JOURNAL_FILE])
+                .any(|o| temp_of(&name, o))
+            || name.starts_with(".apf-arm-write-test.");
+        if of_ours {
+            ours.push(e.path());
+        } else {
+            others.push(name);
+        }
+    }
+    if !others.is_empty() {
+        others.sort();
+        return Err(Error::file(
+            dir,
+            format!(
+                "holds files that are not a {}'s ({}): --out must be a new or empty directory, \
+                 or an earlier {0}'s",
+                batch.command,
+                others.join(", ")
+            ),
+        ));
+    }
+    for p in ours {
+        let res = if p.symlink_metadata().is_ok_and(|m| m.is_dir()) {
+            std::fs::remove_dir_all(&p)
+        } else {
+            std::fs::remove_file(&p)
+        };
+        res.map_err(|source| Error::Output { path: p, source })?;
+    }
+    Ok(())
 }
 
 /// A [`run_batch`] whose every item ran.
@@ -417,9 +597,19 @@ pub(crate) fn run_batch<'c>(
     let per = batch.planners.len();
     let mut finished = Default::default();
     if let Some(dir) = out {
+        if !options.resume {
+            prepare_new_dir(dir, batch)?;
+        }
         ensure_dir(dir)?;
         if options.resume {
-            finished = finished_trials(dir, per)?;
+            let expected = Expected {
+                identity: &batch.identity,
+                all: batch.all,
+                planners: batch.planners,
+                seed: batch.seed,
+                problems: batch.problems,
+            };
+            finished = finished_trials(dir, &expected)?;
         } else {
             write_settings(dir)?;
         }
@@ -436,7 +626,7 @@ pub(crate) fn run_batch<'c>(
         to_run: todo.len(),
     });
     let mut journal = match out {
-        Some(dir) => Some(Journal::start(dir, &finished.records)?),
+        Some(dir) => Some(Journal::start(dir, &batch.identity, &finished.records)?),
         None => None,
     };
     let mcap_dir = out

@@ -16,8 +16,8 @@ use crate::error::{Error, Result};
 use crate::output::ensure_dir;
 use crate::study::export::write_all;
 use crate::study::runner::{
-    Batch, Observer, Ran, RunOptions, StudySettings, context, meta, now_utc, resolve_threads,
-    run_batch, shard_indices,
+    Batch, Observer, Ran, RunOptions, StudySettings, check_common, context, meta, now_utc,
+    resolve_threads, run_batch, shard_indices,
 };
 use crate::study::summary::{StudySummary, host, summarize};
 use crate::study::trial::{McapMode, StudyContext, TrialRecord};
@@ -121,16 +121,62 @@ pub struct SuiteSettings {
 /// The settings file's name in a suite's output directory.
 pub const SETTINGS_FILE: &str = "suite.json";
 
+/// What a suite writes into its output directory besides the journal: what a new suite there
+/// removes first.
+pub const SUITE_OUTPUTS: [&str; 7] = [
+    SETTINGS_FILE,
+    "trials.jsonl",
+    "trials.csv",
+    "summary.json",
+    "study.log",
+    "mcap",
+    "sets",
+];
+
 impl SuiteSettings {
-    /// Read a suite output directory's settings.
+    /// Read a suite output directory's settings, checked as the command line checks its
+    /// flags (at least one problem and one planner, a shard `(k, n)` with `1 <= k <= n`, a
+    /// plan time limit in range).
     pub fn read(dir: &Path) -> Result<SuiteSettings> {
         let p = dir.join(SETTINGS_FILE);
         let text =
             crate::input::read_to_string(&p, crate::input::InputKind::Text).map_err(|e| {
                 Error::file(&p, format!("cannot read (is this a suite directory?): {e}"))
             })?;
-        serde_json::from_str(&text)
-            .map_err(|e| Error::file(&p, format!("not a suite settings file: {e}")))
+        let s: SuiteSettings = serde_json::from_str(&text)
+            .map_err(|e| Error::file(&p, format!("not a suite settings file: {e}")))?;
+        if s.problems.is_empty() {
+            return Err(Error::input(
+                &p,
+                "problems",
+                "no problem: at least one is needed",
+            ));
+        }
+        check_common(&s.planners, s.shard, s.plan_time_limit_s)
+            .map_err(|(key, msg)| Error::input(&p, key, msg))?;
+        Ok(s)
+    }
+
+    /// What identifies the suite's results, stated in its journal's header: its problems
+    /// (a SHA-256 of their `<set>/<name>` in order, and their count), the seed, the planners,
+    /// the execution, the shard, the plan time limit.
+    pub fn identity(&self) -> serde_json::Value {
+        use sha2::Digest;
+        let mut h = sha2::Sha256::new();
+        for p in &self.problems {
+            h.update(p.id().as_bytes());
+            h.update(b"\n");
+        }
+        let problems: String = h.finalize().iter().map(|b| format!("{b:02x}")).collect();
+        serde_json::json!({
+            "problems_sha256": problems,
+            "problems": self.problems.len(),
+            "seed": self.seed,
+            "planners": self.planners,
+            "kinematic": self.kinematic,
+            "shard": self.shard,
+            "plan_time_limit_s": self.plan_time_limit_s,
+        })
     }
 
     fn write(&self, dir: &Path) -> Result<()> {
@@ -233,10 +279,16 @@ pub fn run(
         }
         (ctx, run)
     };
+    let ids: Vec<String> = settings.problems.iter().map(SuiteProblem::id).collect();
     let batch = Batch {
         all: &all,
         planners: &settings.planners,
         mcap: settings.mcap,
+        identity: settings.identity(),
+        seed: settings.seed,
+        problems: Some(&ids),
+        outputs: &SUITE_OUTPUTS,
+        command: "suite",
     };
     let done = match run_batch(&batch, options, observer, |dir| settings.write(dir), work)? {
         Ran::Finished(done) => done,
