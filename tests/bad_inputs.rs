@@ -1273,3 +1273,12 @@ fn an_srdf_with_a_misspelt_element_or_for_another_robot() {
     std::fs::create_dir(c.path("r.srdf")).unwrap();
     c.refuses(&["inspect", "s.toml"], &["s.toml: srdf:", "is a directory"]);
 }
+
+#[test]
+fn along_sigma_without_a_normal_distribution() {
+    inspect(
+        "along-sigma",
+        &format!("{BASE}along_sigma = 5\n"),
+        &["s.toml: randomize.along_sigma: only with along = \"normal\""],
+    );
+}

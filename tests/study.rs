@@ -1213,3 +1213,35 @@ fn a_merge_names_the_shard_whose_records_are_wrong_and_never_writes_over_a_shard
         let _ = std::fs::remove_dir_all(d);
     }
 }
+
+/// A study whose every sampled task is invalid (a conveyor out of the arm's reach) measured
+/// nothing: it writes its outputs, then ends with exit 1 and says why.
+#[test]
+fn a_study_without_a_valid_trial_fails() {
+    let dir = scratch("no-valid");
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/conveyor-sphere.toml"),
+    )
+    .unwrap()
+    .replace(
+        "conveyor = { from = [590, -300, 112], to = [590, 50, 112]",
+        "conveyor = { from = [5900, -300, 112], to = [5900, 50, 112]",
+    );
+    assert!(text.contains("5900"), "the conveyor line changed");
+    let s = dir.join("far.toml");
+    std::fs::write(&s, text).unwrap();
+    let o = bin()
+        .args(["study"])
+        .arg(&s)
+        .args(["--trials", "4", "--kinematic", "--quiet", "--out"])
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("error: no valid trial: all 4 sampled tasks were invalid"),
+        "{err}"
+    );
+    assert!(dir.join("out/summary.json").is_file());
+}

@@ -293,11 +293,12 @@ fn a_start_in_collision_in_the_true_geometry_is_refused_with_the_contact_named()
     );
     std::fs::write(&file, text).unwrap();
     let o = common::apf_arm().arg("plan").arg(&file).output().unwrap();
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("the start is in collision in the true geometry: link3/")
-            && err.contains("touches ball"),
+        err.contains(
+            "start-in-ball.toml: start: the start is in collision in the true geometry: link3/"
+        ) && err.contains("touches ball"),
         "{err}"
     );
     let o = common::apf_arm()

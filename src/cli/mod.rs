@@ -66,7 +66,7 @@ pub enum Exit {
     /// Done (exit 0).
     Ok,
     /// Ran, but the result is a failure the user should see in the exit code (exit 1):
-    /// an unreachable pose, a plan that did not reach its goal.
+    /// a plan that did not reach its goal, a study with no valid trial.
     Failed,
     /// Stopped by Ctrl-C; finished work was kept (exit 130).
     Interrupted,

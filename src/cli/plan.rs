@@ -81,14 +81,18 @@ pub fn run(a: PlanArgs) -> Result<Exit> {
         planner::from_scenario(name, &scenario).map_err(|e| planner_flag("--planner", e))?;
     let model = PlanningModel::for_planner(&scenario, &scenario.obstacles, planner.as_ref());
     // the start and the goal must be clear in the true geometry, whatever the model says
+    // (bad input, as an unreachable pose is: exit 2, naming the file and the key)
     if let Some((which, c)) = endpoint_contacts(&scenario)?.into_iter().next() {
-        eprintln!(
-            "error: the {which} is in collision in the true geometry: {} touches {} ({:.1} mm deep)",
-            c.link,
-            c.obstacle,
-            c.depth_m * 1e3
-        );
-        return Ok(Exit::Failed);
+        return Err(apf_arm::Error::input(
+            file,
+            which,
+            format!(
+                "the {which} is in collision in the true geometry: {} touches {} ({:.1} mm deep)",
+                c.link,
+                c.obstacle,
+                c.depth_m * 1e3
+            ),
+        ));
     }
     let mut problem = Problem {
         seed: a.seed,

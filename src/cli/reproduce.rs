@@ -103,13 +103,8 @@ pub fn run(a: ReproduceArgs) -> Result<Exit> {
         .planners
         .clone()
         .unwrap_or_else(|| planner::AVAILABLE.iter().map(|s| s.to_string()).collect());
-    if let Some(out) = &a.out {
-        ensure_dir(out)?;
-        if a.mcap {
-            ensure_dir(&out.join("mcap"))?;
-        }
-    }
-    // load everything first: a bad file fails before any work is done
+    // load everything first: a bad file or planner fails before any work is done (and
+    // before the output directory is made)
     let mut loaded = Vec::new();
     for e in &experiments {
         let scenario = Scenario::load(&dir.join(e.scenario_file()))?;
@@ -120,6 +115,12 @@ pub fn run(a: ReproduceArgs) -> Result<Exit> {
             })
             .collect::<Result<Vec<Box<dyn Planner>>>>()?;
         loaded.push((*e, scenario, planners));
+    }
+    if let Some(out) = &a.out {
+        ensure_dir(out)?;
+        if a.mcap {
+            ensure_dir(&out.join("mcap"))?;
+        }
     }
     let settings = Settings {
         repeat: a.repeat as usize,

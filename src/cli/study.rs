@@ -253,5 +253,21 @@ pub fn run(a: StudyArgs) -> Result<Exit> {
             );
         }
     }
+    // A study none of whose tasks could be planned measured nothing (a conveyor out of reach,
+    // say): a failure the exit code shows. A shard may be that small; its merge tells.
+    if summary.valid_trials == 0 && settings.shard.is_none() {
+        let reasons: Vec<String> = summary
+            .invalid_reasons
+            .iter()
+            .map(|(r, n)| format!("{n} {r}"))
+            .collect();
+        eprintln!(
+            "error: no valid trial: all {} sampled tasks were invalid ({}); check the \
+             scenario's [randomize] table",
+            summary.trials,
+            reasons.join(", ")
+        );
+        return Ok(Exit::Failed);
+    }
     Ok(Exit::Ok)
 }

@@ -51,6 +51,12 @@ pub(super) fn resolve_randomize(
     let start_yaw = raw.start.yaw.unwrap_or(0.0);
     let height = range("height", &r.height, ck.scale, [0.0, 0.0])?;
     let yaw = range("yaw", &r.yaw, 1.0, [start_yaw, start_yaw])?;
+    if r.along_sigma.is_some() && r.along.unwrap_or_default() != super::raw::AlongName::Normal {
+        return Err(ck.err(
+            &k("along_sigma"),
+            "only with along = \"normal\" (the pick is uniform along the conveyor)",
+        ));
+    }
     let along_sigma = match r.along_sigma {
         Some(s) => ck.positive(&k("along_sigma"), s)?,
         None => 0.25,
