@@ -98,11 +98,169 @@ pub(crate) fn robot_document<'a>(
     Ok(doc)
 }
 
+/// `Err` naming `key` unless `node` has at most one child `<tag>`.
+fn at_most_one(node: roxmltree::Node, tag: &str, path: &Path, key: &str) -> Result<()> {
+    if node.children().filter(|n| n.has_tag_name(tag)).count() > 1 {
+        return Err(Error::input(path, format!("{key}.{tag}"), "given twice"));
+    }
+    Ok(())
+}
+
+/// `Err` naming `key.name` unless the attribute `name` of `node`, if there (or always, with
+/// `required`), holds exactly `n` numbers.
+fn numbers_attr(
+    node: roxmltree::Node,
+    name: &str,
+    n: usize,
+    required: bool,
+    path: &Path,
+    key: &str,
+) -> Result<()> {
+    let Some(v) = node.attribute(name) else {
+        return match required {
+            true => Err(Error::input(path, key, format!("missing attribute {name}"))),
+            false => Ok(()),
+        };
+    };
+    let parts: Vec<&str> = v.split_whitespace().collect();
+    if parts.len() != n || parts.iter().any(|p| p.parse::<f64>().is_err()) {
+        return Err(Error::input(
+            path,
+            format!("{key}.{name}"),
+            format!("expected {n} numbers separated by spaces, got {v:?}"),
+        ));
+    }
+    Ok(())
+}
+
+/// The structure urdf-rs reports without saying where (its messages name no link or joint):
+/// names, one `<parent>` and `<child>` of each joint, at most one of each element that may
+/// appear once, the counts of the numbers in `xyz`, `rpy`, `size` and `scale`, one shape in
+/// each `<geometry>` with its attributes.
+fn check_structure(root: roxmltree::Node, path: &Path) -> Result<()> {
+    let origin = |node: roxmltree::Node, key: &str| -> Result<()> {
+        at_most_one(node, "origin", path, key)?;
+        if let Some(o) = node.children().find(|n| n.has_tag_name("origin")) {
+            let okey = format!("{key}.origin");
+            numbers_attr(o, "xyz", 3, false, path, &okey)?;
+            numbers_attr(o, "rpy", 3, false, path, &okey)?;
+        }
+        Ok(())
+    };
+    for (i, link) in root
+        .children()
+        .filter(|n| n.has_tag_name("link"))
+        .enumerate()
+    {
+        let Some(name) = link.attribute("name") else {
+            return Err(Error::input(
+                path,
+                format!("link #{i}"),
+                "missing attribute name",
+            ));
+        };
+        let lkey = format!("link[{name}]");
+        at_most_one(link, "inertial", path, &lkey)?;
+        if let Some(inertial) = link.children().find(|n| n.has_tag_name("inertial")) {
+            let ikey = format!("{lkey}.inertial");
+            origin(inertial, &ikey)?;
+            for tag in ["mass", "inertia"] {
+                at_most_one(inertial, tag, path, &ikey)?;
+            }
+        }
+        for part in ["collision", "visual"] {
+            for (j, c) in link.children().filter(|n| n.has_tag_name(part)).enumerate() {
+                let ckey = format!("{lkey}.{part}[{j}]");
+                origin(c, &ckey)?;
+                at_most_one(c, "geometry", path, &ckey)?;
+                let gkey = format!("{ckey}.geometry");
+                let Some(g) = c.children().find(|n| n.has_tag_name("geometry")) else {
+                    return Err(Error::input(path, &ckey, "missing <geometry>"));
+                };
+                let shapes: Vec<_> = g.children().filter(|n| n.is_element()).collect();
+                let [shape] = shapes[..] else {
+                    return Err(Error::input(
+                        path,
+                        &gkey,
+                        format!("expected one shape element, found {}", shapes.len()),
+                    ));
+                };
+                let skey = format!("{gkey}.{}", shape.tag_name().name());
+                let required: &[&str] = match shape.tag_name().name() {
+                    "box" => {
+                        numbers_attr(shape, "size", 3, true, path, &skey)?;
+                        &[]
+                    }
+                    "cylinder" | "capsule" => &["radius", "length"],
+                    "sphere" => &["radius"],
+                    "mesh" => {
+                        numbers_attr(shape, "scale", 3, false, path, &skey)?;
+                        &["filename"]
+                    }
+                    other => {
+                        return Err(Error::input(
+                            path,
+                            &gkey,
+                            format!(
+                                "unknown shape <{other}> (known: box, cylinder, capsule, \
+                                 sphere, mesh)"
+                            ),
+                        ));
+                    }
+                };
+                for a in required {
+                    if shape.attribute(*a).is_none() {
+                        return Err(Error::input(path, &skey, format!("missing attribute {a}")));
+                    }
+                }
+            }
+        }
+    }
+    for (i, joint) in root
+        .children()
+        .filter(|n| n.has_tag_name("joint"))
+        .enumerate()
+    {
+        let Some(name) = joint.attribute("name") else {
+            return Err(Error::input(
+                path,
+                format!("joint #{i}"),
+                "missing attribute name",
+            ));
+        };
+        let key = format!("joint[{name}]");
+        origin(joint, &key)?;
+        for tag in ["parent", "child"] {
+            at_most_one(joint, tag, path, &key)?;
+            match joint.children().find(|n| n.has_tag_name(tag)) {
+                None => return Err(Error::input(path, &key, format!("missing <{tag}>"))),
+                Some(n) if n.attribute("link").is_none() => {
+                    return Err(Error::input(
+                        path,
+                        format!("{key}.{tag}"),
+                        "missing attribute link",
+                    ));
+                }
+                Some(_) => {}
+            }
+        }
+        for tag in ["axis", "limit", "dynamics", "mimic"] {
+            at_most_one(joint, tag, path, &key)?;
+        }
+        if let Some(axis) = joint.children().find(|n| n.has_tag_name("axis")) {
+            numbers_attr(axis, "xyz", 3, false, path, &format!("{key}.axis"))?;
+        }
+    }
+    Ok(())
+}
+
 /// The checks urdf-rs does not make: every revolute joint has an `<axis>` and a `<limit>`
-/// with `lower`, `upper`, `velocity` and `effort`.
+/// with `lower`, `upper`, `velocity` and `effort`; and the structure it reports without
+/// naming the element ([`check_structure`]).
 fn precheck_xml(text: &str, path: &Path) -> Result<()> {
     let doc = robot_document(text, path, "")?;
     let root = doc.root_element();
+    check_structure(root, path)?;
     let mut names = std::collections::HashSet::new();
     for joint in root.children().filter(|n| n.has_tag_name("joint")) {
         let name = joint.attribute("name").unwrap_or("?");
@@ -351,6 +509,25 @@ fn build(
     let roots: Vec<usize> = (0..robot.links.len())
         .filter(|&i| parent_joint[i].is_none())
         .collect();
+    if roots.is_empty() {
+        // every link has a parent: follow the parents from the first link to a repeat
+        let mut seen = vec![false; robot.links.len()];
+        let (mut l, mut cycle) = (0, Vec::new());
+        while !seen[l] {
+            seen[l] = true;
+            let ji = parent_joint[l].expect("every link has a parent joint");
+            cycle.push(robot.joints[ji].name.as_str());
+            l = by_name[robot.joints[ji].parent.link.as_str()];
+        }
+        return Err(Error::file(
+            path,
+            format!(
+                "broken kinematic tree: no root link (every link is some joint's child); the \
+                 joints {} form a cycle or lead into one",
+                cycle.join(", ")
+            ),
+        ));
+    }
     if roots.len() != 1 {
         let names: Vec<&str> = roots
             .iter()
@@ -379,9 +556,19 @@ fn build(
         k += 1;
     }
     if order.len() != robot.links.len() {
+        let reached: std::collections::HashSet<usize> = order.iter().copied().collect();
+        let cut: Vec<&str> = (0..robot.links.len())
+            .filter(|i| !reached.contains(i))
+            .map(|i| robot.links[i].name.as_str())
+            .collect();
         return Err(Error::file(
             path,
-            "broken kinematic tree: a cycle of joints, or links not connected to the root",
+            format!(
+                "broken kinematic tree: the links {} are not reached from the root {:?} (their \
+                 joints form a cycle)",
+                cut.join(", "),
+                robot.links[roots[0]].name
+            ),
         ));
     }
     let new_index: HashMap<usize, usize> = order.iter().enumerate().map(|(n, &o)| (o, n)).collect();
@@ -690,6 +877,56 @@ mod tests {
       <mass"#,
         );
         assert!(e.contains("link[base_link].inertial.origin"), "{e}");
+    }
+
+    #[test]
+    fn structure_errors_name_their_element() {
+        let err = |from: &str, to: &str| {
+            let text = ROCR6_URDF.replacen(from, to, 1);
+            assert!(text != ROCR6_URDF, "{from:?} not found");
+            from_str(&text, p()).unwrap_err().to_string()
+        };
+        let cases = [
+            (
+                r#"<origin xyz="-0.270 0 0" rpy="0 0 0"/>"#,
+                r#"<origin xyz="-0.270 0" rpy="0 0 0"/>"#,
+                "joint[joint3].origin.xyz: expected 3 numbers separated by spaces",
+            ),
+            (
+                r#"<origin xyz="-0.270 0 0" rpy="0 0 0"/>"#,
+                r#"<origin xyz="-0.270 0 0"/><origin/>"#,
+                "joint[joint3].origin: given twice",
+            ),
+            (
+                r#"<cylinder radius="0.07" length="0.10"/>"#,
+                r#"<cylinder length="0.10"/>"#,
+                "link[base_link].collision[0].geometry.cylinder: missing attribute radius",
+            ),
+            (
+                r#"<geometry><cylinder radius="0.07" length="0.10"/></geometry>"#,
+                "<geometry/>",
+                "link[base_link].collision[0].geometry: expected one shape element, found 0",
+            ),
+            (
+                r#"<cylinder radius="0.07" length="0.10"/>"#,
+                r#"<box size="0.1 0.1"/>"#,
+                "link[base_link].collision[0].geometry.box.size: expected 3 numbers",
+            ),
+            (
+                r#"<parent link="link2"/>"#,
+                "",
+                "joint[joint3]: missing <parent>",
+            ),
+            (
+                "</robot>",
+                r#"<joint name="loop" type="fixed"><parent link="tool0"/><child link="base_link"/></joint></robot>"#,
+                "no root link (every link is some joint's child); the joints ",
+            ),
+        ];
+        for (from, to, needle) in cases {
+            let e = err(from, to);
+            assert!(e.contains(needle), "{to}: {e}");
+        }
     }
 
     #[test]
