@@ -79,12 +79,28 @@ pub fn discover(dir: &Path) -> Result<Vec<SuiteProblem>> {
         });
     }
     for d in entries.iter().filter(|p| p.is_dir()) {
-        for p in read(d)?.iter().filter(|p| toml(p)) {
+        let inside = read(d)?;
+        for p in inside.iter().filter(|p| toml(p)) {
             out.push(SuiteProblem {
                 set: stem(d),
                 name: stem(p),
                 path: p.clone(),
             });
+        }
+        // (scenarios deeper down would be left out without a word)
+        for sub in inside.iter().filter(|p| p.is_dir()) {
+            if read(sub)?.iter().any(toml) {
+                return Err(Error::file(
+                    sub,
+                    format!(
+                        "holds scenario files (*.toml) below a set: a suite's sets are the \
+                         sub-directories of {} and nothing deeper is read; move them into a \
+                         set, or run the suite on {}",
+                        dir.display(),
+                        d.display()
+                    ),
+                ));
+            }
         }
     }
     if out.is_empty() {
@@ -363,4 +379,30 @@ pub fn run(
         overall: Box::new(overall),
         sets,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn discovery_reads_the_top_and_its_sets_and_refuses_scenarios_deeper_down() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        std::fs::create_dir_all(d.join("a/meshes")).unwrap();
+        for f in ["top.toml", "a/one.toml", "a/two.toml", "a/meshes/m.obj"] {
+            std::fs::write(d.join(f), "").unwrap();
+        }
+        let found: Vec<(String, String)> = discover(d)
+            .unwrap()
+            .into_iter()
+            .map(|p| (p.set, p.name))
+            .collect();
+        assert_eq!(found.len(), 3);
+        assert!(found.contains(&("a".into(), "two".into())), "{found:?}");
+        std::fs::create_dir_all(d.join("a/deeper")).unwrap();
+        std::fs::write(d.join("a/deeper/three.toml"), "").unwrap();
+        let e = discover(d).unwrap_err().to_string();
+        assert!(e.contains("deeper") && e.contains("below a set"), "{e}");
+    }
 }
