@@ -1233,6 +1233,10 @@ fn flags_that_would_be_ignored_are_refused() {
         ),
         (&["plan", "s.toml", "--diagnostics"][..], "--json"),
         (&["plan", "s.toml", "--execute", "--states"][..], "--json"),
+        (
+            &["plan", "s.toml", "--trial", "3"][..],
+            "--trial needs --from-study",
+        ),
     ] {
         let o = c.run(args);
         let err = String::from_utf8_lossy(&o.stderr);

@@ -1206,9 +1206,21 @@ fn a_merge_names_the_shard_whose_records_are_wrong_and_never_writes_over_a_shard
         "{err}"
     );
     assert!(!m.join("summary.json").exists());
-    // the whole set merges
+    // never into an unfinished study, nor over files not a study's
+    let busy = scratch("merge-busy");
+    std::fs::write(busy.join("journal.jsonl"), "").unwrap();
+    let err = refused(merge(&[&s1, &s2, &s3], &busy));
+    assert!(err.contains("holds an unfinished study"), "{err}");
+    std::fs::remove_file(busy.join("journal.jsonl")).unwrap();
+    std::fs::write(busy.join("k.txt"), "mine").unwrap();
+    let err = refused(merge(&[&s1, &s2, &s3], &busy));
+    assert!(err.contains("k.txt"), "{err}");
+    assert!(!busy.join("summary.json").exists());
+    // the whole set merges (and merges again over its own output)
+    ok(merge(&[&s1, &s2, &s3], &m));
     ok(merge(&[&s1, &s2, &s3], &m));
     assert_eq!(summary(&m)["trials"], 6);
+    let _ = std::fs::remove_dir_all(busy);
     for d in [s1, s2, s3, s2of2, m, cut, empty, extra, foreign] {
         let _ = std::fs::remove_dir_all(d);
     }

@@ -68,6 +68,10 @@ pub fn run(a: PlanArgs) -> Result<Exit> {
     if let Some(dir) = &a.from_study {
         return replay(&a, dir);
     }
+    if a.trial.is_some() {
+        // (clap's `requires` lets it pass beside a scenario, which --from-study conflicts with)
+        return Err(super::usage("--trial needs --from-study DIR"));
+    }
     if a.states && !a.execute {
         return Err(super::usage("--states needs --execute (or --from-study)"));
     }

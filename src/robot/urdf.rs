@@ -133,6 +133,50 @@ fn numbers_attr(
     Ok(())
 }
 
+/// `Err` naming `key` when `node` has an attribute (without a namespace) not in `attrs`, or a
+/// child element (without a namespace) not in `children`: a misspelling (`rpi` for `rpy`,
+/// `<orign>`) that urdf-rs would read past, dropping what it was meant to say.
+fn known_names(
+    node: roxmltree::Node,
+    attrs: &[&str],
+    children: Option<&[&str]>,
+    path: &Path,
+    key: &str,
+) -> Result<()> {
+    if let Some(a) = node
+        .attributes()
+        .find(|a| a.namespace().is_none() && !attrs.contains(&a.name()))
+    {
+        return Err(Error::input(
+            path,
+            key,
+            format!(
+                "unknown attribute {} (known here: {})",
+                a.name(),
+                attrs.join(", ")
+            ),
+        ));
+    }
+    if let Some(children) = children
+        && let Some(c) = node.children().find(|n| {
+            n.is_element()
+                && n.tag_name().namespace().is_none()
+                && !children.contains(&n.tag_name().name())
+        })
+    {
+        return Err(Error::input(
+            path,
+            key,
+            format!(
+                "unknown element <{}> (known here: {})",
+                c.tag_name().name(),
+                children.join(", ")
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// The structure urdf-rs reports without saying where (its messages name no link or joint):
 /// names, one `<parent>` and `<child>` of each joint, at most one of each element that may
 /// appear once, the counts of the numbers in `xyz`, `rpy`, `size` and `scale`, one shape in
@@ -142,6 +186,7 @@ fn check_structure(root: roxmltree::Node, path: &Path) -> Result<()> {
         at_most_one(node, "origin", path, key)?;
         if let Some(o) = node.children().find(|n| n.has_tag_name("origin")) {
             let okey = format!("{key}.origin");
+            known_names(o, &["xyz", "rpy"], Some(&[]), path, &okey)?;
             numbers_attr(o, "xyz", 3, false, path, &okey)?;
             numbers_attr(o, "rpy", 3, false, path, &okey)?;
         }
@@ -160,6 +205,9 @@ fn check_structure(root: roxmltree::Node, path: &Path) -> Result<()> {
             ));
         };
         let lkey = format!("link[{name}]");
+        // (a link's own children and its inertial's names are not checked: real files carry
+        // simulator extensions there, e.g. PyBullet's <contact>, and typos such as the UR5
+        // of MotionBenchMaker's `iyx`; neither moves the geometry)
         at_most_one(link, "inertial", path, &lkey)?;
         if let Some(inertial) = link.children().find(|n| n.has_tag_name("inertial")) {
             let ikey = format!("{lkey}.inertial");
@@ -171,6 +219,11 @@ fn check_structure(root: roxmltree::Node, path: &Path) -> Result<()> {
         for part in ["collision", "visual"] {
             for (j, c) in link.children().filter(|n| n.has_tag_name(part)).enumerate() {
                 let ckey = format!("{lkey}.{part}[{j}]");
+                let parts: &[&str] = match part {
+                    "visual" => &["origin", "geometry", "material"],
+                    _ => &["origin", "geometry"],
+                };
+                known_names(c, &["name"], Some(parts), path, &ckey)?;
                 origin(c, &ckey)?;
                 at_most_one(c, "geometry", path, &ckey)?;
                 let gkey = format!("{ckey}.geometry");
@@ -186,6 +239,16 @@ fn check_structure(root: roxmltree::Node, path: &Path) -> Result<()> {
                     ));
                 };
                 let skey = format!("{gkey}.{}", shape.tag_name().name());
+                let attrs: &[&str] = match shape.tag_name().name() {
+                    "box" => &["size"],
+                    "cylinder" | "capsule" => &["radius", "length"],
+                    "sphere" => &["radius"],
+                    "mesh" => &["filename", "scale"],
+                    _ => &[],
+                };
+                if !attrs.is_empty() {
+                    known_names(shape, attrs, None, path, &skey)?;
+                }
                 let required: &[&str] = match shape.tag_name().name() {
                     "box" => {
                         numbers_attr(shape, "size", 3, true, path, &skey)?;
@@ -229,6 +292,29 @@ fn check_structure(root: roxmltree::Node, path: &Path) -> Result<()> {
             ));
         };
         let key = format!("joint[{name}]");
+        let parts = [
+            "origin",
+            "parent",
+            "child",
+            "axis",
+            "calibration",
+            "dynamics",
+            "limit",
+            "mimic",
+            "safety_controller",
+        ];
+        known_names(joint, &["name", "type"], Some(&parts), path, &key)?;
+        for (tag, attrs) in [
+            ("parent", &["link"][..]),
+            ("child", &["link"]),
+            ("axis", &["xyz"]),
+            ("limit", &["lower", "upper", "effort", "velocity"]),
+            ("dynamics", &["damping", "friction"]),
+        ] {
+            for n in joint.children().filter(|n| n.has_tag_name(tag)) {
+                known_names(n, attrs, None, path, &format!("{key}.{tag}"))?;
+            }
+        }
         origin(joint, &key)?;
         for tag in ["parent", "child"] {
             at_most_one(joint, tag, path, &key)?;
@@ -916,6 +1002,22 @@ mod tests {
                 r#"<parent link="link2"/>"#,
                 "",
                 "joint[joint3]: missing <parent>",
+            ),
+            // misspellings urdf-rs reads past, dropping what they say
+            (
+                r#"<origin xyz="-0.270 0 0" rpy="0 0 0"/>"#,
+                r#"<origin xyz="-0.270 0 0" rpi="0 0 0"/>"#,
+                "joint[joint3].origin: unknown attribute rpi (known here: xyz, rpy)",
+            ),
+            (
+                r#"<origin xyz="-0.270 0 0" rpy="0 0 0"/>"#,
+                r#"<orign xyz="-0.270 0 0" rpy="0 0 0"/>"#,
+                "joint[joint3]: unknown element <orign>",
+            ),
+            (
+                r#"<cylinder radius="0.07" length="0.10"/>"#,
+                r#"<cylinder radius="0.07" lenght="0.10" length="0.10"/>"#,
+                "link[base_link].collision[0].geometry.cylinder: unknown attribute lenght",
             ),
             (
                 "</robot>",

@@ -1,7 +1,7 @@
 //! `[arm]` resolved: the settings of the arm's planning model (the points the repulsive field
 //! acts on), their links looked up in the robot, in metres.
 
-use super::checks::{Check, MAX_LINK_POINTS};
+use super::checks::{Check, MAX_ARM_SPHERES, MAX_LINK_POINTS};
 use super::raw::{ArmPointSpec, ArmSpec};
 use super::{ArmPointSetting, ArmSettings, DEFAULT_TOLERANCE};
 use crate::error::Result;
@@ -42,10 +42,13 @@ pub(super) fn resolve_arm(
         None => DEFAULT_TOLERANCE,
     };
     if model == ModelKind::Spheres {
-        // (the spheres model covers every collision shape of the links at this tolerance)
+        // (the spheres model covers every collision shape of the links at this tolerance:
+        // each covering bounded before it is built, then their total; the coverings are kept
+        // for the planning model)
+        let mut total = 0;
         for l in &robot.links {
             for c in &l.collision {
-                crate::scene::link_covering_within_budget(&c.kind, tolerance).map_err(|e| {
+                let at = |e: String| {
                     ck.err(
                         "arm.tolerance",
                         format!(
@@ -55,7 +58,17 @@ pub(super) fn resolve_arm(
                             DEFAULT_TOLERANCE * 1e3
                         ),
                     )
-                })?;
+                };
+                crate::scene::link_covering_within_budget(&c.kind, tolerance).map_err(at)?;
+                total += crate::scene::cover_link_shape(&c.kind, tolerance).len();
+                if total > MAX_ARM_SPHERES {
+                    return Err(at(format!(
+                        "the arm's covering within {} mm holds more than {MAX_ARM_SPHERES} \
+                         spheres up to this shape (their self-collision pairs grow as the \
+                         square): raise the tolerance",
+                        tolerance * 1e3
+                    )));
+                }
             }
         }
     }

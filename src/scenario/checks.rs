@@ -16,6 +16,14 @@ pub const MAX_ENVELOPE_COUNT: usize = 1000;
 /// The most extra points per segment `arm.link_points` may ask for.
 pub const MAX_LINK_POINTS: usize = 100;
 
+/// The most covering spheres the obstacles of a scenario may have in all (the spheres model
+/// holds them; 6 boxes of 78,000 spheres each ran out of 4 GB).
+pub const MAX_SCENE_SPHERES: usize = 200_000;
+
+/// The most covering spheres the arm may have in all: the spheres model pairs them for the
+/// self-collision terms, so its memory grows as their square (26,000 spheres asked for 4 GB).
+pub const MAX_ARM_SPHERES: usize = 10_000;
+
 /// A checker for values read from one file.
 pub(super) struct Check<'a> {
     pub(super) file: &'a Path,

@@ -44,7 +44,9 @@ mod randomize;
 mod raw;
 pub mod sample;
 
-pub use checks::{MAX_ENVELOPE_COUNT, MAX_LINK_POINTS, MAX_MAGNITUDE};
+pub use checks::{
+    MAX_ARM_SPHERES, MAX_ENVELOPE_COUNT, MAX_LINK_POINTS, MAX_MAGNITUDE, MAX_SCENE_SPHERES,
+};
 pub use raw::{
     AlongName, ArmPointSpec, ArmSpec, ConveyorSpec, EndpointSpec, EnvelopeSpec, GoalSpec,
     ObstacleSpec, OrientationName, RandomizeSpec, ScaleSpec, ScenarioFile, ShapeName, SphereSpec,
@@ -277,9 +279,22 @@ impl Scenario {
             return Err(ck.err("goal", "equals the start configuration: nothing to plan"));
         }
         let mut obstacles = Vec::with_capacity(raw.obstacles.len());
+        let mut spheres = 0;
         for (i, spec) in raw.obstacles.iter().enumerate() {
             let key = format!("obstacles[{i}]");
             let o = resolve_obstacle(&ck, &key, i, spec, &base_dir)?;
+            // (each covering is bounded on its own; the planning model holds them all)
+            spheres += o.cover.len();
+            if spheres > checks::MAX_SCENE_SPHERES {
+                return Err(ck.err(
+                    &key,
+                    format!(
+                        "the obstacles' coverings up to this one hold {spheres} spheres, at \
+                         most {} in all: raise their envelope.tolerance",
+                        checks::MAX_SCENE_SPHERES
+                    ),
+                ));
+            }
             if obstacles.iter().any(|p: &Obstacle| p.name == o.name) {
                 return Err(ck.err(
                     &format!("{key}.name"),

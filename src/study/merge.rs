@@ -221,6 +221,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged> {
         shards_merged: Some(n),
     };
     let summary = summarize(meta, &records, timing, host());
+    // (as a new study's: never into an unfinished study or over files not a study's)
+    crate::study::runner::prepare_output_dir(out, &crate::study::runner::STUDY_OUTPUTS, "study")?;
     ensure_dir(out)?;
     settings.write(out)?;
     write_all(out, &summary, &records, &now_utc())?;

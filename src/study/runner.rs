@@ -499,6 +499,12 @@ pub(crate) struct Batch<'a> {
 /// interrupted writes) has those removed; one with a journal (an unfinished run: resume it
 /// or remove it) or with anything else is refused.
 fn prepare_new_dir(dir: &Path, batch: &Batch) -> Result<()> {
+    prepare_output_dir(dir, batch.outputs, batch.command)
+}
+
+/// [`prepare_new_dir`] for a run of `command` (`study`, `suite`; a merge writes what a study
+/// writes) that writes `outputs` into `dir`.
+pub(crate) fn prepare_output_dir(dir: &Path, outputs: &[&str], command: &str) -> Result<()> {
     // missing, or not a directory (creating it reports that)
     let Ok(entries) = std::fs::read_dir(dir) else {
         return Ok(());
@@ -522,13 +528,12 @@ fn prepare_new_dir(dir: &Path, batch: &Batch) -> Result<()> {
                     "the directory holds an unfinished {c}: continue it with `apf-arm {c} \
                      --resume {}`, or remove it",
                     dir.display(),
-                    c = batch.command
+                    c = command
                 ),
             ));
         }
-        let of_ours = batch.outputs.contains(&name.as_str())
-            || batch
-                .outputs
+        let of_ours = outputs.contains(&name.as_str())
+            || outputs
                 .iter()
                 .chain([&JOURNAL_FILE])
                 .any(|o| temp_of(&name, o))
@@ -546,7 +551,7 @@ fn prepare_new_dir(dir: &Path, batch: &Batch) -> Result<()> {
             format!(
                 "holds files that are not a {}'s ({}): --out must be a new or empty directory, \
                  or an earlier {0}'s",
-                batch.command,
+                command,
                 others.join(", ")
             ),
         ));
