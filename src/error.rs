@@ -86,6 +86,16 @@ impl fmt::Display for InputDisplay<'_> {
     }
 }
 
+/// `v` as a message shows it: plainly (`0.25`, `-75`), or in exponent form when it is very
+/// large or very small (`1e300`, not its 301 digits).
+pub fn number(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 impl Error {
     /// An input error at a key path of a file.
     pub fn input(file: impl Into<PathBuf>, key: impl Into<String>, msg: impl Into<String>) -> Self {
@@ -126,5 +136,15 @@ mod tests {
             e.to_string(),
             "scenarios/a.toml: obstacles[1].radius: must be > 0, got -1"
         );
+    }
+
+    #[test]
+    fn numbers_in_messages_are_short() {
+        assert_eq!(number(-75.0), "-75");
+        assert_eq!(number(0.25), "0.25");
+        assert_eq!(number(1e300), "1e300");
+        assert_eq!(number(-1e-30), "-1e-30");
+        assert_eq!(number(0.0), "0");
+        assert_eq!(number(f64::NAN), "NaN");
     }
 }

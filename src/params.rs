@@ -164,7 +164,10 @@ pub fn positive(key: &str, v: f64) -> CheckResult {
     } else {
         Err(ParamError::new(
             key,
-            format!("must be a finite number > 0, got {v}"),
+            format!(
+                "must be a finite number > 0, got {}",
+                crate::error::number(v)
+            ),
         ))
     }
 }
@@ -176,7 +179,10 @@ pub fn non_negative(key: &str, v: f64) -> CheckResult {
     } else {
         Err(ParamError::new(
             key,
-            format!("must be a finite number >= 0, got {v}"),
+            format!(
+                "must be a finite number >= 0, got {}",
+                crate::error::number(v)
+            ),
         ))
     }
 }
@@ -188,7 +194,10 @@ pub fn in_range(key: &str, v: f64, lo: f64, hi: f64, unit: &str) -> CheckResult 
     } else {
         Err(ParamError::new(
             key,
-            format!("must lie in [{lo:e}, {hi:e}] {unit}, got {v}"),
+            format!(
+                "must lie in [{lo:e}, {hi:e}] {unit}, got {}",
+                crate::error::number(v)
+            ),
         ))
     }
 }

@@ -5,7 +5,7 @@
 //! is checked: one root, every parent and child link defined, no link with two parents, no
 //! cycle, exactly six revolute joints forming one chain, only revolute and fixed joints.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, number};
 use crate::math::{DOF, Iso3, Vec3, iso_from_xyz_rpy};
 use crate::robot::link_mesh;
 use crate::robot::model::{
@@ -432,7 +432,10 @@ fn shape_from_geometry(
             Err(Error::input(
                 path,
                 format!("{key}.{what}"),
-                format!("{v} m is too large (at most {MAX_LENGTH_M} m; a unit mistake?)"),
+                format!(
+                    "{} m is too large (at most {MAX_LENGTH_M} m; a unit mistake?)",
+                    number(v)
+                ),
             ))
         } else if v.is_finite() && v > 0.0 {
             Ok(v)
@@ -496,7 +499,10 @@ fn pose(p: &urdf_rs::Pose, path: &Path, key: &str) -> Result<Iso3> {
         return Err(Error::input(
             path,
             format!("{key}.origin.xyz"),
-            format!("{v} m is too far (at most {MAX_LENGTH_M} m; a unit mistake?)"),
+            format!(
+                "{} m is too far (at most {MAX_LENGTH_M} m; a unit mistake?)",
+                number(*v)
+            ),
         ));
     }
     Ok(iso_from_xyz_rpy(xyz, rpy))
@@ -719,7 +725,8 @@ fn build(
                                 format!("{jkey}.limit"),
                                 format!(
                                     "lower ({}) and upper ({}) must lie within +-{MAX_JOINT_LIMIT_RAD} rad",
-                                    lim.lower, lim.upper
+                                    number(lim.lower),
+                                    number(lim.upper)
                                 ),
                             ));
                         }
@@ -729,7 +736,7 @@ fn build(
                                 format!("{jkey}.limit.velocity"),
                                 format!(
                                     "must lie in [{MIN_JOINT_VELOCITY}, 1000] rad/s, got {}",
-                                    lim.velocity
+                                    number(lim.velocity)
                                 ),
                             ));
                         }
