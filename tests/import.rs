@@ -499,7 +499,13 @@ fn import_cli_prints_one_line_per_set_and_the_output_dir() {
     );
     assert_eq!(lines.len(), 3);
     // a second run into the same directory is refused (exit 2) unless --force
-    let o = common::run(&[
+    let o = import_cli(&f, &out);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+/// `import mbm` of the fixture's archive with its robot into `out`.
+fn import_cli(f: &Fixture, out: &Path) -> std::process::Output {
+    common::run(&[
         "import",
         "mbm",
         f.archive.to_str().unwrap(),
@@ -507,8 +513,7 @@ fn import_cli_prints_one_line_per_set_and_the_output_dir() {
         f.settings.robot.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
-    ]);
-    assert_eq!(o.status.code(), Some(2));
+    ])
 }
 
 /// A `.tar.bz2` of `entries` (name, text) with the names written into the headers as they
@@ -541,15 +546,7 @@ fn import_refuses_a_set_named_as_a_path_step_and_writes_nothing() {
         let f = fixture(&entries());
         std::fs::write(&f.archive, tar_bz2_raw(&es)).unwrap();
         let out = f.root.join("P").join("out");
-        let o = common::run(&[
-            "import",
-            "mbm",
-            f.archive.to_str().unwrap(),
-            "--robot",
-            f.settings.robot.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ]);
+        let o = import_cli(&f, &out);
         let e = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{dir}: {e}");
         assert!(
