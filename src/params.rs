@@ -195,7 +195,10 @@ pub fn in_range(key: &str, v: f64, lo: f64, hi: f64, unit: &str) -> CheckResult 
         Err(ParamError::new(
             key,
             format!(
-                "must lie in [{lo:e}, {hi:e}] {unit}, got {}",
+                "must lie in [{}, {}]{}{unit}, got {}",
+                crate::error::number(lo),
+                crate::error::number(hi),
+                if unit.is_empty() { "" } else { " " },
                 crate::error::number(v)
             ),
         ))

@@ -1134,7 +1134,7 @@ fn a_covering_of_too_many_spheres_is_refused_before_it_is_built() {
     inspect(
         "fine-arm-tolerance",
         &base_with("units = \"mm\"", "units = \"mm\"\n[arm]\ntolerance = 0.01"),
-        &["s.toml: arm.tolerance: base_link/base_column: covering it within 0.01 mm"],
+        &["s.toml: arm.tolerance: link1/turret: covering it within 0.01 mm"],
     );
 }
 

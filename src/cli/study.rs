@@ -87,11 +87,15 @@ impl From<McapMode> for trial::McapMode {
     }
 }
 
-/// Check `--plan-time-limit`: seconds > 0 and at most 1e6.
+/// Check `--plan-time-limit` as a study's settings are checked
+/// ([`apf_arm::study::runner::MAX_PLAN_TIME_LIMIT_S`]).
 pub fn plan_time_limit_arg(t: Option<f64>) -> Result<Option<f64>> {
+    let max = apf_arm::study::runner::MAX_PLAN_TIME_LIMIT_S;
     match t {
-        Some(t) if !(t.is_finite() && t > 0.0 && t <= 1e6) => Err(usage(format!(
-            "--plan-time-limit {t}: expected seconds > 0 and at most 1e6"
+        Some(t) if !(t.is_finite() && t > 0.0 && t <= max) => Err(usage(format!(
+            "--plan-time-limit {}: expected seconds > 0 and at most {}",
+            apf_arm::error::number(t),
+            apf_arm::error::number(max)
         ))),
         t => Ok(t),
     }

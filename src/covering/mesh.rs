@@ -21,9 +21,10 @@ use std::collections::HashMap;
 /// A candidate sphere: centre and radius.
 type Candidate = (Vec3, f64);
 
-/// The most surface samples [`sample_count`] may count for one mesh's covering (about 100 MB
-/// of points before they are thinned).
-pub const MAX_SURFACE_SAMPLES: f64 = 4e6;
+/// The most surface samples [`sample_count`] may count for one mesh's covering (about 0.5 GB
+/// of points before they are thinned; MotionBenchMaker's UR5 upper arm counts 1.7e7 at 1 mm,
+/// its long thin triangles cut fine).
+pub const MAX_SURFACE_SAMPLES: f64 = 2e7;
 
 /// The number of points [`cover_surface`] samples on the triangles `tris` of `vertices` at
 /// `tolerance` (m), before thinning: its work and memory grow with it, as the surface area

@@ -619,6 +619,11 @@ pub fn parse_scene(text: &str, origin: &Origin) -> Result<Vec<Obstacle>> {
     // not the identity says some frame (the world itself, perhaps) is elsewhere, which the
     // poses here would silently ignore.
     for (i, t) in doc.fixed_frame_transforms.iter().enumerate() {
+        // (another frame's transform moves nothing read here: objects in other frames are
+        // refused anyway)
+        if !matches!(t.child_frame_id.as_str(), "" | "world" | "/world") {
+            continue;
+        }
         let key = format!("fixed_frame_transforms[{i}].transform");
         let tk = format!("{key}.translation");
         let rk = format!("{key}.rotation");

@@ -20,8 +20,8 @@ pub const ELEMENTS: [&str; 10] = [
     "end_effector",
     "virtual_joint",
     "passive_joint",
-    "joint_properties",
-    "link_sphere_approximations",
+    "joint_property",
+    "link_sphere_approximation",
     "disable_default_collisions",
     "disable_collisions",
     "enable_collisions",
@@ -49,10 +49,11 @@ pub fn load(path: &Path) -> Result<Srdf> {
 pub fn parse(text: &str, path: &Path) -> Result<Srdf> {
     let doc = crate::robot::urdf::robot_document(text, path, " (an SRDF)")?;
     let root = doc.root_element();
-    if let Some(n) = root
-        .children()
-        .find(|n| n.is_element() && !ELEMENTS.contains(&n.tag_name().name()))
-    {
+    if let Some(n) = root.children().find(|n| {
+        n.is_element()
+            && n.tag_name().namespace().is_none()
+            && !ELEMENTS.contains(&n.tag_name().name())
+    }) {
         return Err(Error::input(
             path,
             format!("robot.{}", n.tag_name().name()),
@@ -88,11 +89,13 @@ pub fn parse(text: &str, path: &Path) -> Result<Srdf> {
 }
 
 impl Srdf {
-    /// `Err` unless the SRDF is written for the robot `name` (its `<robot name>`, as MoveIt
-    /// requires; an SRDF without a name is taken).
+    /// `Err` unless the SRDF is written for the robot `name` (its `<robot name>`, spaces
+    /// around either ignored; an SRDF without a name is taken). MoveIt warns of a mismatch
+    /// and loads the file; here it is an error: an SRDF of another robot disables the wrong
+    /// pairs.
     pub fn check_robot(&self, name: &str) -> Result<()> {
         match &self.robot {
-            Some(r) if r != name => Err(Error::input(
+            Some(r) if r.trim() != name.trim() => Err(Error::input(
                 &self.file,
                 "robot.name",
                 format!("the SRDF is for robot {r:?}, the URDF is robot {name:?}"),
@@ -162,6 +165,11 @@ mod tests {
         assert!(s.check_robot("r").is_ok());
         let e = s.check_robot("other").unwrap_err().to_string();
         assert!(e.contains("robot.name") && e.contains("\"other\""), "{e}");
+        assert!(s.check_robot(" r ").is_ok());
+        // srdfdom's own element names pass, and elements of another namespace
+        let ok = r#"<robot name="r" xmlns:x="urn:x"><joint_property joint_name="j" property_name="p" value="1"/>
+            <link_sphere_approximation link="a"/><x:note/></robot>"#;
+        assert!(parse(ok, p).is_ok());
         // a misspelt element, or a URDF given as the SRDF
         for (text, key) in [
             (

@@ -186,9 +186,11 @@ fn check_structure(root: roxmltree::Node, path: &Path) -> Result<()> {
         at_most_one(node, "origin", path, key)?;
         if let Some(o) = node.children().find(|n| n.has_tag_name("origin")) {
             let okey = format!("{key}.origin");
-            known_names(o, &["xyz", "rpy"], Some(&[]), path, &okey)?;
+            // (quat_xyzw: URDF 1.1's, which urdf-rs reads)
+            known_names(o, &["xyz", "rpy", "quat_xyzw"], Some(&[]), path, &okey)?;
             numbers_attr(o, "xyz", 3, false, path, &okey)?;
             numbers_attr(o, "rpy", 3, false, path, &okey)?;
+            numbers_attr(o, "quat_xyzw", 4, false, path, &okey)?;
         }
         Ok(())
     };
@@ -308,7 +310,19 @@ fn check_structure(root: roxmltree::Node, path: &Path) -> Result<()> {
             ("parent", &["link"][..]),
             ("child", &["link"]),
             ("axis", &["xyz"]),
-            ("limit", &["lower", "upper", "effort", "velocity"]),
+            // (acceleration, deceleration, jerk: URDF 1.2's, which urdf-rs reads)
+            (
+                "limit",
+                &[
+                    "lower",
+                    "upper",
+                    "effort",
+                    "velocity",
+                    "acceleration",
+                    "deceleration",
+                    "jerk",
+                ],
+            ),
             ("dynamics", &["damping", "friction"]),
         ] {
             for n in joint.children().filter(|n| n.has_tag_name(tag)) {
@@ -1010,11 +1024,16 @@ mod tests {
                 "",
                 "joint[joint3]: missing <parent>",
             ),
+            (
+                r#"<origin xyz="-0.270 0 0" rpy="0 0 0"/>"#,
+                r#"<origin xyz="-0.270 0 0" quat_xyzw="0 0 1"/>"#,
+                "joint[joint3].origin.quat_xyzw: expected 4 numbers",
+            ),
             // misspellings urdf-rs reads past, dropping what they say
             (
                 r#"<origin xyz="-0.270 0 0" rpy="0 0 0"/>"#,
                 r#"<origin xyz="-0.270 0 0" rpi="0 0 0"/>"#,
-                "joint[joint3].origin: unknown attribute rpi (known here: xyz, rpy)",
+                "joint[joint3].origin: unknown attribute rpi (known here: xyz, rpy, quat_xyzw)",
             ),
             (
                 r#"<origin xyz="-0.270 0 0" rpy="0 0 0"/>"#,

@@ -9,12 +9,50 @@ use crate::math::Vec3;
 use crate::planning_model::ModelKind;
 use crate::robot::RobotModel;
 
+/// `Err` naming `arm.tolerance` when the spheres model's covering of the arm within
+/// `tolerance` (m) would be too much work: a shape's covering over its budget
+/// ([`crate::scene::link_covering_within_budget`], checked before it is built), or more than
+/// [`MAX_ARM_SPHERES`] in all. The links the covering holds are the ones
+/// [`crate::planning_model::covering_points`] covers (not the fixed base). Checked whatever
+/// the scenario's model, since a `[planners.<name>]` may choose the spheres model; the
+/// coverings are cached (per size and tolerance, per mesh), so the model reuses them.
+fn check_arm_covering(ck: &Check, robot: &RobotModel, tolerance: f64) -> Result<()> {
+    let mut total = 0;
+    for l in robot.links.iter().filter(|l| l.num_ancestor_joints > 0) {
+        for c in &l.collision {
+            let at = |e: String| {
+                ck.err(
+                    "arm.tolerance",
+                    format!(
+                        "{}/{}: {e} (default {} mm)",
+                        l.name,
+                        c.name,
+                        DEFAULT_TOLERANCE * 1e3
+                    ),
+                )
+            };
+            crate::scene::link_covering_within_budget(&c.kind, tolerance).map_err(at)?;
+            total += crate::scene::cover_link_shape(&c.kind, tolerance).len();
+            if total > MAX_ARM_SPHERES {
+                return Err(at(format!(
+                    "the arm's covering within {} mm holds more than {MAX_ARM_SPHERES} spheres \
+                     up to this shape (their self-collision pairs grow as the square): raise \
+                     the tolerance",
+                    tolerance * 1e3
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
 pub(super) fn resolve_arm(
     ck: &Check,
     spec: Option<&ArmSpec>,
     robot: &RobotModel,
 ) -> Result<ArmSettings> {
     let Some(spec) = spec else {
+        check_arm_covering(ck, robot, DEFAULT_TOLERANCE)?;
         return Ok(ArmSettings::default());
     };
     let model = spec.model.unwrap_or(ModelKind::Spheres);
@@ -41,37 +79,7 @@ pub(super) fn resolve_arm(
         Some(t) => ck.positive("arm.tolerance", t)? * ck.scale,
         None => DEFAULT_TOLERANCE,
     };
-    if model == ModelKind::Spheres {
-        // (the spheres model covers every collision shape of the links at this tolerance:
-        // each covering bounded before it is built, then their total; the coverings are kept
-        // for the planning model)
-        let mut total = 0;
-        for l in &robot.links {
-            for c in &l.collision {
-                let at = |e: String| {
-                    ck.err(
-                        "arm.tolerance",
-                        format!(
-                            "{}/{}: {e} (default {} mm)",
-                            l.name,
-                            c.name,
-                            DEFAULT_TOLERANCE * 1e3
-                        ),
-                    )
-                };
-                crate::scene::link_covering_within_budget(&c.kind, tolerance).map_err(at)?;
-                total += crate::scene::cover_link_shape(&c.kind, tolerance).len();
-                if total > MAX_ARM_SPHERES {
-                    return Err(at(format!(
-                        "the arm's covering within {} mm holds more than {MAX_ARM_SPHERES} \
-                         spheres up to this shape (their self-collision pairs grow as the \
-                         square): raise the tolerance",
-                        tolerance * 1e3
-                    )));
-                }
-            }
-        }
-    }
+    check_arm_covering(ck, robot, tolerance)?;
     let margin = match spec.margin {
         Some(m) => ck.non_negative("arm.margin", m)? * ck.scale,
         None => 0.0,
