@@ -480,7 +480,7 @@ fn planner_tables_are_parsed_with_defaults_and_unknown_keys_refused() {
     .replace("[planner.rrt-connect]\nchecker = \"model\"\n", "")
     .replace("[planner.genetic]\nchecker = \"model\"\n", "");
     let cases = [
-        ("sampling-apf", "h = 0.1\ngoal_tolerance = 0.13", "h", 0.1),
+        ("sampling-apf", "h = 0.1", "h", 0.1),
         ("numerical-apf", "fd_step = 1e-4", "fd_step", 1e-4),
         (
             "cartesian-apf",
@@ -497,6 +497,11 @@ fn planner_tables_are_parsed_with_defaults_and_unknown_keys_refused() {
         let pl = planner::from_scenario(name, &s).unwrap();
         assert_eq!(pl.name(), name);
         assert_eq!(pl.params_json()[key].as_f64(), Some(value), "{name}");
+        if name == "sampling-apf" {
+            // (its tolerance follows h up to the lattice's reach)
+            let reach = 0.1 * 6f64.sqrt() / 2.0;
+            assert_eq!(pl.params_json()["goal_tolerance"].as_f64(), Some(reach));
+        }
         let bad = format!("{base}\n[planner.{name}]\nno_such_key = 1\n");
         let s = Scenario::from_str(&bad, Path::new("t.toml")).unwrap();
         let e = planner::from_scenario(name, &s).err().unwrap().to_string();

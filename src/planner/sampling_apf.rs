@@ -84,7 +84,21 @@ impl CheckParams for SamplingApfParams {
 }
 
 impl FromTable for SamplingApfParams {
+    /// The table's parameters; a table that sets `h` (a number) and no `goal_tolerance` gets
+    /// the default tolerance or the lattice's reach `h sqrt(6) / 2`, the larger.
     fn from_table(file: &Path, prefix: &str, table: Option<&toml::Table>) -> Result<Self> {
+        let own;
+        let mut table = table;
+        if let Some(t) = table
+            && !t.contains_key("goal_tolerance")
+            && let Some(h) = t.get("h").and_then(toml::Value::as_float)
+        {
+            let tolerance = Self::default().goal_tolerance.max(h * 6f64.sqrt() / 2.0);
+            let mut with = t.clone();
+            with.insert("goal_tolerance".into(), toml::Value::Float(tolerance));
+            own = with;
+            table = Some(&own);
+        }
         parse_layered(file, prefix, table, |p: &mut SamplingApfParams, f| {
             p.field = f
         })
