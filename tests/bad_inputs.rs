@@ -1164,7 +1164,10 @@ fn a_urdf_link_box_of_100_m_is_refused() {
     )
     .refuses(
         &["inspect", "s.toml"],
-        &["r.urdf: link[base_link].collision[0].size", "at most 20 m"],
+        &[
+            "r.urdf: link[base_link].collision[0].geometry.box.size",
+            "at most 20 m",
+        ],
     );
 }
 

@@ -441,11 +441,14 @@ fn shape_from_geometry(
     key: &str,
     packages: &[PathBuf],
 ) -> Result<ShapeKind> {
+    // (`what`: the shape's attribute, named as the structure checks name it:
+    // `<key>.geometry.<shape>.<attribute>`)
     let positive = |v: f64, what: &str| -> Result<f64> {
+        let at = format!("{key}.geometry.{what}");
         if v.is_finite() && v > MAX_LENGTH_M {
             Err(Error::input(
                 path,
-                format!("{key}.{what}"),
+                at,
                 format!(
                     "{} m is too large (at most {MAX_LENGTH_M} m; a unit mistake?)",
                     number(v)
@@ -456,28 +459,28 @@ fn shape_from_geometry(
         } else {
             Err(Error::input(
                 path,
-                format!("{key}.{what}"),
-                format!("must be a finite number > 0, got {v}"),
+                at,
+                format!("must be a finite number > 0, got {}", number(v)),
             ))
         }
     };
     Ok(match g {
         urdf_rs::Geometry::Cylinder { radius, length } => ShapeKind::Cylinder {
-            radius: positive(*radius, "radius")?,
-            length: positive(*length, "length")?,
+            radius: positive(*radius, "cylinder.radius")?,
+            length: positive(*length, "cylinder.length")?,
         },
         urdf_rs::Geometry::Capsule { radius, length } => ShapeKind::Capsule {
-            radius: positive(*radius, "radius")?,
-            length: positive(*length, "length")?,
+            radius: positive(*radius, "capsule.radius")?,
+            length: positive(*length, "capsule.length")?,
         },
         urdf_rs::Geometry::Sphere { radius } => ShapeKind::Sphere {
-            radius: positive(*radius, "radius")?,
+            radius: positive(*radius, "sphere.radius")?,
         },
         urdf_rs::Geometry::Box { size } => ShapeKind::Box {
             half_extents: Vec3::new(
-                positive(size[0], "size")? * 0.5,
-                positive(size[1], "size")? * 0.5,
-                positive(size[2], "size")? * 0.5,
+                positive(size[0], "box.size")? * 0.5,
+                positive(size[1], "box.size")? * 0.5,
+                positive(size[2], "box.size")? * 0.5,
             ),
         },
         urdf_rs::Geometry::Mesh { filename, scale } => {
@@ -970,7 +973,10 @@ mod tests {
             r#"<cylinder radius="0.07" length="0.10"/>"#,
             r#"<box size="100 100 100"/>"#,
         );
-        assert!(e.contains("link[base_link].collision[0].size"), "{e}");
+        assert!(
+            e.contains("link[base_link].collision[0].geometry.box.size"),
+            "{e}"
+        );
         let e = err(r#"ixx="6.300e-3""#, r#"ixx="NaN""#);
         assert!(e.contains("link[link1].inertial.inertia.ixx"), "{e}");
         let e = err(r#"iyy="6.300e-3""#, r#"iyy="-1""#);
