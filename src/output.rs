@@ -81,6 +81,20 @@ pub fn ensure_dir(dir: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Remove the file or directory `p` (a symbolic link itself, not what it points to), if
+/// there is one; an output error naming it otherwise.
+pub fn remove_path(p: &Path) -> Result<()> {
+    let res = match std::fs::symlink_metadata(p) {
+        Ok(m) if m.is_dir() => std::fs::remove_dir_all(p),
+        Ok(_) => std::fs::remove_file(p),
+        Err(_) => return Ok(()),
+    };
+    res.map_err(|source| Error::Output {
+        path: p.to_path_buf(),
+        source,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

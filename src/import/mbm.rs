@@ -1400,19 +1400,6 @@ fn earlier_sets(out: &Path) -> Result<Vec<String>> {
     Ok(sets)
 }
 
-/// Remove the file or directory `p` (a symbolic link itself, not what it points to), if any.
-fn remove_entry(p: &Path) -> Result<()> {
-    let res = match std::fs::symlink_metadata(p) {
-        Ok(m) if m.is_dir() => std::fs::remove_dir_all(p),
-        Ok(_) => std::fs::remove_file(p),
-        Err(_) => return Ok(()),
-    };
-    res.map_err(|source| Error::Output {
-        path: p.to_path_buf(),
-        source,
-    })
-}
-
 /// Import a MotionBenchMaker archive into `out`: one scenario per problem
 /// (`<set>/<set>-<NNNN>.toml`, meshes in `<set>/meshes/`) and `index.json`, each written
 /// atomically. The scenarios refer to the robot and SRDF by paths relative to their own
@@ -1455,7 +1442,7 @@ pub fn import(archive: &Path, settings: &Settings, out: &Path) -> Result<Importe
     // directory ends up holding this import only (and not a crashed one's leftovers)
     let new_sets: BTreeSet<&str> = problems.iter().map(|p| p.set.as_str()).collect();
     for set in earlier.iter().map(String::as_str).chain(new_sets) {
-        remove_entry(&dir.join(set))?;
+        crate::output::remove_path(&dir.join(set))?;
     }
     let archive_name = archive
         .file_name()

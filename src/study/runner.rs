@@ -113,16 +113,18 @@ pub const MAX_TRIALS: u64 = 100_000_000;
 /// The longest time budget of a plan, s (`--plan-time-limit`, `plan_time_limit_s`).
 pub const MAX_PLAN_TIME_LIMIT_S: f64 = 1e6;
 
-/// The files and directories a study writes into its directory besides the journal: what a
-/// new study there removes first ([`run`]).
-pub const STUDY_OUTPUTS: [&str; 6] = [
-    SETTINGS_FILE,
+/// The files and directories every run (a study, a suite) writes into its directory besides
+/// its settings file and the journal: what a new run there removes first ([`run`]).
+pub const RUN_OUTPUTS: [&str; 5] = [
     "trials.jsonl",
     "trials.csv",
     "summary.json",
     "study.log",
     "mcap",
 ];
+
+/// What a study writes besides [`RUN_OUTPUTS`] and the journal.
+pub const STUDY_OUTPUTS: [&str; 1] = [SETTINGS_FILE];
 
 /// Check the settings a study and a suite share, as the command line checks its flags:
 /// `Err((key, what is wrong))`.
@@ -487,23 +489,18 @@ pub(crate) struct Batch<'a> {
     /// In a suite: each problem's `<set>/<name>`, by index (checked in the records resumed).
     pub problems: Option<&'a [String]>,
     /// What the run writes into its directory besides the journal: what a new run there
-    /// removes first ([`prepare_new_dir`]).
+    /// removes first, with [`RUN_OUTPUTS`] ([`prepare_output_dir`]).
     pub outputs: &'a [&'a str],
     /// The command that runs it (`study`, `suite`), for messages.
     pub command: &'static str,
 }
 
-/// Make `dir` ready for a new run (not a resume) of `batch`, so that what an earlier run
-/// left never mixes with what this one writes: a missing or empty directory is ready; one
-/// that holds only what a run writes (`batch.outputs`, and the temporary files of
-/// interrupted writes) has those removed; one with a journal (an unfinished run: resume it
-/// or remove it) or with anything else is refused.
-fn prepare_new_dir(dir: &Path, batch: &Batch) -> Result<()> {
-    prepare_output_dir(dir, batch.outputs, batch.command)
-}
-
-/// [`prepare_new_dir`] for a run of `command` (`study`, `suite`; a merge writes what a study
-/// writes) that writes `outputs` into `dir`.
+/// Make `dir` ready for a new run (not a resume) of `command` (`study`, `suite`; a merge
+/// writes what a study writes), so that what an earlier run left never mixes with what this
+/// one writes: a missing or empty directory is ready; one that holds only what a run writes
+/// (`outputs`, [`RUN_OUTPUTS`], and the temporary files of interrupted writes) has those
+/// removed; one with a journal (an unfinished run: resume it or remove it) or with anything
+/// else is refused.
 pub(crate) fn prepare_output_dir(dir: &Path, outputs: &[&str], command: &str) -> Result<()> {
     // missing, or not a directory (creating it reports that)
     let Ok(entries) = std::fs::read_dir(dir) else {
@@ -532,9 +529,10 @@ pub(crate) fn prepare_output_dir(dir: &Path, outputs: &[&str], command: &str) ->
                 ),
             ));
         }
-        let of_ours = outputs.contains(&name.as_str())
+        let of_ours = outputs.iter().chain(&RUN_OUTPUTS).any(|o| *o == name)
             || outputs
                 .iter()
+                .chain(&RUN_OUTPUTS)
                 .chain([&JOURNAL_FILE])
                 .any(|o| temp_of(&name, o))
             || name.starts_with(".apf-arm-write-test.");
@@ -557,12 +555,7 @@ pub(crate) fn prepare_output_dir(dir: &Path, outputs: &[&str], command: &str) ->
         ));
     }
     for p in ours {
-        let res = if p.symlink_metadata().is_ok_and(|m| m.is_dir()) {
-            std::fs::remove_dir_all(&p)
-        } else {
-            std::fs::remove_file(&p)
-        };
-        res.map_err(|source| Error::Output { path: p, source })?;
+        crate::output::remove_path(&p)?;
     }
     Ok(())
 }
@@ -603,7 +596,7 @@ pub(crate) fn run_batch<'c>(
     let mut finished = Default::default();
     if let Some(dir) = out {
         if !options.resume {
-            prepare_new_dir(dir, batch)?;
+            prepare_output_dir(dir, batch.outputs, batch.command)?;
         }
         ensure_dir(dir)?;
         if options.resume {

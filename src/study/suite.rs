@@ -137,17 +137,10 @@ pub struct SuiteSettings {
 /// The settings file's name in a suite's output directory.
 pub const SETTINGS_FILE: &str = "suite.json";
 
-/// What a suite writes into its output directory besides the journal: what a new suite there
-/// removes first.
-pub const SUITE_OUTPUTS: [&str; 7] = [
-    SETTINGS_FILE,
-    "trials.jsonl",
-    "trials.csv",
-    "summary.json",
-    "study.log",
-    "mcap",
-    "sets",
-];
+/// What a suite writes into its output directory besides
+/// [`crate::study::runner::RUN_OUTPUTS`] and the journal: what a new suite there removes
+/// first, with those.
+pub const SUITE_OUTPUTS: [&str; 2] = [SETTINGS_FILE, "sets"];
 
 impl SuiteSettings {
     /// Read a suite output directory's settings, checked as the command line checks its
